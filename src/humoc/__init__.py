@@ -1,0 +1,1 @@
+"""humoc: human motion optimal control."""

@@ -1,4 +1,4 @@
-"""Segment parameters from body height and mass: de Leva for adults, the thesis's elderly regression.
+"""Segment parameters from body height and mass: de Leva (adults), the elderly regression.
 
 The equations are those of thesis §2.4.2, applied to de Leva's data (`de_leva.py`):
 
@@ -70,13 +70,17 @@ ELDERLY_COEFFICIENTS: dict[Sex, AgeingCoefficients] = {
         alpha_upper=0.9488,
         alpha_lower=0.9923,
         alpha_arm=1.0,
-        beta=_beta((1.1063, 1.0081, 1.1297, 1.1297, 1.2717, 0.8134, 0.8909, 0.8629, 0.9043, 1.2207)),
+        beta=_beta(
+            (1.1063, 1.0081, 1.1297, 1.1297, 1.2717, 0.8134, 0.8909, 0.8629, 0.9043, 1.2207)
+        ),
     ),
     Sex.MALE: AgeingCoefficients(
         alpha_upper=0.9614,
         alpha_lower=0.9793,
         alpha_arm=1.0,
-        beta=_beta((0.9996, 0.9079, 1.3463, 1.3463, 1.1872, 1.0861, 1.0713, 0.6692, 0.9868, 1.0278)),
+        beta=_beta(
+            (0.9996, 0.9079, 1.3463, 1.3463, 1.1872, 1.0861, 1.0713, 0.6692, 0.9868, 1.0278)
+        ),
     ),
 }
 
@@ -294,7 +298,8 @@ def segment_table(
         coefficients.alpha_lower * reference.foot_height_m / reference.body_height_m
     )
     stacked = sum(
-        adjusted_foot_height if name == "foot" else adjusted_length[name] for name in HEIGHT_SEGMENTS
+        adjusted_foot_height if name == "foot" else adjusted_length[name]
+        for name in HEIGHT_SEGMENTS
     )
     adult_height = subject.height_m / stacked  # (2.35)
 

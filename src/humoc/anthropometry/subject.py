@@ -44,7 +44,9 @@ def parse_age_group(value: str | AgeGroup, field: str = "age_group") -> AgeGroup
     try:
         return AgeGroup(text)
     except ValueError:
-        raise InputError(field, f"unknown age group {value!r}", "use 'adult' or 'elderly'") from None
+        raise InputError(
+            field, f"unknown age group {value!r}", "use 'adult' or 'elderly'"
+        ) from None
 
 
 def _check_range(field: str, value: float, bounds: tuple[float, float], unit: str, hint: str):

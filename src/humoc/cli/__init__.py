@@ -1,0 +1,1 @@
+"""The ``humoc`` command line."""

@@ -1,0 +1,291 @@
+"""``humoc``: one command with a subcommand per job.
+
+Exit status: 0 success; 1 an unexpected failure (a bug: please report it with ``--debug``
+output); 2 bad input (an unknown option, an implausible value, an output folder that already
+holds files). Every command that produces results writes them under ``--out DIR`` together
+with ``DIR/results.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from pathlib import Path
+
+from humoc.anthropometry import (
+    PRESETS,
+    PROSTHETIC_SHANKS,
+    SegmentTable,
+    Subject,
+    preset,
+    segment_table,
+)
+from humoc.anthropometry.subject import parse_age_group, parse_sex
+from humoc.cli.output import Reporter, prepare_output_folder, write_results
+from humoc.errors import InputError
+from humoc.model import (
+    HumanModel,
+    ModelKind,
+    build_gait_model,
+    build_prosthetic_model,
+    build_sts_model,
+    write_biomod,
+)
+
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+
+EXAMPLES = """examples:
+  humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly
+  humoc anthropometry --subject elderly-female-p20 --json
+  humoc model --kind gait3d --sex female --height 1.68 --mass 54.1 --out out/gait
+  humoc model --kind sts2d --subject elderly-male-p50 --out out/sts
+  humoc demo --out out
+"""
+
+
+def _add_common(parser: argparse.ArgumentParser, needs_out: bool) -> None:
+    parser.add_argument(
+        "--out",
+        type=Path,
+        required=needs_out,
+        metavar="DIR",
+        help="folder for the results and results.json",
+    )
+    parser.add_argument(
+        "--force", action="store_true", help="overwrite humoc's files in an existing --out folder"
+    )
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress output (errors are still shown)"
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
+
+
+def _add_subject(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("subject (a preset, or sex, height and mass)")
+    group.add_argument(
+        "--subject",
+        metavar="PRESET",
+        choices=sorted(PRESETS),
+        help="a named subject: " + ", ".join(PRESETS),
+    )
+    group.add_argument("--sex", help="female or male")
+    group.add_argument("--height", type=float, metavar="M", help="body height [m]")
+    group.add_argument("--mass", type=float, metavar="KG", help="body mass [kg]")
+    group.add_argument(
+        "--age-group",
+        default=None,
+        metavar="GROUP",
+        help="adult (de Leva, default) or elderly (thesis regression)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="humoc",
+        description="Human motion optimal control: anthropometry and multibody human models.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    anthropometry = commands.add_parser(
+        "anthropometry",
+        help="segment table of a subject (thesis §2.4)",
+        description="Print the segment table: length, mass, COM from the proximal joint, "
+        "radii of gyration and principal moments of inertia (SI units).",
+    )
+    _add_subject(anthropometry)
+    anthropometry.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_common(anthropometry, needs_out=False)
+
+    model = commands.add_parser(
+        "model",
+        help="write a human model as bioMod",
+        description="Build a human model and write DIR/<kind>.bioMod and DIR/results.json "
+        "(DoF names, bounds, contact points, markers).",
+    )
+    model.add_argument("--kind", required=True, choices=[str(k) for k in ModelKind])
+    _add_subject(model)
+    model.add_argument(
+        "--prosthesis",
+        choices=sorted(PROSTHETIC_SHANKS),
+        default="transfem-gen1",
+        help="prosthetic shank of Table 5.3 (prosthetic3d only)",
+    )
+    model.add_argument(
+        "--torque-limit",
+        type=float,
+        default=50.0,
+        metavar="NM",
+        help="joint torque bound of Table B.3 for the 3D models [N m]",
+    )
+    _add_common(model, needs_out=True)
+
+    demo = commands.add_parser(
+        "demo",
+        help="the main job on built-in subjects",
+        description="Build the elderly 50th-percentile male sit-to-stand model and the 3D gait "
+        "model of the average young adult male, print their segment tables and write their "
+        "bioMod files.",
+    )
+    _add_common(demo, needs_out=True)
+    return parser
+
+
+def _subject_from(args) -> Subject:
+    if args.subject:
+        base = preset(args.subject)
+        if args.age_group:
+            return Subject(
+                base.sex, base.height_m, base.mass_kg, parse_age_group(args.age_group), base.name
+            )
+        return base
+    missing = [
+        flag
+        for flag, value in (("--sex", args.sex), ("--height", args.height), ("--mass", args.mass))
+        if value is None
+    ]
+    if missing:
+        raise InputError(
+            missing[0], "is required", "give --sex, --height and --mass, or --subject PRESET"
+        )
+    return Subject(
+        sex=parse_sex(args.sex, "--sex"),
+        height_m=args.height,
+        mass_kg=args.mass,
+        age_group=parse_age_group(args.age_group or "adult", "--age-group"),
+    )
+
+
+def format_segment_table(table: SegmentTable) -> str:
+    """A fixed-width text table of every segment (SI units)."""
+    s = table.subject
+    lines = [
+        f"subject: {s.name or '-'} {s.sex}, {s.age_group}, height {s.height_m:.4g} m, "
+        f"mass {s.mass_kg:.4g} kg",
+    ]
+    if s.age_group == "elderly":
+        lines.append(
+            f"reconstructed adult height {table.adult_height_m:.4f} m (eq. 2.35), "
+            f"adult mass {table.adult_mass_kg:.3f} kg (eq. 2.37)"
+        )
+    lines.append(
+        f"foot height {table.foot_height_m:.4f} m; segment masses sum to "
+        f"{table.total_mass_kg:.3f} kg (arms and legs counted twice)"
+    )
+    header = (
+        f"{'segment':<12}{'length m':>10}{'mass kg':>9}{'com m':>8}"
+        f"{'r_x m':>8}{'r_y m':>8}{'r_z m':>8}{'I_x kgm2':>10}{'I_y kgm2':>10}{'I_z kgm2':>10}"
+    )
+    lines += [header, "-" * len(header)]
+    for name, p in table.segments.items():
+        radii = "".join(f"{r:8.4f}" for r in p.radii_of_gyration_m)
+        inertia = "".join(f"{i:10.5f}" for i in p.inertia_kgm2)
+        lines.append(f"{name:<12}{p.length_m:10.4f}{p.mass_kg:9.3f}{p.com_m:8.4f}{radii}{inertia}")
+    return "\n".join(lines)
+
+
+def anthropometry_json(table: SegmentTable) -> dict:
+    return {
+        "subject": table.subject.to_dict(),
+        "adult_height_m": table.adult_height_m,
+        "adult_mass_kg": table.adult_mass_kg,
+        "foot_height_m": table.foot_height_m,
+        "total_mass_kg": table.total_mass_kg,
+        "segments": {
+            name: {
+                "length_m": p.length_m,
+                "mass_kg": p.mass_kg,
+                "com_m": p.com_m,
+                "radii_of_gyration_m": list(p.radii_of_gyration_m),
+                "inertia_kgm2": list(p.inertia_kgm2),
+            }
+            for name, p in table.segments.items()
+        },
+    }
+
+
+def _run_anthropometry(args, reporter: Reporter) -> int:
+    table = segment_table(_subject_from(args))
+    out = prepare_output_folder(args.out, args.force) if args.out else None
+    if args.json:
+        reporter.result(json.dumps(anthropometry_json(table), indent=2))
+    else:
+        reporter.result(format_segment_table(table))
+    if out:
+        path = write_results(out, "anthropometry", anthropometry_json(table))
+        reporter.progress(f"wrote {path}")
+    return EXIT_OK
+
+
+def build_model(
+    kind: str, subject: Subject, prosthesis: str = "transfem-gen1", torque_limit_nm: float = 50.0
+) -> HumanModel:
+    kind = ModelKind(kind)
+    if kind is ModelKind.GAIT3D:
+        return build_gait_model(subject, torque_limit_nm=torque_limit_nm)
+    if kind is ModelKind.PROSTHETIC3D:
+        return build_prosthetic_model(
+            subject, PROSTHETIC_SHANKS[prosthesis], torque_limit_nm=torque_limit_nm
+        )
+    return build_sts_model(subject)
+
+
+def _write_model(model: HumanModel, out: Path, reporter: Reporter) -> dict:
+    path = write_biomod(model.tree, out / f"{model.kind}.bioMod", title=model.name)
+    reporter.progress(f"wrote {path}")
+    return {"biomod": path.name, **model.to_dict()}
+
+
+def _run_model(args, reporter: Reporter) -> int:
+    subject = _subject_from(args)
+    model = build_model(args.kind, subject, args.prosthesis, args.torque_limit)
+    out = prepare_output_folder(args.out, args.force)
+    entry = _write_model(model, out, reporter)
+    path = write_results(out, "model", {"model": entry})
+    reporter.progress(
+        f"{model.kind}: {model.nq} DoFs, {len(model.tree.contact_points)} contact "
+        f"points, {len(model.tree.markers)} markers; wrote {path}"
+    )
+    return EXIT_OK
+
+
+def _run_demo(args, reporter: Reporter) -> int:
+    out = prepare_output_folder(args.out, args.force)
+    models = [
+        build_sts_model(preset("elderly-male-p50")),
+        build_gait_model(preset("adult-male-average")),
+    ]
+    entries = []
+    for model in models:
+        reporter.result(f"\n== {model.kind}: {model.nq} DoFs ==")
+        reporter.result(format_segment_table(model.segment_table))
+        entries.append(_write_model(model, out, reporter))
+    path = write_results(out, "demo", {"models": entries})
+    reporter.progress(f"wrote {path}")
+    return EXIT_OK
+
+
+_COMMANDS = {"anthropometry": _run_anthropometry, "model": _run_model, "demo": _run_demo}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    reporter = Reporter(quiet=args.quiet)
+    try:
+        return _COMMANDS[args.command](args, reporter)
+    except InputError as error:
+        reporter.error(str(error))
+        return EXIT_BAD_INPUT
+    except Exception as error:  # noqa: BLE001 - the last line of defence of the command line
+        if args.debug:
+            traceback.print_exc()
+        reporter.error(f"unexpected failure: {error!r} (rerun with --debug and report it)")
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""Result folders and ``results.json``: never overwrite a user's files without ``--force``."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import sys
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+from humoc.errors import InputError
+
+RESULTS_FILE = "results.json"
+
+
+def prepare_output_folder(folder: str | Path, force: bool) -> Path:
+    """Create ``folder`` or accept an existing one.
+
+    An existing folder that already holds files is refused unless ``force`` is set; with
+    ``force`` files humoc writes replace same-named ones and other files are left alone.
+
+    Raises:
+        InputError: if ``folder`` is a file, or is non-empty and ``force`` is not set.
+    """
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise InputError("--out", f"{path} is a file, not a folder", "give a folder path")
+    if path.is_dir() and any(path.iterdir()) and not force:
+        raise InputError(
+            "--out",
+            f"{path} already holds files",
+            "choose a new folder, or pass --force to overwrite humoc's files in it",
+        )
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _json_ready(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if hasattr(value, "tolist"):
+        return _json_ready(value.tolist())
+    return value
+
+
+def write_results(folder: Path, command: str, results: dict) -> Path:
+    """Write ``folder/results.json``: command, humoc_version, created_utc, then ``results``."""
+    try:
+        humoc_version = version("humoc")
+    except PackageNotFoundError:
+        humoc_version = "unknown"
+    payload = {
+        "command": command,
+        "humoc_version": humoc_version,
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        **results,
+    }
+    path = folder / RESULTS_FILE
+    path.write_text(json.dumps(_json_ready(payload), indent=2) + "\n")
+    return path
+
+
+class Reporter:
+    """Progress to stdout unless quiet; errors always to stderr."""
+
+    def __init__(self, quiet: bool = False):
+        self.quiet = quiet
+
+    def progress(self, message: str) -> None:
+        if not self.quiet:
+            print(message, flush=True)
+
+    def result(self, text: str) -> None:
+        print(text, flush=True)
+
+    @staticmethod
+    def error(message: str) -> None:
+        print(f"humoc: error: {message}", file=sys.stderr, flush=True)

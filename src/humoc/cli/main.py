@@ -92,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     anthropometry = commands.add_parser(
         "anthropometry",
-        help="segment table of a subject (thesis §2.4)",
+        help="segment table of a subject (thesis section 2.4)",
         description="Print the segment table: length, mass, COM from the proximal joint, "
         "radii of gyration and principal moments of inertia (SI units).",
     )

@@ -93,7 +93,8 @@ class ComConvention(StrEnum):
 
     ``THESIS``: eq. (2.42) ``delta = 1 - delta_dL`` for head, upper trunk, mid trunk, upper arm,
     forearm and hand, and for the pelvis, whose frame origin is the hip midpoint (Table 2.2,
-    §2.4.1) while de Leva measures from the omphalion. This reproduces Tables A.1 and 2.4.
+    §2.4.1) while de Leva measures from the omphalion. This matches the COM columns of Tables
+    A.1 and 2.4 (see docs/thesis-reproduction.md for where Table 2.4 departs from the equations).
 
     ``DE_LEVA_ORIGIN``: flip only where de Leva's origin is the distal end in the tree (head,
     upper and mid trunk, pelvis). de Leva measures the arm segments from their proximal joint

@@ -1,0 +1,37 @@
+"""Multi-phase optimal control: phases, transitions, objectives, constraints, shared
+parameters, their direct multiple-shooting transcription, solvers and solutions (thesis Ch. 3)."""
+
+from humoc.ocp import guess
+from humoc.ocp.parameters import SharedParameter
+from humoc.ocp.phase import Contact, ControlInterpolation, ExternalForce, FreeDuration, Phase
+from humoc.ocp.problem import OptimalControlProblem
+from humoc.ocp.solution import PhaseSolution, Solution
+from humoc.ocp.solvers import Ipopt, Sqp
+from humoc.ocp.terms import Lagrange, LeastSquares, Mayer, NodeConstraint, NodeView
+from humoc.ocp.transcription import Formulation, Transcription
+from humoc.ocp.transitions import Continuous, FreeJump, Impact
+
+__all__ = [
+    "Contact",
+    "Continuous",
+    "ControlInterpolation",
+    "ExternalForce",
+    "Formulation",
+    "FreeDuration",
+    "FreeJump",
+    "Impact",
+    "Ipopt",
+    "Lagrange",
+    "LeastSquares",
+    "Mayer",
+    "NodeConstraint",
+    "NodeView",
+    "OptimalControlProblem",
+    "Phase",
+    "PhaseSolution",
+    "SharedParameter",
+    "Solution",
+    "Sqp",
+    "Transcription",
+    "guess",
+]

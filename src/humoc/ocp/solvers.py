@@ -1,0 +1,233 @@
+"""NLP solvers for a transcribed problem: IPOPT and CasADi's SQP method.
+
+* :class:`Ipopt`: interior point with MUMPS; ``hessian="exact"`` or ``"limited-memory"``.
+* :class:`Sqp`: CasADi ``sqpmethod`` with a QP solver (``qrqp`` by default, or ``osqp``,
+  ``qpoases``, ``hpipm``); ``hessian="gauss-newton"`` for least-squares objectives (the
+  Hessian of the Lagrangian is replaced by ``2 J_r^T J_r`` of the stacked residuals, as
+  MUSCOD-II does for tracking), ``"exact"`` or ``"limited-memory"``.
+
+A run that does not converge returns a :class:`Solution` with ``success = False``, the solver's
+status and the last iterate; it is never reported as a success.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from humoc.errors import InputError
+from humoc.ocp.solution import PhaseSolution, Solution
+
+
+@dataclass(frozen=True)
+class Ipopt:
+    hessian: str = "exact"
+    max_iterations: int = 1000
+    tolerance: float = 1e-8
+    print_level: int = 0
+    options: dict = field(default_factory=dict)
+
+    name = "ipopt"
+
+    def nlpsol_options(self) -> dict:
+        if self.hessian not in ("exact", "limited-memory"):
+            raise InputError(
+                "hessian",
+                f"unknown IPOPT Hessian {self.hessian!r}",
+                "use 'exact' or 'limited-memory'",
+            )
+        ipopt = {
+            "max_iter": self.max_iterations,
+            "tol": self.tolerance,
+            "print_level": self.print_level,
+            "hessian_approximation": self.hessian,
+            "linear_solver": "mumps",
+            "mu_strategy": "adaptive",
+        }
+        ipopt.update(self.options)
+        return {"ipopt": ipopt, "print_time": False}
+
+
+@dataclass(frozen=True)
+class Sqp:
+    hessian: str = "gauss-newton"
+    qp_solver: str = "qrqp"
+    max_iterations: int = 200
+    tolerance: float = 1e-8
+    verbose: bool = False
+    options: dict = field(default_factory=dict)
+
+    name = "sqpmethod"
+
+    def nlpsol_options(self) -> dict:
+        if self.hessian not in ("exact", "gauss-newton", "limited-memory"):
+            raise InputError(
+                "hessian",
+                f"unknown SQP Hessian {self.hessian!r}",
+                "use 'gauss-newton', 'exact' or 'limited-memory'",
+            )
+        qp_options = (
+            {
+                "print_iter": False,
+                "print_header": False,
+                "print_info": False,
+                "error_on_fail": False,
+            }
+            if self.qp_solver == "qrqp"
+            else {}
+        )
+        options = {
+            "qpsol": self.qp_solver,
+            "qpsol_options": qp_options,
+            "max_iter": self.max_iterations,
+            "tol_pr": self.tolerance,
+            "tol_du": self.tolerance,
+            "print_header": self.verbose,
+            "print_iteration": self.verbose,
+            "print_status": self.verbose,
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        if self.hessian == "limited-memory":
+            options["hessian_approximation"] = "limited-memory"
+        options.update(self.options)
+        return options
+
+
+def _gauss_newton_hessian(transcription, x: ca.MX, g: ca.MX):
+    """hess_lag function 2 J_r^T J_r (objective scaled by lam_f) for nlpsol."""
+    residual = ca.vertcat(*transcription.residuals)
+    jacobian = ca.jacobian(residual, x)
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", g.numel())
+    p = ca.MX.sym("p", 0)
+    hessian = lam_f * 2 * ca.mtimes(jacobian.T, jacobian)
+    return ca.Function(
+        "nlp_hess_l",
+        [x, p, lam_f, lam_g],
+        [ca.triu(hessian)],
+        ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"],
+    )
+
+
+def _constraint_violation(nlp: dict, x: np.ndarray, g: np.ndarray) -> float:
+    violation = [
+        np.maximum(nlp["lbx"] - x, 0),
+        np.maximum(x - nlp["ubx"], 0),
+        np.maximum(nlp["lbg"] - g, 0),
+        np.maximum(g - nlp["ubg"], 0),
+    ]
+    values = np.concatenate([np.nan_to_num(v, nan=np.inf) for v in violation])
+    return float(values.max()) if values.size else 0.0
+
+
+def solve_transcription(transcription, solver, initial=None) -> Solution:
+    """Solve ``transcription`` with ``solver`` (an :class:`Ipopt` or :class:`Sqp`)."""
+    started = time.perf_counter()
+    nlp = transcription.nlp
+    options = solver.nlpsol_options()
+    if isinstance(solver, Sqp) and solver.hessian == "gauss-newton":
+        if not transcription.is_least_squares:
+            raise InputError(
+                "hessian",
+                "Gauss-Newton needs every objective to be LeastSquares",
+                "use hessian='exact' or 'limited-memory'",
+            )
+        options["hess_lag"] = _gauss_newton_hessian(transcription, nlp["x"], nlp["g"])
+    problem = {"x": nlp["x"], "f": nlp["f"], "g": nlp["g"]}
+    nlpsol = ca.nlpsol("humoc", solver.name, problem, options)
+    setup = time.perf_counter() - started
+    x0 = nlp["x0"] if initial is None else np.asarray(initial, dtype=float)
+    started = time.perf_counter()
+    result = nlpsol(x0=x0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
+    solve_seconds = time.perf_counter() - started
+    stats = nlpsol.stats()
+    x = np.asarray(result["x"]).ravel()
+    g = np.asarray(result["g"]).ravel()
+    return extract_solution(
+        transcription,
+        x,
+        g,
+        nlp,
+        status=str(stats.get("return_status", "unknown")),
+        success=bool(stats.get("success", False)),
+        iterations=int(stats.get("iter_count", -1)),
+        timings={"build": transcription.build_seconds, "setup": setup, "solve": solve_seconds},
+        solver=f"{solver.name}({getattr(solver, 'hessian', '')})",
+    )
+
+
+def extract_solution(
+    transcription, x, g, nlp, *, status, success, iterations, timings, solver
+) -> Solution:
+    """Evaluate every named block at ``x`` and assemble the :class:`Solution`."""
+    blocks = {}
+    outputs = []
+    for v in transcription.phases:
+        outputs += [
+            v.q,
+            v.qdot,
+            v.node_qddot,
+            v.tau,
+            v.contact_forces,
+            v.external_forces,
+            v.duration,
+            v.start_time,
+        ]
+    outputs += list(transcription.parameter_symbols.values()) + list(
+        transcription.impulses.values()
+    )
+    outputs.append(transcription.objective)
+    outputs += list(transcription.objective_terms.values())
+    values = ca.Function("extract", [nlp["x"]], [ca.MX(o) for o in outputs])(x)
+    values = [np.asarray(value, dtype=float) for value in values]
+    phases = []
+    for index, v in enumerate(transcription.phases):
+        q, qd, qdd, tau, lam, ext, duration, start = values[8 * index : 8 * index + 8]
+        duration, start = duration.item(), start.item()
+        n = v.phase.n_nodes
+        phases.append(
+            PhaseSolution(
+                name=v.phase.name,
+                duration=duration,
+                time=start + duration * np.linspace(0, 1, n),
+                q=q,
+                qdot=qd,
+                qddot=qdd,
+                tau=tau,
+                contact_forces=lam.reshape(-1, n),
+                external_forces=ext.reshape(-1, v.phase.n_control_nodes),
+                dof_names=v.phase.model.dof_names,
+                contact_axes=v.phase.contact_axes,
+                external_axes=v.phase.external_axes,
+            )
+        )
+    rest = values[8 * len(transcription.phases) :]
+    parameters = {}
+    for name in transcription.parameter_symbols:
+        parameters[name] = rest.pop(0).ravel()
+    impulses = {}
+    names = [p.name for p in transcription.problem.phases]
+    for index in transcription.impulses:
+        impulses[f"{names[index]}->{names[index + 1]}"] = rest.pop(0).ravel()
+    objective = rest.pop(0).item()
+    terms = {name: rest.pop(0).item() for name in transcription.objective_terms}
+    blocks.clear()
+    return Solution(
+        status=status,
+        success=success,
+        iterations=iterations,
+        objective=objective,
+        objective_terms=terms,
+        max_constraint_violation=_constraint_violation(nlp, x, g),
+        phases=phases,
+        parameters=parameters,
+        impulses=impulses,
+        timings_s=timings,
+        solver=solver,
+        x=x,
+    )

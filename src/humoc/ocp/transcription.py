@@ -1,0 +1,597 @@
+"""Direct multiple shooting of a multi-phase problem into one NLP (thesis §3.2).
+
+Two formulations of the dynamics inside the shooting intervals:
+
+``Formulation.IMPLICIT`` (default)
+    Every node carries the accelerations and the contact forces as variables. The equations
+    of motion enter as constraints at the nodes in inverse-dynamics form,
+    ``ID(q, qdot, qddot) - S^T tau - J_c^T lambda - J_e^T f_ext = 0``, together with the
+    contact acceleration constraints ``J_c qddot + dJ_c/dt qdot = 0`` (2.22). Over an interval
+    the acceleration is interpolated like the controls, so the shooting map is exact and
+    closed-form: linear (continuous piecewise-linear controls, second-order accurate)
+    ``qdot+ = qdot + h (a0 + a1) / 2``, ``q+ = q + h qdot + h^2 (2 a0 + a1) / 6``; or constant
+    (piecewise-constant controls, first-order accurate) ``qdot+ = qdot + h a0``,
+    ``q+ = q + h qdot + h^2 a0 / 2``.
+    Nothing evaluates forward dynamics or inverts a constrained mass matrix: inverse dynamics
+    of the 34-DoF model is about 2.7k SX nodes against about 200k for biorbd's contact forward
+    dynamics, and its Jacobian costs well under a millisecond.
+
+``Formulation.EXPLICIT_RK4``
+    The classical form: forward dynamics inside a fixed-step RK4 integrator (``substeps`` per
+    interval), controls piecewise constant or linear over the interval. Phases with rigid
+    contacts are not supported in this form. It is the reference for accuracy and the naive
+    baseline of the benchmarks.
+
+Node functions (dynamics, continuity, user terms) are built once per phase as CasADi functions
+of one node's symbols and evaluated over the nodes with ``Function.map`` (optionally in
+threads). The NLP (``x``, ``f``, ``g``, bounds, initial guess) is reachable through
+:attr:`Transcription.nlp` and :meth:`Transcription.add_constraint`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from humoc.errors import InputError
+from humoc.ocp.phase import ControlInterpolation, Phase
+from humoc.ocp.solvers import Ipopt, solve_transcription
+from humoc.ocp.terms import Lagrange, LeastSquares, Mayer, NodeConstraint, NodeView, select_nodes
+from humoc.ocp.transitions import Continuous, FreeJump, Impact
+
+if TYPE_CHECKING:
+    from humoc.ocp.problem import OptimalControlProblem
+
+
+class Formulation(StrEnum):
+    IMPLICIT = "implicit"
+    EXPLICIT_RK4 = "explicit_rk4"
+
+
+@dataclass
+class _Block:
+    """A named block of decision variables (rows x columns) inside ``x``."""
+
+    name: str
+    symbol: ca.MX
+    lower: np.ndarray
+    upper: np.ndarray
+    initial: np.ndarray
+    offset: int = 0
+
+    @property
+    def size(self) -> int:
+        return self.symbol.numel()
+
+
+@dataclass
+class _ConstraintBlock:
+    name: str
+    expression: ca.MX
+    lower: np.ndarray
+    upper: np.ndarray
+    offset: int = 0
+
+
+@dataclass
+class PhaseVariables:
+    """The decision-variable symbols of one phase (columns are nodes or control nodes)."""
+
+    phase: Phase
+    q: ca.MX
+    qdot: ca.MX
+    qddot: ca.MX | None
+    tau: ca.MX
+    contact_forces: ca.MX
+    external_forces: ca.MX
+    duration: ca.MX
+    start_time: ca.MX
+    node_qddot: ca.MX = None  # accelerations at the nodes (variables or expressions)
+    node_tau: ca.MX = None  # controls evaluated at every node
+    node_external: ca.MX = None
+
+
+@dataclass
+class Transcription:
+    """The NLP of an :class:`OptimalControlProblem` and the map back to its variables."""
+
+    problem: OptimalControlProblem
+    formulation: Formulation = Formulation.IMPLICIT
+    substeps: int = 4
+    parallel_threads: int = 1
+    blocks: list[_Block] = field(default_factory=list)
+    constraint_blocks: list[_ConstraintBlock] = field(default_factory=list)
+    objective_terms: dict[str, ca.MX] = field(default_factory=dict)
+    residuals: list[ca.MX] = field(default_factory=list)
+    phases: list[PhaseVariables] = field(default_factory=list)
+    impulses: dict[int, ca.MX] = field(default_factory=dict)
+    parameter_symbols: dict[str, ca.MX] = field(default_factory=dict)
+    build_seconds: float = 0.0
+
+    def __post_init__(self):
+        self.formulation = Formulation(self.formulation)
+        started = time.perf_counter()
+        self._build()
+        self.build_seconds = time.perf_counter() - started
+
+    # --- variables --------------------------------------------------------------------------
+
+    def _variable(self, name, rows, cols, lower, upper, initial) -> ca.MX:
+        symbol = ca.MX.sym(name, rows, cols)
+        shape = (rows, cols)
+        block = _Block(
+            name,
+            symbol,
+            np.broadcast_to(np.asarray(lower, float), shape).copy(),
+            np.broadcast_to(np.asarray(upper, float), shape).copy(),
+            np.broadcast_to(np.asarray(initial, float), shape).copy(),
+        )
+        self.blocks.append(block)
+        return symbol
+
+    def block(self, name: str) -> _Block:
+        for b in self.blocks:
+            if b.name == name:
+                return b
+        raise KeyError(name)
+
+    def add_constraint(self, name: str, expression, lower=0.0, upper=0.0) -> None:
+        """Add ``lower <= expression <= upper`` to the NLP (the escape hatch).
+
+        ``expression`` is built from the symbols of :attr:`phases` (``PhaseVariables``),
+        :attr:`parameter_symbols` and :attr:`impulses`.
+        """
+        expression = ca.vec(ca.MX(expression))
+        shape = (expression.numel(),)
+        self.constraint_blocks.append(
+            _ConstraintBlock(
+                name,
+                expression,
+                np.broadcast_to(np.asarray(lower, float), shape).copy(),
+                np.broadcast_to(np.asarray(upper, float), shape).copy(),
+            )
+        )
+
+    # --- building ---------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        problem = self.problem
+        for name, parameter in problem.parameters.items():
+            initial, lower, upper = parameter.arrays()
+            self.parameter_symbols[name] = self._variable(
+                f"parameter_{name}",
+                parameter.size,
+                1,
+                lower[:, None],
+                upper[:, None],
+                initial[:, None],
+            )
+        start_time = ca.MX(0)
+        for phase in problem.phases:
+            variables = self._phase_variables(phase, start_time)
+            self.phases.append(variables)
+            start_time = start_time + variables.duration
+        self._apply_overrides()
+        for variables in self.phases:
+            if self.formulation is Formulation.IMPLICIT:
+                self._implicit_dynamics(variables)
+            else:
+                self._explicit_dynamics(variables)
+        for index, transition in enumerate(problem.transitions):
+            self._transition(index, transition)
+        for name, constraint in problem.constraints.items():
+            self._node_constraint(name, constraint)
+        self._objectives()
+
+    def _phase_variables(self, phase: Phase, start_time) -> PhaseVariables:
+        model = phase.model
+        tree = model.tree
+        nq, n, nu = model.nq, phase.n_nodes, phase.n_control_nodes
+        actuated = model.actuated
+        p = phase.name
+        q_low = np.array([d.position_bounds[0] for d in tree.dofs])[:, None]
+        q_high = np.array([d.position_bounds[1] for d in tree.dofs])[:, None]
+        v_low = np.array([d.velocity_bounds[0] for d in tree.dofs])[:, None]
+        v_high = np.array([d.velocity_bounds[1] for d in tree.dofs])[:, None]
+        dofs = tree.dofs
+        u_low = np.array([dofs[i].torque_bounds[0] for i in actuated]).reshape(-1, 1)
+        u_high = np.array([dofs[i].torque_bounds[1] for i in actuated]).reshape(-1, 1)
+        q0 = np.clip(0.0, q_low, q_high)
+        u0 = np.clip(0.0, u_low, u_high)
+        q = self._variable(f"{p}/q", nq, n, q_low, q_high, q0)
+        qdot = self._variable(f"{p}/qdot", nq, n, v_low, v_high, 0.0)
+        qddot = None
+        contact = ca.MX(0, n)
+        if self.formulation is Formulation.IMPLICIT:
+            qddot = self._variable(f"{p}/qddot", nq, n, -np.inf, np.inf, 0.0)
+            axes = phase.contact_axes
+            if axes:
+                unilateral = {(c.point, c.unilateral_axis) for c in phase.contacts}
+                c_low = np.array([[0.0 if a in unilateral else -np.inf] for a in axes])
+                contact = self._variable(f"{p}/contact_forces", len(axes), n, c_low, np.inf, 0.0)
+        elif phase.contacts:
+            raise InputError(
+                f"phase {p}",
+                "has rigid contacts, which the explicit RK4 formulation does not support",
+                "use Formulation.IMPLICIT",
+            )
+        tau = self._variable(f"{p}/tau", len(actuated), nu, u_low, u_high, u0)
+        n_ext = len(phase.external_axes)
+        external = (
+            self._variable(f"{p}/external_forces", n_ext, nu, -np.inf, np.inf, 0.0)
+            if n_ext
+            else ca.MX(0, nu)
+        )
+        if phase.free_duration:
+            d = phase.duration
+            duration = self._variable(f"{p}/duration", 1, 1, d.lower, d.upper, d.initial)
+        else:
+            duration = ca.MX(float(phase.duration))
+        return PhaseVariables(phase, q, qdot, qddot, tau, contact, external, duration, start_time)
+
+    def _apply_overrides(self) -> None:
+        problem = self.problem
+        for override in problem.bounds:
+            block = self.block(f"{override.phase}/{override.variable}")
+            columns = select_nodes(
+                override.nodes,
+                block.lower.shape[1],
+                f"bounds of {override.phase}/{override.variable}",
+            )
+            for array, value in ((block.lower, override.lower), (block.upper, override.upper)):
+                if value is not None:
+                    array[:, columns] = np.broadcast_to(
+                        value.reshape(-1, 1) if value.ndim else value, (array.shape[0], 1)
+                    )
+        for (phase, variable), guess in problem.guesses.items():
+            name = f"{phase}/{variable}"
+            try:
+                block = self.block(name)
+            except KeyError:
+                continue  # e.g. qddot guesses in the explicit formulation
+            block.initial = guess.resample(block.lower.shape[0], block.lower.shape[1], name)
+
+    # --- dynamics ---------------------------------------------------------------------------
+
+    @staticmethod
+    def _node_controls(phase: Phase, controls: ca.MX) -> ca.MX:
+        """Controls at every node: piecewise constant ones hold the last value at the end."""
+        if phase.controls is ControlInterpolation.PIECEWISE_LINEAR:
+            return controls
+        if controls.shape[0] == 0:
+            return ca.MX(0, phase.n_nodes)
+        return ca.horzcat(controls, controls[:, -1])
+
+    def _map(self, function: ca.Function, count: int) -> ca.Function:
+        if self.parallel_threads > 1:
+            return function.map(count, "thread", self.parallel_threads)
+        return function.map(count)
+
+    def _generalized_force(self, phase: Phase):
+        """SX function (q, tau, f_ext) -> S^T tau + J_e^T f_ext."""
+        model = phase.model
+        q = ca.SX.sym("q", model.nq)
+        tau = ca.SX.sym("tau", len(model.actuated))
+        external = ca.SX.sym("f", len(phase.external_axes))
+        selection = np.zeros((model.nq, len(model.actuated)))
+        for column, dof in enumerate(model.actuated):
+            selection[dof, column] = 1.0
+        force = ca.mtimes(selection, tau)
+        if phase.external_axes:
+            _, jacobian, _ = model.axis_rows(phase.external_axes)(q, ca.SX.zeros(model.nq))
+            force = force + ca.mtimes(jacobian.T, external)
+        return ca.Function("generalized_force", [q, tau, external], [force])
+
+    def _implicit_dynamics(self, v: PhaseVariables) -> None:
+        phase, model = v.phase, v.phase.model
+        nq, n, n_intervals = model.nq, phase.n_nodes, phase.intervals
+        q, qd, a = (ca.SX.sym(s, nq) for s in ("q", "qd", "a"))
+        tau = ca.SX.sym("tau", len(model.actuated))
+        lam = ca.SX.sym("lam", len(phase.contact_axes))
+        ext = ca.SX.sym("ext", len(phase.external_axes))
+        force = self._generalized_force(phase)(q, tau, ext)
+        residual = model.inverse_dynamics(q, qd, a) - force
+        outputs = [residual]
+        if phase.contact_axes:
+            _, jacobian, bias = model.axis_rows(phase.contact_axes)(q, qd)
+            residual = residual - ca.mtimes(jacobian.T, lam)
+            outputs = [residual, ca.mtimes(jacobian, a) + bias]
+        node = ca.Function("dynamics", [q, qd, a, tau, lam, ext], [ca.vertcat(*outputs)])
+        v.node_qddot = v.qddot
+        v.node_tau = self._node_controls(phase, v.tau)
+        v.node_external = self._node_controls(phase, v.external_forces)
+        values = self._map(node, n)(
+            v.q, v.qdot, v.qddot, v.node_tau, v.contact_forces, v.node_external
+        )
+        self.add_constraint(f"{phase.name}/dynamics", values)
+
+        h = ca.SX.sym("h")
+        a1, q1, qd1 = ca.SX.sym("a1", nq), ca.SX.sym("q1", nq), ca.SX.sym("qd1", nq)
+        if phase.controls is ControlInterpolation.PIECEWISE_LINEAR:
+            # acceleration linear over the interval, like the controls
+            gap = ca.vertcat(
+                q1 - (q + h * qd + h**2 * (2 * a + a1) / 6),
+                qd1 - (qd + h * (a + a1) / 2),
+            )
+        else:
+            # acceleration constant over the interval, like the controls
+            gap = ca.vertcat(q1 - (q + h * qd + h**2 * a / 2), qd1 - (qd + h * a))
+        shoot = ca.Function("shooting_gap", [q, qd, a, a1, q1, qd1, h], [gap])
+        step = v.duration / n_intervals
+        gaps = self._map(shoot, n_intervals)(
+            v.q[:, :-1],
+            v.qdot[:, :-1],
+            v.qddot[:, :-1],
+            v.qddot[:, 1:],
+            v.q[:, 1:],
+            v.qdot[:, 1:],
+            ca.repmat(step, 1, n_intervals),
+        )
+        self.add_constraint(f"{phase.name}/continuity", gaps)
+
+    def _explicit_dynamics(self, v: PhaseVariables) -> None:
+        phase, model = v.phase, v.phase.model
+        nq, n_intervals = model.nq, phase.intervals
+        q, qd = ca.SX.sym("q", nq), ca.SX.sym("qd", nq)
+        nu, ne = len(model.actuated), len(phase.external_axes)
+        u0, u1 = ca.SX.sym("u0", nu), ca.SX.sym("u1", nu)
+        e0, e1 = ca.SX.sym("e0", ne), ca.SX.sym("e1", ne)
+        h = ca.SX.sym("h")
+        generalized = self._generalized_force(phase)
+
+        def rhs(qq, vv, uu, ee):
+            return vv, model.forward_dynamics(qq, vv, generalized(qq, uu, ee))
+
+        linear = phase.controls is ControlInterpolation.PIECEWISE_LINEAR
+        x_q, x_v = q, qd
+        dt = h / self.substeps
+        for s in range(self.substeps):
+
+            def control(fraction, s=s):
+                if not linear:
+                    return u0, e0
+                w = (s + fraction) / self.substeps
+                return (1 - w) * u0 + w * u1, (1 - w) * e0 + w * e1
+
+            k1 = rhs(x_q, x_v, *control(0.0))
+            k2 = rhs(x_q + dt / 2 * k1[0], x_v + dt / 2 * k1[1], *control(0.5))
+            k3 = rhs(x_q + dt / 2 * k2[0], x_v + dt / 2 * k2[1], *control(0.5))
+            k4 = rhs(x_q + dt * k3[0], x_v + dt * k3[1], *control(1.0))
+            x_q = x_q + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            x_v = x_v + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        q1, qd1 = ca.SX.sym("q1", nq), ca.SX.sym("qd1", nq)
+        shoot = ca.Function(
+            "rk4_gap", [q, qd, u0, u1, e0, e1, q1, qd1, h], [ca.vertcat(q1 - x_q, qd1 - x_v)]
+        )
+        v.node_tau = self._node_controls(phase, v.tau)
+        v.node_external = self._node_controls(phase, v.external_forces)
+        if linear:
+            u_start, u_end = v.tau[:, :-1], v.tau[:, 1:]
+            e_start, e_end = v.external_forces[:, :-1], v.external_forces[:, 1:]
+        else:
+            u_start = u_end = v.tau
+            e_start = e_end = v.external_forces
+        gaps = self._map(shoot, n_intervals)(
+            v.q[:, :-1],
+            v.qdot[:, :-1],
+            u_start,
+            u_end,
+            e_start,
+            e_end,
+            v.q[:, 1:],
+            v.qdot[:, 1:],
+            ca.repmat(v.duration / n_intervals, 1, n_intervals),
+        )
+        self.add_constraint(f"{phase.name}/continuity", gaps)
+        tau_all = ca.SX.sym("tau", nu)
+        ext_all = ca.SX.sym("ext", ne)
+        accel = ca.Function(
+            "acceleration",
+            [q, qd, tau_all, ext_all],
+            [model.forward_dynamics(q, qd, generalized(q, tau_all, ext_all))],
+        )
+        v.node_qddot = self._map(accel, phase.n_nodes)(v.q, v.qdot, v.node_tau, v.node_external)
+
+    # --- transitions ------------------------------------------------------------------------
+
+    def _transition(self, index: int, transition) -> None:
+        before, after = self.phases[index], self.phases[index + 1]
+        name = f"{before.phase.name}->{after.phase.name}"
+        if isinstance(transition, FreeJump):
+            return
+        self.add_constraint(f"{name}/positions", after.q[:, 0] - before.q[:, -1])
+        if isinstance(transition, Continuous):
+            self.add_constraint(f"{name}/velocities", after.qdot[:, 0] - before.qdot[:, -1])
+            return
+        assert isinstance(transition, Impact)
+        phase = after.phase
+        contacts = transition.contacts or phase.contacts
+        for contact in contacts:
+            if contact.point not in phase.model.point_names:
+                raise InputError(f"transition {name}", f"unknown point {contact.point!r}")
+        axes = tuple((c.point, a) for c in contacts for a in c.axes)
+        if not axes:
+            raise InputError(f"transition {name}", "an impact needs contacts",
+                             "give the next phase contacts or Impact(contacts=...)")
+        unilateral = {(c.point, c.unilateral_axis) for c in contacts}
+        low = np.array([[0.0 if a in unilateral else -np.inf] for a in axes])
+        impulse = self._variable(f"{name}/impulses", len(axes), 1, low, np.inf, 0.0)
+        self.impulses[index] = impulse
+        model = phase.model
+        q, v_minus, v_plus = (ca.SX.sym(s, model.nq) for s in ("q", "v_minus", "v_plus"))
+        lam = ca.SX.sym("impulse", len(axes))
+        _, jacobian, _ = model.axis_rows(axes)(q, ca.SX.zeros(model.nq))
+        e = transition.restitution
+        impact = ca.Function(
+            "impact_map",
+            [q, v_minus, v_plus, lam],
+            [
+                ca.vertcat(
+                    ca.mtimes(model.mass_matrix(q), v_plus - v_minus) - ca.mtimes(jacobian.T, lam),
+                    ca.mtimes(jacobian, v_plus) + e * ca.mtimes(jacobian, v_minus),
+                )
+            ],
+        )
+        self.add_constraint(
+            f"{name}/impact", impact(before.q[:, -1], before.qdot[:, -1], after.qdot[:, 0], impulse)
+        )
+
+    # --- user terms -------------------------------------------------------------------------
+
+    def _node_function(self, v: PhaseVariables, term, name: str):
+        """Trace ``term`` on one node's symbols; returns (Function, mapper over columns)."""
+        phase, model = v.phase, v.phase.model
+        symbols = {
+            "t": ca.SX.sym("t"),
+            "duration": ca.SX.sym("duration"),
+            "q": ca.SX.sym("q", model.nq),
+            "qdot": ca.SX.sym("qdot", model.nq),
+            "qddot": ca.SX.sym("qddot", model.nq),
+            "tau": ca.SX.sym("tau", len(model.actuated)),
+            "contact_forces": ca.SX.sym("lam", len(phase.contact_axes)),
+            "external_forces": ca.SX.sym("ext", len(phase.external_axes)),
+        }
+        parameters = {p: ca.SX.sym(p, s.numel()) for p, s in self.parameter_symbols.items()}
+        view = NodeView(
+            phase=phase.name,
+            model=model,
+            parameters=parameters,
+            contact_axes=phase.contact_axes,
+            external_axes=phase.external_axes,
+            **symbols,
+        )
+        try:
+            value = ca.vec(ca.SX(term(view)))
+        except InputError:
+            raise
+        except Exception as error:
+            raise InputError(
+                name, f"could not be evaluated on phase {phase.name}: {error}"
+            ) from error
+        inputs = [*symbols.values(), *parameters.values()]
+        function = ca.Function(name.replace("/", "_"), inputs, [value])
+        times = v.start_time + v.duration * np.linspace(0.0, 1.0, phase.n_nodes)[None, :]
+        columns = [
+            times,
+            ca.repmat(v.duration, 1, phase.n_nodes),
+            v.q,
+            v.qdot,
+            v.node_qddot,
+            v.node_tau,
+            v.contact_forces,
+            v.node_external,
+        ]
+
+        def evaluate(nodes: list[int]):
+            mapped = self._map(function, len(nodes))
+            args = [c[:, nodes] for c in columns]
+            args += [ca.repmat(self.parameter_symbols[p], 1, len(nodes)) for p in parameters]
+            return mapped(*args)
+
+        return function, evaluate
+
+    def _node_constraint(self, name: str, constraint: NodeConstraint) -> None:
+        v = self._phase_of(constraint.phase)
+        nodes = select_nodes(constraint.nodes, v.phase.n_nodes, f"constraint {name}")
+        _, evaluate = self._node_function(v, constraint.function, f"constraint/{name}")
+        values = evaluate(nodes)
+        rows = values.shape[0]
+        lower = np.broadcast_to(
+            np.asarray(constraint.lower, float).reshape(-1, 1)
+            if np.ndim(constraint.lower)
+            else constraint.lower,
+            (rows, len(nodes)),
+        )
+        upper = np.broadcast_to(
+            np.asarray(constraint.upper, float).reshape(-1, 1)
+            if np.ndim(constraint.upper)
+            else constraint.upper,
+            (rows, len(nodes)),
+        )
+        self.add_constraint(
+            f"constraint/{name}", values, lower.ravel(order="F"), upper.ravel(order="F")
+        )
+
+    def _phase_of(self, name: str) -> PhaseVariables:
+        for v in self.phases:
+            if v.phase.name == name:
+                return v
+        raise InputError("phase", f"no phase named {name!r}")
+
+    def _objectives(self) -> None:
+        total = ca.MX(0)
+        for name, weighted in self.problem.objectives.items():
+            term, weight = weighted.term, weighted.weight
+            value = ca.MX(0)
+            if isinstance(term, Lagrange):
+                phase_names = term.phases or [v.phase.name for v in self.phases]
+                for phase_name in phase_names:
+                    v = self._phase_of(phase_name)
+                    n, n_intervals = v.phase.n_nodes, v.phase.intervals
+                    _, evaluate = self._node_function(v, term.integrand, f"objective/{name}")
+                    samples = evaluate(list(range(n)))
+                    if samples.shape[0] != 1:
+                        raise InputError(f"objective {name}", "a Lagrange integrand is a scalar")
+                    h = v.duration / n_intervals
+                    if v.phase.controls is ControlInterpolation.PIECEWISE_LINEAR:
+                        value += h * (ca.sum2(samples) - (samples[0] + samples[-1]) / 2)
+                    else:
+                        value += h * ca.sum2(samples[:, :-1])
+            elif isinstance(term, Mayer):
+                v = self._phase_of(term.phase)
+                nodes = select_nodes(term.node, v.phase.n_nodes, f"objective {name}")
+                _, evaluate = self._node_function(v, term.value, f"objective/{name}")
+                value = ca.sum2(ca.sum1(evaluate(nodes)))
+            elif isinstance(term, LeastSquares):
+                v = self._phase_of(term.phase)
+                nodes = select_nodes(term.nodes, v.phase.n_nodes, f"objective {name}")
+                _, evaluate = self._node_function(v, term.residual, f"objective/{name}")
+                residual = ca.vec(evaluate(nodes))
+                self.residuals.append(np.sqrt(max(weight, 0.0)) * residual)
+                value = ca.sumsqr(residual)
+            else:
+                raise InputError(f"objective {name}", f"unknown term type {type(term).__name__}")
+            self.objective_terms[name] = value
+            total = total + weight * value
+        self.objective = total
+
+    # --- the NLP ----------------------------------------------------------------------------
+
+    @property
+    def nlp(self) -> dict:
+        """``{"x", "f", "g"}`` and numeric ``lbx, ubx, x0, lbg, ubg`` of the NLP."""
+        x = ca.vertcat(*[ca.vec(b.symbol) for b in self.blocks])
+        g = (
+            ca.vertcat(*[c.expression for c in self.constraint_blocks])
+            if self.constraint_blocks
+            else ca.MX(0, 1)
+        )
+
+        def stack(arrays):
+            return np.concatenate([a.ravel(order="F") for a in arrays]) if arrays else np.zeros(0)
+
+        return {
+            "x": x,
+            "f": self.objective,
+            "g": g,
+            "lbx": stack([b.lower for b in self.blocks]),
+            "ubx": stack([b.upper for b in self.blocks]),
+            "x0": stack([b.initial for b in self.blocks]),
+            "lbg": stack([c.lower for c in self.constraint_blocks]),
+            "ubg": stack([c.upper for c in self.constraint_blocks]),
+        }
+
+    @property
+    def is_least_squares(self) -> bool:
+        return bool(self.problem.objectives) and all(
+            isinstance(w.term, LeastSquares) for w in self.problem.objectives.values()
+        )
+
+    def solve(self, solver=None, initial=None):
+        """Solve with ``solver`` (default :class:`Ipopt`), from ``initial`` x if given."""
+        return solve_transcription(self, solver or Ipopt(), initial)

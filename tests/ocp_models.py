@@ -1,0 +1,62 @@
+"""Tiny models for optimal-control tests, built as segment trees (no anthropometry)."""
+
+from __future__ import annotations
+
+from humoc.dynamics import ModelFunctions
+from humoc.model import Axis, ContactPoint, DegreeOfFreedom, DofKind, Marker, Segment, SegmentTree
+
+INF = 1e3
+
+
+def dof(name, kind, axis, bounds=(-INF, INF), torque=(-INF, INF)):
+    return DegreeOfFreedom(name, kind, axis, bounds, (-INF, INF), torque)
+
+
+def point_mass_1d(mass=1.0) -> ModelFunctions:
+    """A mass sliding along x without gravity: the double integrator m x'' = u."""
+    segment = Segment(
+        "mass",
+        None,
+        (0.0, 0.0, 0.0),
+        (dof("x", DofKind.TRANSLATION, Axis.X),),
+        mass,
+        (0.0, 0.0, 0.0),
+        (1e-3, 1e-3, 1e-3),
+    )
+    tree = SegmentTree(
+        (segment,), markers=(Marker("centre", "mass", (0.0, 0.0, 0.0)),), gravity=(0.0, 0.0, 0.0)
+    )
+    return ModelFunctions(tree)
+
+
+def pendulum(mass=1.0, length=1.0, torque_limit=INF) -> ModelFunctions:
+    """A point-like mass on a massless rod about y; q = 0 hangs down, q = pi is upright."""
+    segment = Segment(
+        "rod",
+        None,
+        (0.0, 0.0, 0.0),
+        (dof("theta", DofKind.ROTATION, Axis.Y, torque=(-torque_limit, torque_limit)),),
+        mass,
+        (0.0, 0.0, -length),
+        (1e-6, 1e-6, 1e-6),
+    )
+    tree = SegmentTree((segment,), markers=(Marker("tip", "rod", (0.0, 0.0, -length)),))
+    return ModelFunctions(tree)
+
+
+def point_mass_2d(mass=1.0) -> ModelFunctions:
+    """An unactuated mass moving in the x-z plane under gravity, with a contact point."""
+    segment = Segment(
+        "ball",
+        None,
+        (0.0, 0.0, 0.0),
+        (
+            dof("x", DofKind.TRANSLATION, Axis.X, torque=None),
+            dof("z", DofKind.TRANSLATION, Axis.Z, torque=None),
+        ),
+        mass,
+        (0.0, 0.0, 0.0),
+        (1e-3, 1e-3, 1e-3),
+    )
+    tree = SegmentTree((segment,), contact_points=(ContactPoint("foot", "ball", (0.0, 0.0, 0.0)),))
+    return ModelFunctions(tree)

@@ -1,0 +1,266 @@
+"""The optimal-control engine against analytic solutions and physical properties."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from humoc.errors import InputError
+from humoc.ocp import (
+    Contact,
+    FreeDuration,
+    FreeJump,
+    Impact,
+    Ipopt,
+    Lagrange,
+    LeastSquares,
+    Mayer,
+    NodeConstraint,
+    OptimalControlProblem,
+    Phase,
+    SharedParameter,
+    Solution,
+    Sqp,
+    guess,
+)
+from ocp_models import pendulum, point_mass_1d, point_mass_2d
+
+FORMULATIONS = ["implicit", "explicit_rk4"]
+CONTROLS = ["piecewise_linear", "piecewise_constant"]
+
+
+def rest_to_rest(
+    model, start, end, duration=1.0, intervals=20, controls="piecewise_linear", name="move"
+):
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase(name, model, intervals=intervals, duration=duration, controls=controls))
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)))
+    problem.add_constraint(
+        "start", NodeConstraint(lambda n: ca.vertcat(n.q - start, n.qdot), name, "start")
+    )
+    problem.add_constraint(
+        "end", NodeConstraint(lambda n: ca.vertcat(n.q - end, n.qdot), name, "end")
+    )
+    return problem
+
+
+@pytest.fixture(scope="module")
+def mass_1d():
+    return point_mass_1d()
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+@pytest.mark.parametrize("controls", CONTROLS)
+def test_minimum_energy_double_integrator_matches_closed_form(mass_1d, formulation, controls):
+    """min int u^2, x(0)=0 -> x(1)=1 at rest: u = 6 - 12 t, cost 12, x = 3t^2 - 2t^3."""
+    n = 40
+    solution = rest_to_rest(mass_1d, 0.0, 1.0, intervals=n, controls=controls).solve(
+        Ipopt(), formulation=formulation
+    )
+    assert solution.success and solution.max_constraint_violation < 1e-8
+    phase = solution.phase("move")
+    t = phase.time
+    assert np.allclose(phase.q[0], 3 * t**2 - 2 * t**3, atol=2e-3)
+    h = 1.0 / n
+    if controls == "piecewise_linear":
+        # interior nodes follow the closed form; the two end nodes carry half the trapezoidal
+        # weight and are pulled toward zero by O(h)
+        assert np.allclose(phase.tau[0, 1:-1], (6 - 12 * t)[1:-1], atol=2e-2)
+        assert np.allclose(phase.tau[0, [0, -1]], [6, -6], atol=0.15)
+        # trapezoidal rule on u^2: bias h^2/12 * int (u^2)'' dt = 24 h^2
+        assert solution.objective == pytest.approx(12 + 24 * h**2, rel=1e-3)
+    else:
+        midpoints = t[:-1] + h / 2
+        assert np.allclose(phase.tau[0], 6 - 12 * midpoints, atol=2e-2)
+        assert solution.objective == pytest.approx(12, rel=5e-3)
+
+
+def test_both_formulations_agree_exactly_on_the_double_integrator(mass_1d):
+    a = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt(), formulation="implicit")
+    b = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt(), formulation="explicit_rk4")
+    assert np.allclose(a.phase("move").tau, b.phase("move").tau, atol=1e-6)
+
+
+def test_pendulum_swing_up_reaches_the_target_and_the_dynamics_hold():
+    model = pendulum(torque_limit=4.0)
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase("swing", model, intervals=80, duration=FreeDuration(3.0, 0.5, 8.0)))
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)), weight=1e-2)
+    problem.add_objective("time", Mayer(lambda n: n.duration, "swing"))
+    problem.add_constraint(
+        "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "swing", "start")
+    )
+    problem.add_constraint(
+        "upright", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
+    )
+    problem.set_initial_guess("swing", "q", guess.linear([0.0], [np.pi]))
+    solution = problem.solve(Ipopt())
+    assert solution.success
+    phase = solution.phase("swing")
+    assert phase.q[0, -1] == pytest.approx(np.pi, abs=1e-8)
+    assert np.all(np.abs(phase.tau) <= 4.0 + 1e-6)
+    # A torque below m g l = 9.81 N m cannot lift the pendulum at once: it must pump.
+    assert np.min(phase.q[0]) < -0.1
+
+    # Re-simulate the continuous dynamics with the optimal (piecewise-linear) torque.
+    def rhs(t, x):
+        tau = np.interp(t, phase.time, phase.tau[0])
+        return [x[1], (tau - 9.81 * np.sin(x[0])) / 1.0]
+
+    simulated = solve_ivp(rhs, (0, phase.duration), [0.0, 0.0], rtol=1e-10, atol=1e-10)
+    assert simulated.y[0, -1] == pytest.approx(np.pi, abs=5e-2)
+
+
+@pytest.mark.parametrize("restitution", [0.0, 0.5, 1.0])
+def test_bouncing_ball_restitution_and_tangential_momentum(restitution):
+    """A ball dropped from 1 m with 2 m/s forward speed hits the ground at t = sqrt(2/g)."""
+    model = point_mass_2d()
+    g = 9.81
+    fall = np.sqrt(2 * 1.0 / g)
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase("fall", model, intervals=10, duration=fall))
+    problem.add_phase(
+        Phase("rise", model, intervals=10, duration=0.2),
+        transition=Impact(restitution, contacts=(Contact("foot", "z"),)),
+    )
+    problem.add_constraint(
+        "drop",
+        NodeConstraint(
+            lambda n: ca.vertcat(n.q - ca.DM([0.0, 1.0]), n.qdot - ca.DM([2.0, 0.0])),
+            "fall",
+            "start",
+        ),
+    )
+    solution = problem.solve(Ipopt())
+    assert solution.success and solution.max_constraint_violation < 1e-9
+    before = solution.phase("fall").qdot[:, -1]
+    after = solution.phase("rise").qdot[:, 0]
+    assert before[1] == pytest.approx(-g * fall, rel=1e-9)  # exact for constant acceleration
+    assert after[1] == pytest.approx(-restitution * before[1], abs=1e-9)
+    assert after[0] == pytest.approx(before[0], abs=1e-12)  # tangential momentum kept
+    impulse = solution.impulses["fall->rise"]
+    assert impulse[0] == pytest.approx((1 + restitution) * g * fall, rel=1e-9)  # m = 1 kg
+
+
+def test_free_switching_time_matches_the_analytic_switch(mass_1d):
+    """Rest-to-rest 0 -> 1 in 1 s, switching phases when x = 0.2: at 3t^2 - 2t^3 = 0.2."""
+    problem = OptimalControlProblem()
+    for name in ("first", "second"):
+        problem.add_phase(
+            Phase(name, mass_1d, intervals=30, duration=FreeDuration(0.5, 0.05, 0.95))
+        )
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)))
+    problem.add_constraint(
+        "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "first", "start")
+    )
+    problem.add_constraint("switch", NodeConstraint(lambda n: n.q - 0.2, "first", "end"))
+    problem.add_constraint(
+        "end", NodeConstraint(lambda n: ca.vertcat(n.q - 1, n.qdot, n.t - 1), "second", "end")
+    )
+    solution = problem.solve(Ipopt())
+    assert solution.success
+    expected = brentq(lambda t: 3 * t**2 - 2 * t**3 - 0.2, 0.0, 0.5)
+    assert solution.durations["first"] == pytest.approx(expected, abs=2e-3)
+    assert sum(solution.durations.values()) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_shared_parameter_reaches_its_analytic_value(mass_1d):
+    """Phase 1 moves 0 -> p in 1 s, phase 2 p -> 2 in 2 s; min effort gives p = 2/9."""
+    problem = OptimalControlProblem()
+    problem.add_parameter(SharedParameter("via", initial=1.0, lower=-5, upper=5))
+    problem.add_phase(Phase("one", mass_1d, intervals=20, duration=1.0))
+    problem.add_phase(Phase("two", mass_1d, intervals=20, duration=2.0), transition=FreeJump())
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)))
+
+    def rest(target):
+        return lambda n: ca.vertcat(n.q - target(n), n.qdot)
+
+    problem.add_constraint("one_start", NodeConstraint(rest(lambda n: 0.0), "one", "start"))
+    problem.add_constraint(
+        "one_end", NodeConstraint(rest(lambda n: n.parameters["via"]), "one", "end")
+    )
+    problem.add_constraint(
+        "two_start", NodeConstraint(rest(lambda n: n.parameters["via"]), "two", "start")
+    )
+    problem.add_constraint("two_end", NodeConstraint(rest(lambda n: 2.0), "two", "end"))
+    solution = problem.solve(Ipopt())
+    assert solution.success
+    assert solution.parameters["via"][0] == pytest.approx(2 / 9, abs=1e-8)
+
+
+def test_least_squares_tracking_with_gauss_newton_sqp_matches_ipopt(mass_1d):
+    def build():
+        problem = OptimalControlProblem()
+        problem.add_phase(Phase("track", mass_1d, intervals=25, duration=1.0))
+        problem.add_objective(
+            "position", LeastSquares(lambda n: n.q - 0.5 * ca.sin(2 * ca.pi * n.t), "track")
+        )
+        problem.add_objective("effort", LeastSquares(lambda n: 0.01 * n.tau, "track"))
+        return problem
+
+    gauss_newton = build().solve(Sqp(hessian="gauss-newton"))
+    interior = build().solve(Ipopt())
+    assert gauss_newton.success and interior.success
+    assert gauss_newton.objective == pytest.approx(interior.objective, rel=1e-6)
+    assert np.allclose(gauss_newton.phase("track").q, interior.phase("track").q, atol=1e-6)
+    assert gauss_newton.iterations < 20
+
+
+def test_non_convergence_is_reported_with_the_last_iterate(mass_1d):
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase("swing", pendulum(torque_limit=4.0), intervals=40, duration=3.0))
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)))
+    problem.add_constraint(
+        "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "swing", "start")
+    )
+    problem.add_constraint(
+        "upright", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
+    )
+    solution = problem.solve(Ipopt(max_iterations=3))
+    assert not solution.success
+    assert "Maximum_Iterations" in solution.status
+    assert solution.max_constraint_violation > 1e-6
+    assert solution.phase("swing").q.shape == (1, 41)
+
+
+def test_escape_hatch_adds_a_constraint_to_the_transcribed_nlp(mass_1d):
+    transcription = rest_to_rest(mass_1d, 0.0, 1.0).transcribe()
+    phase = transcription.phases[0]
+    transcription.add_constraint("speed_limit", phase.qdot, -1.2, 1.2)
+    solution = transcription.solve(Ipopt())
+    assert solution.success
+    assert np.max(np.abs(solution.phase("move").qdot)) <= 1.2 + 1e-6
+    unconstrained = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt())
+    assert np.max(np.abs(unconstrained.phase("move").qdot)) > 1.4  # 1.5 analytically
+
+
+def test_solution_round_trips_through_its_file_format(mass_1d, tmp_path):
+    solution = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt())
+    path = solution.save(tmp_path / "solution.json")
+    loaded = Solution.load(path)
+    assert loaded.status == solution.status and loaded.iterations == solution.iterations
+    assert np.array_equal(loaded.phase("move").tau, solution.phase("move").tau)
+    assert loaded.objective_terms == solution.objective_terms
+    (tmp_path / "other.json").write_text('{"format": "something"}')
+    with pytest.raises(ValueError, match="not a humoc solution"):
+        Solution.load(tmp_path / "other.json")
+
+
+def test_declaration_errors_are_caught_early(mass_1d):
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase("a", mass_1d, intervals=5, duration=1.0))
+    with pytest.raises(InputError, match="already exists"):
+        problem.add_phase(Phase("a", mass_1d, intervals=5, duration=1.0))
+    with pytest.raises(InputError, match="unknown phase"):
+        problem.add_constraint("c", NodeConstraint(lambda n: n.q, "b"))
+    with pytest.raises(InputError, match="not a point of the model"):
+        Phase("c", mass_1d, intervals=5, duration=1.0, contacts=(Contact("nowhere"),))
+    with pytest.raises(InputError, match="intervals"):
+        Phase("c", mass_1d, intervals=0, duration=1.0)
+    with pytest.raises(InputError, match="restitution"):
+        Impact(1.5)
+    with pytest.raises(InputError, match="lower <= initial <= upper"):
+        FreeDuration(2.0, 0.5, 1.0)

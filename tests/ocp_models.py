@@ -60,3 +60,66 @@ def point_mass_2d(mass=1.0) -> ModelFunctions:
     )
     tree = SegmentTree((segment,), contact_points=(ContactPoint("foot", "ball", (0.0, 0.0, 0.0)),))
     return ModelFunctions(tree)
+
+
+def planar_biped(leg_mass=4.0, hip_mass=20.0) -> ModelFunctions:
+    """A planar biped: a hip (x, z translations, unactuated) with two legs, each a hip rotation
+    about y and a prismatic knee-like extension along the leg; point feet 1 m below the hip."""
+    free = (-INF, INF)
+
+    def leg(side):
+        upper = Segment(
+            f"thigh_{side}",
+            "hip",
+            (0.0, 0.0, 0.0),
+            (
+                DegreeOfFreedom(
+                    f"hip_{side}", DofKind.ROTATION, Axis.Y, (-1.5, 1.5), free, (-300.0, 300.0)
+                ),
+            ),
+            leg_mass / 2,
+            (0.0, 0.0, -0.25),
+            (0.02, 0.02, 0.002),
+        )
+        lower = Segment(
+            f"shin_{side}",
+            f"thigh_{side}",
+            (0.0, 0.0, -0.5),
+            (
+                DegreeOfFreedom(
+                    f"extension_{side}",
+                    DofKind.TRANSLATION,
+                    Axis.Z,
+                    (-0.3, 0.1),
+                    free,
+                    (-1500.0, 1500.0),
+                ),
+            ),
+            leg_mass / 2,
+            (0.0, 0.0, -0.25),
+            (0.02, 0.02, 0.002),
+        )
+        return upper, lower
+
+    hip = Segment(
+        "hip",
+        None,
+        (0.0, 0.0, 0.0),
+        (
+            DegreeOfFreedom("x", DofKind.TRANSLATION, Axis.X, free, free, None),
+            DegreeOfFreedom("z", DofKind.TRANSLATION, Axis.Z, (0.5, 1.5), free, None),
+        ),
+        hip_mass,
+        (0.0, 0.0, 0.0),
+        (0.5, 0.5, 0.5),
+    )
+    left_upper, left_lower = leg("left")
+    right_upper, right_lower = leg("right")
+    tree = SegmentTree(
+        (hip, left_upper, right_upper, left_lower, right_lower),
+        contact_points=(
+            ContactPoint("foot_left", "shin_left", (0.0, 0.0, -0.5)),
+            ContactPoint("foot_right", "shin_right", (0.0, 0.0, -0.5)),
+        ),
+    )
+    return ModelFunctions(tree)

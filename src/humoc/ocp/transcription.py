@@ -12,6 +12,10 @@ Two formulations of the dynamics inside the shooting intervals:
     ``qdot+ = qdot + h (a0 + a1) / 2``, ``q+ = q + h qdot + h^2 (2 a0 + a1) / 6``; or constant
     (piecewise-constant controls, first-order accurate) ``qdot+ = qdot + h a0``,
     ``q+ = q + h qdot + h^2 a0 / 2``.
+    Contact constraints hold at the acceleration level at the nodes; the position and
+    velocity invariants (2.24, 2.25) are stated where a contact starts, by an impact
+    transition or by the user's point constraints, and between them the contact velocity drifts
+    by O(h^2) (about 1e-3 m/s in the stepping-biped test with h = 25 ms).
     Nothing evaluates forward dynamics or inverts a constrained mass matrix: inverse dynamics
     of the 34-DoF model is about 2.7k SX nodes against about 200k for biorbd's contact forward
     dynamics, and its Jacobian costs well under a millisecond.
@@ -187,6 +191,25 @@ class Transcription:
         for name, constraint in problem.constraints.items():
             self._node_constraint(name, constraint)
         self._objectives()
+        self._check_constraint_rows()
+
+    def _check_constraint_rows(self) -> None:
+        """Refuse user constraint rows that depend on no decision variable: they make the KKT
+        matrix singular (for example the y of a point in a planar model)."""
+        x = ca.vertcat(*[ca.vec(b.symbol) for b in self.blocks])
+        for block in self.constraint_blocks:
+            if not block.name.startswith("constraint/"):
+                continue
+            pattern = ca.jacobian_sparsity(block.expression, x)
+            rows = np.zeros(block.expression.numel(), dtype=bool)
+            rows[np.unique(np.asarray(pattern.get_triplet()[0], dtype=int))] = True
+            if not rows.all():
+                first = int(np.flatnonzero(~rows)[0])
+                raise InputError(
+                    block.name.removeprefix("constraint/"),
+                    f"row {first} of the stacked node values depends on no decision variable",
+                    "drop constant rows, e.g. the y of a point in a planar model",
+                )
 
     def _phase_variables(self, phase: Phase, start_time) -> PhaseVariables:
         model = phase.model
@@ -416,8 +439,11 @@ class Transcription:
                 raise InputError(f"transition {name}", f"unknown point {contact.point!r}")
         axes = tuple((c.point, a) for c in contacts for a in c.axes)
         if not axes:
-            raise InputError(f"transition {name}", "an impact needs contacts",
-                             "give the next phase contacts or Impact(contacts=...)")
+            raise InputError(
+                f"transition {name}",
+                "an impact needs contacts",
+                "give the next phase contacts or Impact(contacts=...)",
+            )
         unilateral = {(c.point, c.unilateral_axis) for c in contacts}
         low = np.array([[0.0 if a in unilateral else -np.inf] for a in axes])
         impulse = self._variable(f"{name}/impulses", len(axes), 1, low, np.inf, 0.0)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from ocp_models import planar_biped
 
 from humoc.errors import InputError
 from humoc.ocp import (
@@ -18,6 +17,8 @@ from humoc.ocp import (
     Phase,
     guess,
 )
+
+from ocp_models import planar_biped
 
 RNG = np.random.default_rng(7)
 STEP = 0.5
@@ -153,7 +154,7 @@ def test_biped_obeys_newtons_law_for_the_whole_body(biped, stepping):
     for phase in stepping.phases:
         for k in range(phase.q.shape[1]):
             force = np.zeros(3)
-            for (point, axis), value in zip(
+            for (_point, axis), value in zip(
                 phase.contact_axes, phase.contact_forces[:, k], strict=True
             ):
                 force["xyz".index(axis)] += value

@@ -26,6 +26,7 @@ from humoc.ocp import (
     Sqp,
     guess,
 )
+
 from ocp_models import pendulum, point_mass_1d, point_mass_2d
 
 FORMULATIONS = ["implicit", "explicit_rk4"]

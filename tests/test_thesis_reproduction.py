@@ -51,6 +51,7 @@ from humoc.anthropometry import (
     preset,
     segment_table,
 )
+
 from thesis_tables import (
     FOOT_HEIGHT,
     SEXES,

@@ -24,31 +24,39 @@ from humoc.ocp.solution import PhaseSolution, Solution
 
 @dataclass(frozen=True)
 class Ipopt:
+    """IPOPT with MUMPS. ``hessian``: ``"exact"``, ``"limited-memory"`` or ``"gauss-newton"``
+    (least-squares objectives only: ``2 J_r^T J_r`` of the stacked residuals, no constraint
+    curvature); ``expand`` turns the NLP into SX before solving (slower to set up, faster to
+    evaluate)."""
+
     hessian: str = "exact"
     max_iterations: int = 1000
     tolerance: float = 1e-8
     print_level: int = 0
+    expand: bool = False
     options: dict = field(default_factory=dict)
 
     name = "ipopt"
 
     def nlpsol_options(self) -> dict:
-        if self.hessian not in ("exact", "limited-memory"):
+        if self.hessian not in ("exact", "limited-memory", "gauss-newton"):
             raise InputError(
                 "hessian",
                 f"unknown IPOPT Hessian {self.hessian!r}",
-                "use 'exact' or 'limited-memory'",
+                "use 'exact', 'limited-memory' or 'gauss-newton'",
             )
         ipopt = {
             "max_iter": self.max_iterations,
             "tol": self.tolerance,
             "print_level": self.print_level,
-            "hessian_approximation": self.hessian,
+            "hessian_approximation": "limited-memory"
+            if self.hessian == "limited-memory"
+            else "exact",
             "linear_solver": "mumps",
             "mu_strategy": "adaptive",
         }
         ipopt.update(self.options)
-        return {"ipopt": ipopt, "print_time": False}
+        return {"ipopt": ipopt, "print_time": False, "expand": self.expand}
 
 
 @dataclass(frozen=True)
@@ -130,7 +138,7 @@ def solve_transcription(transcription, solver, initial=None) -> Solution:
     started = time.perf_counter()
     nlp = transcription.nlp
     options = solver.nlpsol_options()
-    if isinstance(solver, Sqp) and solver.hessian == "gauss-newton":
+    if solver.hessian == "gauss-newton":
         if not transcription.is_least_squares:
             raise InputError(
                 "hessian",

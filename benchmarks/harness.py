@@ -1,0 +1,103 @@
+"""Run benchmark cases in fresh processes and report wall time, iterations and peak memory.
+
+Each case is a function name in a benchmark module; it runs in its own process (spawned, so
+memory is that case's alone) and returns a dict with at least ``status`` and ``iterations``.
+``wall_s`` is measured around the case (building, transcription and solve); ``peak_rss_mb``
+is the child's maximum resident set size.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import multiprocessing
+import platform
+import resource
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def _child(module: str, case: str, queue) -> None:
+    sys.path.insert(0, str(Path(__file__).parent))
+    function = getattr(importlib.import_module(module), case)
+    started = time.perf_counter()
+    try:
+        outcome = function()
+    except Exception as error:  # a failing case is a result, not a crash of the benchmark
+        outcome = {"status": f"error: {error!r}", "iterations": -1}
+    outcome["wall_s"] = time.perf_counter() - started
+    outcome["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    queue.put(outcome)
+
+
+def run_cases(
+    module: str,
+    cases: list[str],
+    timeout_s: float = 900.0,
+    timeouts: dict[str, float] | None = None,
+) -> list[dict]:
+    """Run each case in a fresh process; ``timeouts`` overrides ``timeout_s`` per case."""
+    context = multiprocessing.get_context("spawn")
+    rows = []
+    for case in cases:
+        limit = (timeouts or {}).get(case, timeout_s)
+        queue = context.Queue()
+        process = context.Process(target=_child, args=(module, case, queue))
+        process.start()
+        process.join(limit)
+        if process.is_alive():
+            process.kill()
+            row = {
+                "status": f"timeout after {limit:.0f} s",
+                "iterations": -1,
+                "wall_s": limit,
+                "peak_rss_mb": float("nan"),
+            }
+        else:
+            row = (
+                queue.get()
+                if not queue.empty()
+                else {
+                    "status": "crashed",
+                    "iterations": -1,
+                    "wall_s": float("nan"),
+                    "peak_rss_mb": float("nan"),
+                }
+            )
+        row["case"] = case
+        rows.append(row)
+        print(f"  {case}: {row['status']}, {row['wall_s']:.2f} s", flush=True)
+    return rows
+
+
+def report(name: str, rows: list[dict], columns: list[str]) -> Path:
+    widths = [max(len(c), 12) for c in columns]
+    print()
+    print("  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True)))
+    for row in rows:
+        cells = []
+        for c, w in zip(columns, widths, strict=True):
+            value = row.get(c, "")
+            text = f"{value:.3g}" if isinstance(value, float) else str(value)
+            cells.append(text.ljust(w))
+        print("  ".join(cells))
+    RESULTS.mkdir(exist_ok=True)
+    path = RESULTS / f"{name}.json"
+    payload = {
+        "benchmark": name,
+        "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "cpus": multiprocessing.cpu_count(),
+        },
+        "cases": rows,
+    }
+    path.write_text(json.dumps(payload, indent=2) + "\n")
+    print(f"\nwrote {path}")
+    return path

@@ -1,0 +1,155 @@
+"""Benchmark: a three-stage stepping problem of the 34-DoF gait model (thesis §5.2.2 style).
+
+The average young adult male (Table A.1) stands on his right foot, flat on the ground with
+the non-redundant contact set of the thesis (heel x y z, hallux y z, Meta5 z), and lowers his
+lifted left foot (flat-foot single stance, 20 intervals, 0.4 s); the left heel strikes the
+ground (impact, e = 0, a zero-duration stage); double stance follows (10 intervals, 0.2 s) on
+the right foot and the left heel. The joint angles track a given trajectory in the least-squares
+sense with a small torque regularisation; torques are bounded by 200 N m.
+
+    .venv/bin/python benchmarks/stride_three_phase.py [case ...]
+"""
+
+from __future__ import annotations
+
+import sys
+
+import casadi as ca
+import numpy as np
+
+from humoc.anthropometry import preset
+from humoc.dynamics import ModelFunctions
+from humoc.model import build_gait_model
+from humoc.ocp import (
+    Contact,
+    Impact,
+    Ipopt,
+    LeastSquares,
+    NodeConstraint,
+    OptimalControlProblem,
+    Phase,
+    guess,
+)
+
+from harness import report, run_cases
+
+SINGLE_INTERVALS, DOUBLE_INTERVALS = 20, 10
+SINGLE_S, DOUBLE_S = 0.4, 0.2
+
+
+def standing_pose(model: ModelFunctions, lift: float) -> np.ndarray:
+    """Upright on a flat right foot; the left leg flexed by ``lift`` rad at the knee."""
+    names = model.dof_names
+    q = np.array([np.clip(0.0, *d.position_bounds) for d in model.tree.dofs])
+
+    def set_(name, value):
+        q[names.index(name)] = value
+
+    for side in ("right", "left"):
+        knee = 0.03 + (lift if side == "left" else 0.0)
+        set_(f"knee_{side}_rotY", knee)
+        set_(f"hip_{side}_rotY", -knee / 2 - (lift / 2 if side == "left" else 0.0))
+        set_(f"ankle_{side}_rotY", -(q[names.index(f"hip_{side}_rotY")] + knee))
+    set_("pelvis_transZ", 0.0)
+    heel = model.point_position(q, "heel_right")
+    set_("pelvis_transZ", -heel[2])
+    return q
+
+
+def build() -> OptimalControlProblem:
+    model = ModelFunctions(build_gait_model(preset("adult-male-average"), torque_limit_nm=200.0))
+    lifted, down = standing_pose(model, 0.5), standing_pose(model, 0.0)
+    right = (
+        Contact("heel_right", "xyz"),
+        Contact("hallux_right", "yz"),
+        Contact("meta5_right", "z"),
+    )
+    problem = OptimalControlProblem()
+    problem.add_phase(
+        Phase("single", model, intervals=SINGLE_INTERVALS, duration=SINGLE_S, contacts=right)
+    )
+    problem.add_phase(
+        Phase(
+            "double",
+            model,
+            intervals=DOUBLE_INTERVALS,
+            duration=DOUBLE_S,
+            contacts=(*right, Contact("heel_left", "xyz")),
+        ),
+        transition=Impact(0.0),
+    )
+
+    def reference(n):  # lifted -> down over the single stance, then held
+        s = ca.fmin(n.t / SINGLE_S, 1.0)
+        return ca.DM(lifted) + s * ca.DM(down - lifted)
+
+    rotational = [i for i, d in enumerate(model.tree.dofs) if d.kind == "rotation"]
+    for phase in ("single", "double"):
+        problem.add_objective(
+            f"track_{phase}", LeastSquares(lambda n: (n.q - reference(n))[rotational], phase)
+        )
+        problem.add_objective(f"torque_{phase}", LeastSquares(lambda n: 1e-2 * n.tau, phase))
+    problem.add_constraint(
+        "right_foot_flat",
+        NodeConstraint(
+            lambda n: ca.vertcat(
+                *[n.point_position(f"{p}_right")[2] for p in ("heel", "hallux", "meta5")]
+            ),
+            "single",
+            "start",
+        ),
+    )
+    problem.add_constraint("at_rest", NodeConstraint(lambda n: n.qdot, "single", "start"))
+    problem.add_constraint(
+        "left_heel_strike",
+        NodeConstraint(lambda n: n.point_position("heel_left")[2], "single", "end"),
+    )
+    body_weight = 9.81 * model.tree.total_mass_kg
+    problem.set_initial_guess("single", "q", guess.linear(lifted, down))
+    problem.set_initial_guess("double", "q", guess.constant(down))
+    problem.set_initial_guess(
+        "single",
+        "contact_forces",
+        guess.constant([0, 0, body_weight / 2, 0, body_weight / 4, 0, body_weight / 4][:6]),
+    )
+    return problem
+
+
+def _run(solver) -> dict:
+    solution = build().solve(solver)
+    return {
+        "status": solution.status,
+        "iterations": solution.iterations,
+        "objective": solution.objective,
+        "max_constraint_violation": solution.max_constraint_violation,
+        "solve_s": solution.timings_s["solve"],
+    }
+
+
+def implicit_ipopt_exact():
+    return _run(Ipopt(hessian="exact"))
+
+
+def implicit_ipopt_lbfgs():
+    return _run(Ipopt(hessian="limited-memory"))
+
+
+CASES = ["implicit_ipopt_exact", "implicit_ipopt_lbfgs"]
+
+if __name__ == "__main__":
+    chosen = sys.argv[1:] or CASES
+    rows = run_cases("stride_three_phase", chosen, timeout_s=300)
+    report(
+        "stride_three_phase",
+        rows,
+        [
+            "case",
+            "status",
+            "iterations",
+            "wall_s",
+            "solve_s",
+            "peak_rss_mb",
+            "objective",
+            "max_constraint_violation",
+        ],
+    )

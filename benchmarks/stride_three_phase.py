@@ -104,13 +104,11 @@ def build() -> OptimalControlProblem:
         "left_heel_strike",
         NodeConstraint(lambda n: n.point_position("heel_left")[2], "single", "end"),
     )
-    body_weight = 9.81 * model.tree.total_mass_kg
     problem.set_initial_guess("single", "q", guess.linear(lifted, down))
     problem.set_initial_guess("double", "q", guess.constant(down))
+    weight = 9.81 * model.tree.total_mass_kg  # the right foot carries the body: heel, hallux
     problem.set_initial_guess(
-        "single",
-        "contact_forces",
-        guess.constant([0, 0, body_weight / 2, 0, body_weight / 4, 0, body_weight / 4][:6]),
+        "single", "contact_forces", guess.constant([0, 0, weight / 2, 0, weight / 4, weight / 4])
     )
     return problem
 
@@ -134,7 +132,21 @@ def implicit_ipopt_lbfgs():
     return _run(Ipopt(hessian="limited-memory"))
 
 
-CASES = ["implicit_ipopt_exact", "implicit_ipopt_lbfgs"]
+def implicit_ipopt_generic_hessian():
+    """CasADi's own MX Hessian and Jacobian instead of the node-structured ones."""
+    return _run(Ipopt(hessian="exact", structured_hessian=False))
+
+
+def implicit_ipopt_gauss_newton():
+    return _run(Ipopt(hessian="gauss-newton"))
+
+
+CASES = [
+    "implicit_ipopt_exact",
+    "implicit_ipopt_lbfgs",
+    "implicit_ipopt_gauss_newton",
+    "implicit_ipopt_generic_hessian",
+]
 
 if __name__ == "__main__":
     chosen = sys.argv[1:] or CASES

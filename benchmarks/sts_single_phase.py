@@ -93,6 +93,15 @@ def implicit_ipopt_lbfgs():
     return _run(Formulation.IMPLICIT, Ipopt(hessian="limited-memory"))
 
 
+def implicit_ipopt_generic_hessian():
+    """CasADi's own MX Hessian and Jacobian instead of the node-structured ones."""
+    return _run(Formulation.IMPLICIT, Ipopt(hessian="exact", structured_hessian=False))
+
+
+def implicit_ipopt_gauss_newton():
+    return _run(Formulation.IMPLICIT, Ipopt(hessian="gauss-newton"), least_squares=True)
+
+
 def implicit_sqp_gauss_newton():
     return _run(Formulation.IMPLICIT, Sqp(hessian="gauss-newton"), least_squares=True)
 
@@ -102,6 +111,8 @@ CASES = [
     "explicit_lbfgs",
     "implicit_ipopt_exact",
     "implicit_ipopt_lbfgs",
+    "implicit_ipopt_generic_hessian",
+    "implicit_ipopt_gauss_newton",
     "implicit_sqp_gauss_newton",
 ]
 

@@ -9,14 +9,17 @@ import pytest
 from humoc.errors import InputError
 from humoc.ocp import (
     Contact,
+    FreeDuration,
     Impact,
     Ipopt,
     Lagrange,
+    Mayer,
     NodeConstraint,
     OptimalControlProblem,
     Phase,
     guess,
 )
+from humoc.ocp.hessian import constraint_jacobian, lagrangian_hessian
 
 from ocp_models import planar_biped
 
@@ -175,3 +178,61 @@ def test_a_constraint_that_depends_on_nothing_is_refused(biped):
     problem.add_constraint("lateral", NodeConstraint(lambda n: foot(n, "left"), "stand", "start"))
     with pytest.raises(InputError, match="row 1 .* depends on no decision variable"):
         problem.transcribe()
+
+
+def test_derived_initial_guess_satisfies_the_inverse_dynamics(biped):
+    """From positions alone: velocities by differences, forces and torques by inverse
+    dynamics, so the dynamics constraints hold at the guess wherever no bound clips it."""
+    problem = stepping_problem(biped)
+    problem.guesses.pop(("single", "contact_forces"))
+    problem.derive_initial_guess("single")
+    transcription = problem.transcribe()
+    nlp = transcription.nlp
+    residual = ca.Function("g", [nlp["x"]], [transcription.constraint_blocks[0].expression])
+    block = transcription.constraint_blocks[0]
+    assert block.name == "single/dynamics"
+    values = np.asarray(residual(nlp["x0"])).reshape(-1, 21, order="F")
+    assert np.max(np.abs(values[:6])) < 1e-9  # the equations of motion
+    qdot = transcription.block("single/qdot").initial
+    q = transcription.block("single/q").initial
+    assert np.allclose(qdot[:, 1:-1], (q[:, 2:] - q[:, :-2]) / (2 * 0.5 / 20))
+    bare = stepping_problem(biped)
+    bare.guesses.clear()
+    with pytest.raises(InputError, match="no position guess"):
+        bare.derive_initial_guess("single")
+
+
+def test_structured_derivatives_equal_casadis_generic_ones(biped):
+    """The node-by-node Hessian of the Lagrangian and constraint Jacobian (with free
+    durations, impacts, contacts and user terms) against CasADi's whole-NLP derivatives."""
+    problem = stepping_problem(biped)
+    problem.phases[0] = Phase(
+        "single",
+        biped,
+        intervals=6,
+        duration=FreeDuration(0.5, 0.3, 0.8),
+        contacts=problem.phases[0].contacts,
+    )
+    problem.phases[1] = Phase(
+        "double",
+        biped,
+        intervals=3,
+        duration=FreeDuration(0.3, 0.1, 0.5),
+        contacts=problem.phases[1].contacts,
+    )
+    problem.add_objective("late", Mayer(lambda n: n.t * ca.sumsqr(n.qdot), "double"), 0.3)
+    transcription = problem.transcribe()
+    nlp = transcription.nlp
+    x, g = nlp["x"], nlp["g"]
+    lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", g.numel())
+    generic_h, _ = ca.hessian(lam_f * nlp["f"] + ca.dot(lam_g, g), x)
+    generic = ca.Function("h", [x, lam_f, lam_g], [ca.triu(generic_h), ca.jacobian(g, x)])
+    structured_h = lagrangian_hessian(transcription)
+    structured_j = constraint_jacobian(transcription)
+    point = nlp["x0"] + 0.1 * RNG.normal(size=nlp["x0"].size)
+    multipliers = RNG.normal(size=g.numel())
+    expected_h, expected_j = (np.asarray(ca.densify(m)) for m in generic(point, 0.7, multipliers))
+    got_h = np.asarray(ca.densify(structured_h(point, [], 0.7, multipliers)))
+    got_j = np.asarray(ca.densify(structured_j(point, [])[1]))
+    assert np.allclose(got_j, expected_j, rtol=1e-10, atol=1e-9)
+    assert np.allclose(got_h, expected_h, rtol=1e-9, atol=1e-8)

@@ -58,6 +58,7 @@ class OptimalControlProblem:
     parameters: dict[str, SharedParameter] = field(default_factory=dict)
     bounds: list[_Override] = field(default_factory=list)
     guesses: dict[tuple[str, str], Guess] = field(default_factory=dict)
+    derived_guesses: set[str] = field(default_factory=set)
 
     # --- composition ------------------------------------------------------------------------
 
@@ -136,6 +137,19 @@ class OptimalControlProblem:
                 f"use one of {', '.join(PHASE_VARIABLES)}",
             )
         self.guesses[(phase, variable)] = guess
+
+    def derive_initial_guess(self, phase: str) -> None:
+        """Derive the guesses of ``phase`` not given from its position guess (for example
+        inverse kinematics): velocities and accelerations by finite differences, contact
+        forces balancing the unactuated DoFs and controls by inverse dynamics."""
+        self._check_phase_names((phase,), "derived initial guess")
+        if (phase, "q") not in self.guesses:
+            raise InputError(
+                "initial guess",
+                f"phase {phase} has no position guess to derive from",
+                "call set_initial_guess(phase, 'q', ...) first",
+            )
+        self.derived_guesses.add(phase)
 
     def phase(self, name: str) -> Phase:
         for p in self.phases:

@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
+from humoc.ocp.hessian import constraint_jacobian, lagrangian_hessian
 from humoc.ocp.solution import PhaseSolution, Solution
 
 
@@ -26,14 +27,16 @@ from humoc.ocp.solution import PhaseSolution, Solution
 class Ipopt:
     """IPOPT with MUMPS. ``hessian``: ``"exact"``, ``"limited-memory"`` or ``"gauss-newton"``
     (least-squares objectives only: ``2 J_r^T J_r`` of the stacked residuals, no constraint
-    curvature); ``expand`` turns the NLP into SX before solving (slower to set up, faster to
-    evaluate)."""
+    curvature); ``structured_hessian`` assembles the exact Hessian node by node
+    (:mod:`humoc.ocp.hessian`) instead of CasADi's generic one; ``expand`` turns the NLP into
+    SX before solving (slower to set up, faster to evaluate)."""
 
     hessian: str = "exact"
     max_iterations: int = 1000
     tolerance: float = 1e-8
     print_level: int = 0
     expand: bool = False
+    structured_hessian: bool = True
     options: dict = field(default_factory=dict)
 
     name = "ipopt"
@@ -64,6 +67,7 @@ class Sqp:
     hessian: str = "gauss-newton"
     qp_solver: str = "qrqp"
     max_iterations: int = 200
+    structured_hessian: bool = True
     tolerance: float = 1e-8
     verbose: bool = False
     options: dict = field(default_factory=dict)
@@ -105,23 +109,6 @@ class Sqp:
         return options
 
 
-def _gauss_newton_hessian(transcription, x: ca.MX, g: ca.MX):
-    """hess_lag function 2 J_r^T J_r (objective scaled by lam_f) for nlpsol."""
-    residual = ca.vertcat(*transcription.residuals)
-    jacobian = ca.jacobian(residual, x)
-    lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", g.numel())
-    p = ca.MX.sym("p", 0)
-    hessian = lam_f * 2 * ca.mtimes(jacobian.T, jacobian)
-    return ca.Function(
-        "nlp_hess_l",
-        [x, p, lam_f, lam_g],
-        [ca.triu(hessian)],
-        ["x", "p", "lam_f", "lam_g"],
-        ["hess_gamma_x_x"],
-    )
-
-
 def _constraint_violation(nlp: dict, x: np.ndarray, g: np.ndarray) -> float:
     violation = [
         np.maximum(nlp["lbx"] - x, 0),
@@ -145,7 +132,11 @@ def solve_transcription(transcription, solver, initial=None) -> Solution:
                 "Gauss-Newton needs every objective to be LeastSquares",
                 "use hessian='exact' or 'limited-memory'",
             )
-        options["hess_lag"] = _gauss_newton_hessian(transcription, nlp["x"], nlp["g"])
+        options["hess_lag"] = lagrangian_hessian(transcription, gauss_newton=True)
+    elif solver.hessian == "exact" and getattr(solver, "structured_hessian", False):
+        options["hess_lag"] = lagrangian_hessian(transcription)
+    if solver.name == "ipopt" and getattr(solver, "structured_hessian", False):
+        options["jac_g"] = constraint_jacobian(transcription)
     problem = {"x": nlp["x"], "f": nlp["f"], "g": nlp["g"]}
     nlpsol = ca.nlpsol("humoc", solver.name, problem, options)
     setup = time.perf_counter() - started

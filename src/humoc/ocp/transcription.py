@@ -74,12 +74,31 @@ class _Block:
 
 
 @dataclass
+class _NodeTerm:
+    """``function`` evaluated column by column on ``args`` (MX, ``count`` columns each)."""
+
+    function: ca.Function
+    args: list
+    count: int
+
+
+@dataclass
 class _ConstraintBlock:
     name: str
     expression: ca.MX
     lower: np.ndarray
     upper: np.ndarray
-    offset: int = 0
+    term: _NodeTerm | None = None
+
+
+@dataclass
+class _ObjectiveTerm:
+    """A scalar node function summed over nodes, scaled by ``weight``; for a least-squares
+    term also its residual function (for the Gauss-Newton Hessian)."""
+
+    node: _NodeTerm
+    weight: float
+    residual: _NodeTerm | None = None
 
 
 @dataclass
@@ -112,6 +131,7 @@ class Transcription:
     constraint_blocks: list[_ConstraintBlock] = field(default_factory=list)
     objective_terms: dict[str, ca.MX] = field(default_factory=dict)
     residuals: list[ca.MX] = field(default_factory=list)
+    objective_parts: list[_ObjectiveTerm] = field(default_factory=list)
     phases: list[PhaseVariables] = field(default_factory=list)
     impulses: dict[int, ca.MX] = field(default_factory=dict)
     parameter_symbols: dict[str, ca.MX] = field(default_factory=dict)
@@ -144,7 +164,7 @@ class Transcription:
                 return b
         raise KeyError(name)
 
-    def add_constraint(self, name: str, expression, lower=0.0, upper=0.0) -> None:
+    def add_constraint(self, name: str, expression, lower=0.0, upper=0.0, term=None) -> None:
         """Add ``lower <= expression <= upper`` to the NLP (the escape hatch).
 
         ``expression`` is built from the symbols of :attr:`phases` (``PhaseVariables``),
@@ -158,8 +178,14 @@ class Transcription:
                 expression,
                 np.broadcast_to(np.asarray(lower, float), shape).copy(),
                 np.broadcast_to(np.asarray(upper, float), shape).copy(),
+                term,
             )
         )
+
+    def _apply(self, function: ca.Function, args: list, count: int):
+        """Evaluate ``function`` over ``count`` columns of ``args``; returns (values, term)."""
+        values = self._map(function, count)(*args)
+        return values, _NodeTerm(function, list(args), count)
 
     # --- building ---------------------------------------------------------------------------
 
@@ -278,6 +304,60 @@ class Transcription:
             except KeyError:
                 continue  # e.g. qddot guesses in the explicit formulation
             block.initial = guess.resample(block.lower.shape[0], block.lower.shape[1], name)
+        for v in self.phases:
+            if v.phase.name not in problem.derived_guesses:
+                continue
+            given = {variable for (phase, variable) in problem.guesses if phase == v.phase.name}
+            if self.formulation is Formulation.IMPLICIT:
+                self._complete_guess(v, given)
+
+    def _complete_guess(self, v: PhaseVariables, given: set[str]) -> None:
+        """Fill the guesses the user left out from the guessed positions: velocities and
+        accelerations by finite differences over the node times, then controls and contact
+        forces from the inverse dynamics at each node: the contact forces balance the
+        unactuated rows (least squares, minimum norm), the controls take the rest; all are
+        clipped to their bounds. Guesses the user gave are kept."""
+        phase, model = v.phase, v.phase.model
+        q = self.block(f"{phase.name}/q").initial
+        times = np.linspace(0.0, phase.initial_duration, phase.n_nodes)
+        qdot = (
+            np.gradient(q, times, axis=1)
+            if "qdot" not in given
+            else self.block(f"{phase.name}/qdot").initial
+        )
+        qddot = np.gradient(qdot, times, axis=1)
+        if "qdot" not in given:
+            self.block(f"{phase.name}/qdot").initial = qdot
+        if "qddot" not in given:
+            self.block(f"{phase.name}/qddot").initial = qddot
+        if "tau" in given:
+            return
+        actuated = list(model.actuated)
+        unactuated = [i for i in range(model.nq) if i not in set(actuated)]
+        rows = model.axis_rows(phase.contact_axes) if phase.contact_axes else None
+        force_block = self.block(f"{phase.name}/contact_forces") if rows is not None else None
+        tau = np.zeros((len(actuated), phase.n_nodes))
+        forces = np.zeros((len(phase.contact_axes), phase.n_nodes))
+        for k in range(phase.n_nodes):
+            generalized = np.asarray(
+                model.inverse_dynamics(q[:, k], qdot[:, k], qddot[:, k])
+            ).ravel()
+            if rows is not None:
+                jacobian = np.asarray(rows(q[:, k], qdot[:, k])[1])
+                if "contact_forces" in given:
+                    forces[:, k] = force_block.initial[:, k]
+                elif unactuated:
+                    # the contact forces carry what the actuators cannot (the floating base)
+                    forces[:, k] = np.linalg.lstsq(
+                        jacobian[:, unactuated].T, generalized[unactuated], rcond=None
+                    )[0]
+                generalized = generalized - jacobian.T @ forces[:, k]
+            tau[:, k] = generalized[actuated]
+        tau_block = self.block(f"{phase.name}/tau")
+        columns = tau_block.initial.shape[1]
+        tau_block.initial = np.clip(tau[:, :columns], tau_block.lower, tau_block.upper)
+        if force_block is not None and "contact_forces" not in given:
+            force_block.initial = np.clip(forces, force_block.lower, force_block.upper)
 
     # --- dynamics ---------------------------------------------------------------------------
 
@@ -328,10 +408,10 @@ class Transcription:
         v.node_qddot = v.qddot
         v.node_tau = self._node_controls(phase, v.tau)
         v.node_external = self._node_controls(phase, v.external_forces)
-        values = self._map(node, n)(
-            v.q, v.qdot, v.qddot, v.node_tau, v.contact_forces, v.node_external
+        values, term = self._apply(
+            node, [v.q, v.qdot, v.qddot, v.node_tau, v.contact_forces, v.node_external], n
         )
-        self.add_constraint(f"{phase.name}/dynamics", values)
+        self.add_constraint(f"{phase.name}/dynamics", values, term=term)
 
         h = ca.SX.sym("h")
         a1, q1, qd1 = ca.SX.sym("a1", nq), ca.SX.sym("q1", nq), ca.SX.sym("qd1", nq)
@@ -346,16 +426,20 @@ class Transcription:
             gap = ca.vertcat(q1 - (q + h * qd + h**2 * a / 2), qd1 - (qd + h * a))
         shoot = ca.Function("shooting_gap", [q, qd, a, a1, q1, qd1, h], [gap])
         step = v.duration / n_intervals
-        gaps = self._map(shoot, n_intervals)(
-            v.q[:, :-1],
-            v.qdot[:, :-1],
-            v.qddot[:, :-1],
-            v.qddot[:, 1:],
-            v.q[:, 1:],
-            v.qdot[:, 1:],
-            ca.repmat(step, 1, n_intervals),
+        gaps, term = self._apply(
+            shoot,
+            [
+                v.q[:, :-1],
+                v.qdot[:, :-1],
+                v.qddot[:, :-1],
+                v.qddot[:, 1:],
+                v.q[:, 1:],
+                v.qdot[:, 1:],
+                ca.repmat(step, 1, n_intervals),
+            ],
+            n_intervals,
         )
-        self.add_constraint(f"{phase.name}/continuity", gaps)
+        self.add_constraint(f"{phase.name}/continuity", gaps, term=term)
 
     def _explicit_dynamics(self, v: PhaseVariables) -> None:
         phase, model = v.phase, v.phase.model
@@ -463,9 +547,10 @@ class Transcription:
                 )
             ],
         )
-        self.add_constraint(
-            f"{name}/impact", impact(before.q[:, -1], before.qdot[:, -1], after.qdot[:, 0], impulse)
+        values, term = self._apply(
+            impact, [before.q[:, -1], before.qdot[:, -1], after.qdot[:, 0], impulse], 1
         )
+        self.add_constraint(f"{name}/impact", values, term=term)
 
     # --- user terms -------------------------------------------------------------------------
 
@@ -513,19 +598,18 @@ class Transcription:
             v.node_external,
         ]
 
-        def evaluate(nodes: list[int]):
-            mapped = self._map(function, len(nodes))
+        def args_at(nodes: list[int]) -> list:
             args = [c[:, nodes] for c in columns]
             args += [ca.repmat(self.parameter_symbols[p], 1, len(nodes)) for p in parameters]
-            return mapped(*args)
+            return args
 
-        return function, evaluate
+        return function, args_at
 
     def _node_constraint(self, name: str, constraint: NodeConstraint) -> None:
         v = self._phase_of(constraint.phase)
         nodes = select_nodes(constraint.nodes, v.phase.n_nodes, f"constraint {name}")
-        _, evaluate = self._node_function(v, constraint.function, f"constraint/{name}")
-        values = evaluate(nodes)
+        function, args_at = self._node_function(v, constraint.function, f"constraint/{name}")
+        values, term = self._apply(function, args_at(nodes), len(nodes))
         rows = values.shape[0]
         lower = np.broadcast_to(
             np.asarray(constraint.lower, float).reshape(-1, 1)
@@ -540,7 +624,11 @@ class Transcription:
             (rows, len(nodes)),
         )
         self.add_constraint(
-            f"constraint/{name}", values, lower.ravel(order="F"), upper.ravel(order="F")
+            f"constraint/{name}",
+            values,
+            lower.ravel(order="F"),
+            upper.ravel(order="F"),
+            term=term,
         )
 
     def _phase_of(self, name: str) -> PhaseVariables:
@@ -549,37 +637,66 @@ class Transcription:
                 return v
         raise InputError("phase", f"no phase named {name!r}")
 
+    @staticmethod
+    def _scalar_wrapper(function: ca.Function, kind: str) -> ca.Function:
+        """A per-node scalar from a node function: the integrand times ``h * w`` (Lagrange),
+        the sum of its rows (Mayer) or its squared norm (least squares)."""
+        inputs = [ca.SX.sym(f"z{i}", function.size_in(i)) for i in range(function.n_in())]
+        value = function(*inputs)
+        extra = []
+        if kind == "lagrange":
+            h, w = ca.SX.sym("h"), ca.SX.sym("w")
+            extra = [h, w]
+            value = h * w * value
+        elif kind == "mayer":
+            value = ca.sum1(value)
+        else:
+            value = ca.sumsqr(value)
+        return ca.Function(f"{function.name()}_{kind}", [*inputs, *extra], [value])
+
     def _objectives(self) -> None:
         total = ca.MX(0)
         for name, weighted in self.problem.objectives.items():
             term, weight = weighted.term, weighted.weight
             value = ca.MX(0)
+            where = f"objective/{name}"
             if isinstance(term, Lagrange):
                 phase_names = term.phases or [v.phase.name for v in self.phases]
                 for phase_name in phase_names:
                     v = self._phase_of(phase_name)
                     n, n_intervals = v.phase.n_nodes, v.phase.intervals
-                    _, evaluate = self._node_function(v, term.integrand, f"objective/{name}")
-                    samples = evaluate(list(range(n)))
-                    if samples.shape[0] != 1:
+                    function, args_at = self._node_function(v, term.integrand, where)
+                    if function.numel_out(0) != 1:
                         raise InputError(f"objective {name}", "a Lagrange integrand is a scalar")
-                    h = v.duration / n_intervals
                     if v.phase.controls is ControlInterpolation.PIECEWISE_LINEAR:
-                        value += h * (ca.sum2(samples) - (samples[0] + samples[-1]) / 2)
+                        rule = np.ones(n)
+                        rule[[0, -1]] = 0.5
                     else:
-                        value += h * ca.sum2(samples[:, :-1])
-            elif isinstance(term, Mayer):
-                v = self._phase_of(term.phase)
-                nodes = select_nodes(term.node, v.phase.n_nodes, f"objective {name}")
-                _, evaluate = self._node_function(v, term.value, f"objective/{name}")
-                value = ca.sum2(ca.sum1(evaluate(nodes)))
-            elif isinstance(term, LeastSquares):
-                v = self._phase_of(term.phase)
-                nodes = select_nodes(term.nodes, v.phase.n_nodes, f"objective {name}")
-                _, evaluate = self._node_function(v, term.residual, f"objective/{name}")
-                residual = ca.vec(evaluate(nodes))
-                self.residuals.append(np.sqrt(max(weight, 0.0)) * residual)
-                value = ca.sumsqr(residual)
+                        rule = np.r_[np.ones(n - 1), 0.0]
+                    args = [
+                        *args_at(list(range(n))),
+                        ca.repmat(v.duration / n_intervals, 1, n),
+                        ca.DM(rule).T,
+                    ]
+                    samples, node = self._apply(self._scalar_wrapper(function, "lagrange"), args, n)
+                    self.objective_parts.append(_ObjectiveTerm(node, weight))
+                    value += ca.sum2(samples)
+            elif isinstance(term, Mayer | LeastSquares):
+                phase_name = term.phase
+                v = self._phase_of(phase_name)
+                selection = term.node if isinstance(term, Mayer) else term.nodes
+                nodes = select_nodes(selection, v.phase.n_nodes, f"objective {name}")
+                body = term.value if isinstance(term, Mayer) else term.residual
+                function, args_at = self._node_function(v, body, where)
+                args = args_at(nodes)
+                kind = "mayer" if isinstance(term, Mayer) else "least_squares"
+                samples, node = self._apply(self._scalar_wrapper(function, kind), args, len(nodes))
+                residual_term = None
+                if kind == "least_squares":
+                    residuals, residual_term = self._apply(function, args, len(nodes))
+                    self.residuals.append(np.sqrt(max(weight, 0.0)) * ca.vec(residuals))
+                self.objective_parts.append(_ObjectiveTerm(node, weight, residual_term))
+                value = ca.sum2(samples)
             else:
                 raise InputError(f"objective {name}", f"unknown term type {type(term).__name__}")
             self.objective_terms[name] = value

@@ -24,6 +24,7 @@ from humoc.ocp import (
     SharedParameter,
     Solution,
     Sqp,
+    Transcription,
     guess,
 )
 
@@ -265,3 +266,10 @@ def test_declaration_errors_are_caught_early(mass_1d):
         Impact(1.5)
     with pytest.raises(InputError, match="lower <= initial <= upper"):
         FreeDuration(2.0, 0.5, 1.0)
+
+
+def test_threaded_node_evaluation_gives_the_same_solution(mass_1d):
+    serial = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt())
+    threaded = Transcription(rest_to_rest(mass_1d, 0.0, 1.0), parallel_threads=2).solve(Ipopt())
+    assert threaded.success
+    assert np.allclose(threaded.phase("move").tau, serial.phase("move").tau, atol=1e-9)

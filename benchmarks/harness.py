@@ -74,7 +74,20 @@ def run_cases(
     return rows
 
 
-def report(name: str, rows: list[dict], columns: list[str]) -> Path:
+#: The columns of a solver benchmark's table.
+SOLVE_COLUMNS = [
+    "case",
+    "status",
+    "iterations",
+    "wall_s",
+    "solve_s",
+    "peak_rss_mb",
+    "objective",
+    "max_constraint_violation",
+]
+
+
+def report(name: str, rows: list[dict], columns: list[str] = SOLVE_COLUMNS) -> Path:
     widths = [max(len(c), 12) for c in columns]
     print()
     print("  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True)))

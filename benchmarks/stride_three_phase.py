@@ -5,7 +5,8 @@ the non-redundant contact set of the thesis (heel x y z, hallux y z, Meta5 z), a
 lifted left foot (flat-foot single stance, 20 intervals, 0.4 s); the left heel strikes the
 ground (impact, e = 0, a zero-duration stage); double stance follows (10 intervals, 0.2 s) on
 the right foot and the left heel. The joint angles track a given trajectory in the least-squares
-sense with a small torque regularisation; torques are bounded by 200 N m.
+sense with a small torque regularisation; torques are bounded by 200 N m. The initial guess is
+the reference interpolated, with velocities, contact forces and torques derived from it.
 
     .venv/bin/python benchmarks/stride_three_phase.py [case ...]
 """
@@ -106,10 +107,9 @@ def build() -> OptimalControlProblem:
     )
     problem.set_initial_guess("single", "q", guess.linear(lifted, down))
     problem.set_initial_guess("double", "q", guess.constant(down))
-    weight = 9.81 * model.tree.total_mass_kg  # the right foot carries the body: heel, hallux
-    problem.set_initial_guess(
-        "single", "contact_forces", guess.constant([0, 0, weight / 2, 0, weight / 4, weight / 4])
-    )
+    # velocities by differences, contact forces and torques by inverse dynamics
+    problem.derive_initial_guess("single")
+    problem.derive_initial_guess("double")
     return problem
 
 
@@ -128,6 +128,10 @@ def implicit_ipopt_exact():
     return _run(Ipopt(hessian="exact"))
 
 
+def implicit_ipopt_exact_monotone():
+    return _run(Ipopt(hessian="exact", options={"mu_strategy": "monotone"}))
+
+
 def implicit_ipopt_lbfgs():
     return _run(Ipopt(hessian="limited-memory"))
 
@@ -143,6 +147,7 @@ def implicit_ipopt_gauss_newton():
 
 CASES = [
     "implicit_ipopt_exact",
+    "implicit_ipopt_exact_monotone",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_gauss_newton",
     "implicit_ipopt_generic_hessian",
@@ -151,17 +156,4 @@ CASES = [
 if __name__ == "__main__":
     chosen = sys.argv[1:] or CASES
     rows = run_cases("stride_three_phase", chosen, timeout_s=300)
-    report(
-        "stride_three_phase",
-        rows,
-        [
-            "case",
-            "status",
-            "iterations",
-            "wall_s",
-            "solve_s",
-            "peak_rss_mb",
-            "objective",
-            "max_constraint_violation",
-        ],
-    )
+    report("stride_three_phase", rows)

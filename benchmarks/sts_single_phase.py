@@ -121,17 +121,4 @@ if __name__ == "__main__":
     rows = run_cases(
         "sts_single_phase", chosen, timeout_s=600, timeouts={"implicit_sqp_gauss_newton": 120}
     )
-    report(
-        "sts_single_phase",
-        rows,
-        [
-            "case",
-            "status",
-            "iterations",
-            "wall_s",
-            "solve_s",
-            "peak_rss_mb",
-            "objective",
-            "max_constraint_violation",
-        ],
-    )
+    report("sts_single_phase", rows)

@@ -66,7 +66,7 @@ class _Block:
     lower: np.ndarray
     upper: np.ndarray
     initial: np.ndarray
-    offset: int = 0
+    scale: float = 1.0
 
     @property
     def size(self) -> int:
@@ -127,6 +127,7 @@ class Transcription:
     formulation: Formulation = Formulation.IMPLICIT
     substeps: int = 4
     parallel_threads: int = 1
+    scaling: bool = True
     blocks: list[_Block] = field(default_factory=list)
     constraint_blocks: list[_ConstraintBlock] = field(default_factory=list)
     objective_terms: dict[str, ca.MX] = field(default_factory=dict)
@@ -145,7 +146,14 @@ class Transcription:
 
     # --- variables --------------------------------------------------------------------------
 
-    def _variable(self, name, rows, cols, lower, upper, initial) -> ca.MX:
+    def _variable(self, name, rows, cols, lower, upper, initial, scale=1.0) -> ca.MX:
+        """A block of decision variables; returns it in physical units.
+
+        The NLP works with the block divided by ``scale`` (a typical magnitude: body weight
+        for contact forces, the torque bound for controls), which keeps the KKT system of
+        mixed units (metres, radians, newtons) well conditioned. Bounds and guesses are kept in
+        physical units; :attr:`nlp` divides them by the scale.
+        """
         symbol = ca.MX.sym(name, rows, cols)
         shape = (rows, cols)
         block = _Block(
@@ -154,9 +162,15 @@ class Transcription:
             np.broadcast_to(np.asarray(lower, float), shape).copy(),
             np.broadcast_to(np.asarray(upper, float), shape).copy(),
             np.broadcast_to(np.asarray(initial, float), shape).copy(),
+            float(scale),
         )
         self.blocks.append(block)
-        return symbol
+        return symbol * block.scale if block.scale != 1.0 else symbol
+
+    def _force_scale(self, model) -> float:
+        """Body weight [N] of ``model`` (1 when scaling is off or the model is weightless)."""
+        weight = 9.81 * model.tree.total_mass_kg
+        return weight if self.scaling and weight > 0 else 1.0
 
     def block(self, name: str) -> _Block:
         for b in self.blocks:
@@ -257,19 +271,32 @@ class Transcription:
         qddot = None
         contact = ca.MX(0, n)
         if self.formulation is Formulation.IMPLICIT:
-            qddot = self._variable(f"{p}/qddot", nq, n, -np.inf, np.inf, 0.0)
+            qddot = self._variable(
+                f"{p}/qddot", nq, n, -np.inf, np.inf, 0.0, scale=10.0 if self.scaling else 1.0
+            )
             axes = phase.contact_axes
             if axes:
                 unilateral = {(c.point, c.unilateral_axis) for c in phase.contacts}
                 c_low = np.array([[0.0 if a in unilateral else -np.inf] for a in axes])
-                contact = self._variable(f"{p}/contact_forces", len(axes), n, c_low, np.inf, 0.0)
+                contact = self._variable(
+                    f"{p}/contact_forces",
+                    len(axes),
+                    n,
+                    c_low,
+                    np.inf,
+                    0.0,
+                    scale=self._force_scale(model),
+                )
         elif phase.contacts:
             raise InputError(
                 f"phase {p}",
                 "has rigid contacts, which the explicit RK4 formulation does not support",
                 "use Formulation.IMPLICIT",
             )
-        tau = self._variable(f"{p}/tau", len(actuated), nu, u_low, u_high, u0)
+        finite = np.abs(np.r_[u_low.ravel(), u_high.ravel()])
+        finite = finite[np.isfinite(finite)]
+        tau_scale = float(finite.max()) if finite.size and self.scaling else 1.0
+        tau = self._variable(f"{p}/tau", len(actuated), nu, u_low, u_high, u0, scale=tau_scale)
         n_ext = len(phase.external_axes)
         external = (
             self._variable(f"{p}/external_forces", n_ext, nu, -np.inf, np.inf, 0.0)
@@ -530,7 +557,15 @@ class Transcription:
             )
         unilateral = {(c.point, c.unilateral_axis) for c in contacts}
         low = np.array([[0.0 if a in unilateral else -np.inf] for a in axes])
-        impulse = self._variable(f"{name}/impulses", len(axes), 1, low, np.inf, 0.0)
+        impulse = self._variable(
+            f"{name}/impulses",
+            len(axes),
+            1,
+            low,
+            np.inf,
+            0.0,
+            scale=self._force_scale(phase.model) * 0.1,
+        )
         self.impulses[index] = impulse
         model = phase.model
         q, v_minus, v_plus = (ca.SX.sym(s, model.nq) for s in ("q", "v_minus", "v_plus"))
@@ -722,9 +757,9 @@ class Transcription:
             "x": x,
             "f": self.objective,
             "g": g,
-            "lbx": stack([b.lower for b in self.blocks]),
-            "ubx": stack([b.upper for b in self.blocks]),
-            "x0": stack([b.initial for b in self.blocks]),
+            "lbx": stack([b.lower / b.scale for b in self.blocks]),
+            "ubx": stack([b.upper / b.scale for b in self.blocks]),
+            "x0": stack([b.initial / b.scale for b in self.blocks]),
             "lbg": stack([c.lower for c in self.constraint_blocks]),
             "ubg": stack([c.upper for c in self.constraint_blocks]),
         }

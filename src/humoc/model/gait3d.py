@@ -207,58 +207,35 @@ def _build_tree(
                 _along_z(params("thigh", side), -1),
             )
         )
-    for side in SIDES:
-        segments.append(
-            seg(
-                f"shank_{side}",
-                f"thigh_{side}",
-                (0.0, 0.0, -params("thigh", side).length_m),
-                _along_z(params("shank", side), -1),
-            )
+
+    def below(name: str, parent: str, side: str, body) -> Segment:
+        """A segment hanging from the distal end of its parent ``parent`` on ``side``."""
+        return seg(
+            f"{name}_{side}", f"{parent}_{side}", (0.0, 0.0, -params(parent, side).length_m), body
         )
-    for side in SIDES:
-        segments.append(
-            seg(
-                f"foot_{side}",
-                f"shank_{side}",
-                (0.0, 0.0, -params("shank", side).length_m),
-                _foot_body(params("foot", side), foot_height),
-            )
-        )
+
+    # Declaration order is DoF order: Appendix B lists all thighs, then shanks, then feet.
+    segments += [below("shank", "thigh", s, _along_z(params("shank", s), -1)) for s in SIDES]
+    segments += [
+        below("foot", "shank", s, _foot_body(params("foot", s), foot_height)) for s in SIDES
+    ]
     segments.append(seg("mid_trunk", "pelvis", (0.0, 0.0, pelvis.length_m), _along_z(mid, +1)))
     segments.append(seg("upper_trunk", "mid_trunk", (0.0, 0.0, mid.length_m), _along_z(upper, +1)))
-    for side in SIDES:
-        segments.append(
-            seg(
-                f"upper_arm_{side}",
-                "upper_trunk",
-                (
-                    0.0,
-                    _SIDE_SIGN[side] * shoulder_half,
-                    proportions.shoulder_height * upper.length_m,
-                ),
-                _along_z(params("upper_arm", side), -1),
-            )
+    shoulder_z = proportions.shoulder_height * upper.length_m
+    segments += [
+        seg(
+            f"upper_arm_{s}",
+            "upper_trunk",
+            (0.0, _SIDE_SIGN[s] * shoulder_half, shoulder_z),
+            _along_z(params("upper_arm", s), -1),
         )
-    for side in SIDES:
-        segments.append(
-            seg(
-                f"forearm_{side}",
-                f"upper_arm_{side}",
-                (0.0, 0.0, -params("upper_arm", side).length_m),
-                _along_z(params("forearm", side), -1),
-            )
-        )
+        for s in SIDES
+    ]
+    segments += [
+        below("forearm", "upper_arm", s, _along_z(params("forearm", s), -1)) for s in SIDES
+    ]
     segments.append(seg("head", "upper_trunk", (0.0, 0.0, upper.length_m), _along_z(head, +1)))
-    for side in SIDES:
-        segments.append(
-            seg(
-                f"hand_{side}",
-                f"forearm_{side}",
-                (0.0, 0.0, -params("forearm", side).length_m),
-                _along_z(params("hand", side), -1),
-            )
-        )
+    segments += [below("hand", "forearm", s, _along_z(params("hand", s), -1)) for s in SIDES]
 
     contacts: list[ContactPoint] = []
     for side in SIDES:

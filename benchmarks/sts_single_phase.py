@@ -119,6 +119,9 @@ CASES = [
 if __name__ == "__main__":
     chosen = sys.argv[1:] or CASES
     rows = run_cases(
-        "sts_single_phase", chosen, timeout_s=600, timeouts={"implicit_sqp_gauss_newton": 120}
+        "sts_single_phase",
+        chosen,
+        timeout_s=600,
+        timeouts={"implicit_sqp_gauss_newton": 120, "explicit_lbfgs": 200},
     )
     report("sts_single_phase", rows)

@@ -100,6 +100,16 @@ def report(name: str, rows: list[dict], columns: list[str] = SOLVE_COLUMNS) -> P
         print("  ".join(cells))
     RESULTS.mkdir(exist_ok=True)
     path = RESULTS / f"{name}.json"
+    stamp = datetime.now(UTC).isoformat(timespec="seconds")
+    for row in rows:
+        row["date_utc"] = stamp
+    if path.exists():  # a run of some cases keeps the other cases' last figures
+        kept = [
+            r
+            for r in json.loads(path.read_text()).get("cases", [])
+            if r.get("case") not in {row["case"] for row in rows}
+        ]
+        rows = kept + rows
     payload = {
         "benchmark": name,
         "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),

@@ -93,6 +93,14 @@ def implicit_ipopt_lbfgs():
     return _run(Formulation.IMPLICIT, Ipopt(hessian="limited-memory"))
 
 
+def implicit_ipopt_exact_200_intervals():
+    """The implicit formulation at the baseline's integration step: 50 intervals x 4 RK4
+    substeps = 200 implicit intervals of 7.5 ms."""
+    global INTERVALS
+    INTERVALS = 200
+    return _run(Formulation.IMPLICIT, Ipopt(hessian="exact"))
+
+
 def implicit_ipopt_generic_hessian():
     """CasADi's own MX Hessian and Jacobian instead of the node-structured ones."""
     return _run(Formulation.IMPLICIT, Ipopt(hessian="exact", structured_hessian=False))
@@ -110,6 +118,7 @@ CASES = [
     "naive_baseline",
     "explicit_lbfgs",
     "implicit_ipopt_exact",
+    "implicit_ipopt_exact_200_intervals",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_generic_hessian",
     "implicit_ipopt_gauss_newton",

@@ -113,8 +113,8 @@ def build() -> OptimalControlProblem:
     return problem
 
 
-def _run(solver) -> dict:
-    solution = build().solve(solver)
+def _run(solver, parallel_threads: int = 1) -> dict:
+    solution = build().solve(solver, parallel_threads=parallel_threads)
     return {
         "status": solution.status,
         "iterations": solution.iterations,
@@ -126,6 +126,10 @@ def _run(solver) -> dict:
 
 def implicit_ipopt_exact():
     return _run(Ipopt(hessian="exact"))
+
+
+def implicit_ipopt_exact_2_threads():
+    return _run(Ipopt(hessian="exact"), parallel_threads=2)
 
 
 def implicit_ipopt_exact_monotone():
@@ -147,6 +151,7 @@ def implicit_ipopt_gauss_newton():
 
 CASES = [
     "implicit_ipopt_exact",
+    "implicit_ipopt_exact_2_threads",
     "implicit_ipopt_exact_monotone",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_gauss_newton",

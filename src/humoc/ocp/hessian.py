@@ -51,12 +51,12 @@ def _linear_map(term, x: ca.MX):
     return ca.DM(jacobian(np.zeros(x.numel())))
 
 
-def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool):
+def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, mapper):
     """A^T blockdiag(H_k) A for one node term with per-column multipliers (n_out x count)."""
     a = _linear_map(term, x)
     if a is None:
         return None
-    hessian = _node_hessian(term.function, gauss_newton).map(term.count)
+    hessian = mapper(_node_hessian(term.function, gauss_newton), term.count)
     blocks = hessian(*term.args, multipliers)
     size = blocks.shape[0]
     if size == 0:
@@ -81,7 +81,7 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
             part = None
             if block.term is not None:
                 shaped = ca.reshape(multipliers, block.term.function.numel_out(0), block.term.count)
-                part = _contribution(block.term, shaped, x, gauss_newton)
+                part = _contribution(block.term, shaped, x, gauss_newton, transcription._map)
             if part is None:
                 if ca.is_linear(block.expression, x):
                     continue
@@ -94,14 +94,14 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
             term = objective.residual
             weight = lam_f * objective.weight
             rows = term.function.numel_out(0)
-            part = _contribution(term, ca.MX.zeros(rows, term.count), x, True)
+            part = _contribution(term, ca.MX.zeros(rows, term.count), x, True, transcription._map)
             if part is None:
                 raise ValueError("Gauss-Newton needs residuals linear in their arguments")
             total = total + weight * part
             continue
         term = objective.node
         multipliers = ca.repmat(lam_f * objective.weight, 1, term.count)
-        part = _contribution(term, multipliers, x, False)
+        part = _contribution(term, multipliers, x, False, transcription._map)
         if part is None:
             stacked = ca.sum2(transcription._map(term.function, term.count)(*term.args))
             part, _ = ca.hessian(lam_f * objective.weight * stacked, x)
@@ -136,7 +136,7 @@ def constraint_jacobian(transcription) -> ca.Function:
         if a is None:
             rows.append(ca.jacobian(block.expression, x))
             continue
-        jacobians = _node_jacobian(term.function).map(term.count)(*term.args)
+        jacobians = transcription._map(_node_jacobian(term.function), term.count)(*term.args)
         n_out = term.function.numel_out(0)
         nz = jacobians.shape[1] // term.count if term.count else 0
         if n_out == 0:

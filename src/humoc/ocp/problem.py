@@ -171,12 +171,17 @@ class OptimalControlProblem:
 
     # --- transcription and solution ---------------------------------------------------------
 
-    def transcribe(self, formulation=None):
-        """The NLP of this problem (see :class:`humoc.ocp.transcription.Transcription`)."""
+    def transcribe(self, formulation=None, parallel_threads: int = 1):
+        """The NLP of this problem (see :class:`humoc.ocp.transcription.Transcription`).
+
+        ``parallel_threads`` evaluates the node functions in that many threads.
+        """
         if not self.phases:
             raise InputError("problem", "has no phase", "add at least one Phase")
-        return Transcription(self, formulation or Formulation.IMPLICIT)
+        return Transcription(
+            self, formulation or Formulation.IMPLICIT, parallel_threads=parallel_threads
+        )
 
-    def solve(self, solver=None, formulation=None):
+    def solve(self, solver=None, formulation=None, parallel_threads: int = 1):
         """Transcribe and solve; returns a :class:`humoc.ocp.solution.Solution`."""
-        return self.transcribe(formulation).solve(solver)
+        return self.transcribe(formulation, parallel_threads).solve(solver)

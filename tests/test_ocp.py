@@ -273,3 +273,37 @@ def test_threaded_node_evaluation_gives_the_same_solution(mass_1d):
     threaded = Transcription(rest_to_rest(mass_1d, 0.0, 1.0), parallel_threads=2).solve(Ipopt())
     assert threaded.success
     assert np.allclose(threaded.phase("move").tau, serial.phase("move").tau, atol=1e-9)
+
+
+def test_a_previous_solution_is_a_guess_on_a_finer_grid(mass_1d):
+    coarse = rest_to_rest(mass_1d, 0.0, 1.0, intervals=10).solve(Ipopt())
+    problem = rest_to_rest(mass_1d, 0.0, 1.0, intervals=40)
+    for variable in ("q", "qdot", "tau"):
+        problem.set_initial_guess(
+            "move", variable, guess.from_solution(coarse.phase("move"), variable)
+        )
+    transcription = problem.transcribe()
+    start = transcription.block("move/q").initial[0]
+    t = np.linspace(0, 1, 41)
+    assert np.allclose(start, 3 * t**2 - 2 * t**3, atol=2e-2)  # the coarse optimum, resampled
+    warm = transcription.solve(Ipopt())
+    cold = rest_to_rest(mass_1d, 0.0, 1.0, intervals=40).solve(Ipopt())
+    assert warm.success and warm.objective == pytest.approx(cold.objective, rel=1e-9)
+
+
+def test_warm_start_from_a_previous_solution():
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase("swing", pendulum(torque_limit=20.0), intervals=30, duration=1.5))
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)))
+    problem.add_constraint(
+        "start", NodeConstraint(lambda n: ca.vertcat(n.q - 0.3, n.qdot), "swing", "start")
+    )
+    problem.add_constraint(
+        "up", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
+    )
+    transcription = problem.transcribe()
+    cold = transcription.solve(Ipopt())
+    warm = transcription.solve(Ipopt(), initial=cold)  # primal and dual warm start
+    assert cold.success and warm.success
+    assert warm.iterations < cold.iterations
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-8)

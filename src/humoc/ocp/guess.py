@@ -55,3 +55,12 @@ def trajectory(times, values) -> Guess:
     if times.ndim != 1 or len(times) < 2 or np.any(np.diff(times) <= 0):
         raise InputError("times", "need at least two strictly increasing sample times")
     return Guess((times - times[0]) / (times[-1] - times[0]), np.asarray(values, dtype=float))
+
+
+def from_solution(phase_solution, variable: str) -> Guess:
+    """The values of ``variable`` (``"q"``, ``"qdot"``, ``"tau"``, ...) in a solved phase,
+    as a trajectory over that phase's normalised time (controls over their own nodes)."""
+    values = np.asarray(getattr(phase_solution, variable), dtype=float)
+    if values.ndim != 2 or values.shape[1] < 2:
+        raise InputError(variable, f"phase {phase_solution.name} has no trajectory of it")
+    return Guess(np.linspace(0.0, 1.0, values.shape[1]), values)

@@ -83,6 +83,7 @@ class Solution:
     timings_s: dict[str, float] = field(default_factory=dict)
     solver: str = ""
     x: np.ndarray | None = None  # the raw decision vector, to warm-start a solve
+    multipliers: dict | None = None  # raw "lam_x" and "lam_g" of the NLP, for a warm start
 
     def phase(self, name: str) -> PhaseSolution:
         for p in self.phases:

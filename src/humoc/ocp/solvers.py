@@ -121,7 +121,10 @@ def _constraint_violation(nlp: dict, x: np.ndarray, g: np.ndarray) -> float:
 
 
 def solve_transcription(transcription, solver, initial=None) -> Solution:
-    """Solve ``transcription`` with ``solver`` (an :class:`Ipopt` or :class:`Sqp`)."""
+    """Solve ``transcription`` with ``solver`` (an :class:`Ipopt` or :class:`Sqp`).
+
+    ``initial`` is a raw decision vector or a previous :class:`Solution` of the same
+    transcription; a solution also warm-starts IPOPT's multipliers."""
     started = time.perf_counter()
     nlp = transcription.nlp
     options = solver.nlpsol_options()
@@ -137,17 +140,32 @@ def solve_transcription(transcription, solver, initial=None) -> Solution:
         options["hess_lag"] = lagrangian_hessian(transcription)
     if solver.name == "ipopt" and getattr(solver, "structured_hessian", False):
         options["jac_g"] = constraint_jacobian(transcription)
+    if isinstance(initial, Solution) and initial.multipliers and solver.name == "ipopt":
+        options["ipopt"].update(
+            warm_start_init_point="yes",
+            warm_start_bound_push=1e-9,
+            warm_start_mult_bound_push=1e-9,
+            mu_init=1e-6,
+        )
     problem = {"x": nlp["x"], "f": nlp["f"], "g": nlp["g"]}
     nlpsol = ca.nlpsol("humoc", solver.name, problem, options)
     setup = time.perf_counter() - started
-    x0 = nlp["x0"] if initial is None else np.asarray(initial, dtype=float)
+    arguments = {"x0": nlp["x0"]}
+    if isinstance(initial, Solution):
+        arguments["x0"] = initial.x
+        if initial.multipliers and solver.name == "ipopt":
+            arguments.update(
+                lam_x0=initial.multipliers["lam_x"], lam_g0=initial.multipliers["lam_g"]
+            )
+    elif initial is not None:
+        arguments["x0"] = np.asarray(initial, dtype=float)
     started = time.perf_counter()
-    result = nlpsol(x0=x0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
+    result = nlpsol(**arguments, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
     solve_seconds = time.perf_counter() - started
     stats = nlpsol.stats()
     x = np.asarray(result["x"]).ravel()
     g = np.asarray(result["g"]).ravel()
-    return extract_solution(
+    solution = extract_solution(
         transcription,
         x,
         g,
@@ -158,6 +176,11 @@ def solve_transcription(transcription, solver, initial=None) -> Solution:
         timings={"build": transcription.build_seconds, "setup": setup, "solve": solve_seconds},
         solver=f"{solver.name}({getattr(solver, 'hessian', '')})",
     )
+    solution.multipliers = {
+        "lam_x": np.asarray(result["lam_x"]).ravel(),
+        "lam_g": np.asarray(result["lam_g"]).ravel(),
+    }
+    return solution
 
 
 def extract_solution(

@@ -17,6 +17,7 @@ from humoc.ocp import (
     NodeConstraint,
     OptimalControlProblem,
     Phase,
+    contact_start,
     guess,
 )
 from humoc.ocp.hessian import constraint_jacobian, lagrangian_hessian
@@ -236,3 +237,19 @@ def test_structured_derivatives_equal_casadis_generic_ones(biped):
     got_j = np.asarray(ca.densify(structured_j(point, [])[1]))
     assert np.allclose(got_j, expected_j, rtol=1e-10, atol=1e-9)
     assert np.allclose(got_h, expected_h, rtol=1e-9, atol=1e-8)
+
+
+def test_contact_start_states_the_invariants_of_a_new_contact(biped):
+    """The stepping problem with the stance foot's start stated by contact_start instead of
+    a pose at rest: the foot starts on the ground and at rest, the body need not."""
+    problem = stepping_problem(biped)
+    for name in ("left_on_ground", "start_at_rest"):
+        problem.constraints.pop(name)
+    problem.add_constraint("stance_foot_starts", contact_start(problem.phase("single")))
+    solution = problem.solve(Ipopt())
+    assert solution.success
+    single = solution.phase("single")
+    rows = biped.axis_rows((("foot_left", "x"), ("foot_left", "z")))
+    position, jacobian, _ = (np.asarray(v) for v in rows(single.q[:, 0], single.qdot[:, 0]))
+    assert position[1, 0] == pytest.approx(0.0, abs=1e-8)
+    assert np.allclose(jacobian @ single.qdot[:, 0], 0.0, atol=1e-8)

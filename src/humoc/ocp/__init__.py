@@ -7,7 +7,14 @@ from humoc.ocp.phase import Contact, ControlInterpolation, ExternalForce, FreeDu
 from humoc.ocp.problem import OptimalControlProblem
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.ocp.solvers import Ipopt, Sqp
-from humoc.ocp.terms import Lagrange, LeastSquares, Mayer, NodeConstraint, NodeView
+from humoc.ocp.terms import (
+    Lagrange,
+    LeastSquares,
+    Mayer,
+    NodeConstraint,
+    NodeView,
+    contact_start,
+)
 from humoc.ocp.transcription import Formulation, Transcription
 from humoc.ocp.transitions import Continuous, FreeJump, Impact
 
@@ -33,5 +40,6 @@ __all__ = [
     "Solution",
     "Sqp",
     "Transcription",
+    "contact_start",
     "guess",
 ]

@@ -157,3 +157,29 @@ def select_nodes(selection: NodeSelection, n_nodes: int, where: str) -> list[int
     if any(not 0 <= i < n_nodes for i in resolved):
         raise InputError(where, f"node {indices} outside 0..{n_nodes - 1}")
     return resolved
+
+
+def contact_start(phase, ground_height: float = 0.0, velocity: bool = True) -> NodeConstraint:
+    """The invariants (2.24, 2.25) of a phase's contacts at its first node.
+
+    Every contact point with a unilateral (normal) axis lies at ``ground_height`` [m] along
+    it, and, if ``velocity``, every constrained axis of every contact is at rest. Do not add
+    it after an :class:`~humoc.ocp.transitions.Impact`, whose map already sets the velocities.
+
+    Args:
+        phase: the :class:`~humoc.ocp.phase.Phase` whose contacts start.
+    """
+    axes_index = {"x": 0, "y": 1, "z": 2}
+
+    def invariants(node: NodeView):
+        rows = []
+        for contact in phase.contacts:
+            if contact.unilateral_axis is not None:
+                position = node.point_position(contact.point)
+                rows.append(position[axes_index[contact.unilateral_axis]] - ground_height)
+            if velocity:
+                speed = node.point_velocity(contact.point)
+                rows += [speed[axes_index[a]] for a in contact.axes]
+        return ca.vertcat(*rows)
+
+    return NodeConstraint(invariants, phase.name, "start")

@@ -126,13 +126,6 @@ class ModelFunctions:
         value = self.marker_positions(q)[:, self.point_index(name)]
         return np.asarray(value).ravel() if isinstance(q, np.ndarray | list | tuple) else value
 
-    def point_function(self, name: str) -> ca.Function:
-        """q -> position of ``name`` (3,) [m]."""
-        q = ca.SX.sym("q", self.nq)
-        return ca.Function(
-            f"position_{name}", [q], [self.marker_positions(q)[:, self.point_index(name)]]
-        )
-
     def axis_rows(self, point_axes) -> ca.Function:
         """Positions, velocities and bias accelerations of chosen point axes.
 

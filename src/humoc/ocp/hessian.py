@@ -81,7 +81,9 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
             part = None
             if block.term is not None:
                 shaped = ca.reshape(multipliers, block.term.function.numel_out(0), block.term.count)
-                part = _contribution(block.term, shaped, x, gauss_newton, transcription._map)
+                part = _contribution(
+                    block.term, shaped, x, gauss_newton, transcription.map_over_nodes
+                )
             if part is None:
                 if ca.is_linear(block.expression, x):
                     continue
@@ -94,16 +96,18 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
             term = objective.residual
             weight = lam_f * objective.weight
             rows = term.function.numel_out(0)
-            part = _contribution(term, ca.MX.zeros(rows, term.count), x, True, transcription._map)
+            part = _contribution(
+                term, ca.MX.zeros(rows, term.count), x, True, transcription.map_over_nodes
+            )
             if part is None:
                 raise ValueError("Gauss-Newton needs residuals linear in their arguments")
             total = total + weight * part
             continue
         term = objective.node
         multipliers = ca.repmat(lam_f * objective.weight, 1, term.count)
-        part = _contribution(term, multipliers, x, False, transcription._map)
+        part = _contribution(term, multipliers, x, False, transcription.map_over_nodes)
         if part is None:
-            stacked = ca.sum2(transcription._map(term.function, term.count)(*term.args))
+            stacked = ca.sum2(transcription.map_over_nodes(term.function, term.count)(*term.args))
             part, _ = ca.hessian(lam_f * objective.weight * stacked, x)
         total = total + part
     p = ca.MX.sym("p", 0)
@@ -136,7 +140,9 @@ def constraint_jacobian(transcription) -> ca.Function:
         if a is None:
             rows.append(ca.jacobian(block.expression, x))
             continue
-        jacobians = transcription._map(_node_jacobian(term.function), term.count)(*term.args)
+        jacobians = transcription.map_over_nodes(_node_jacobian(term.function), term.count)(
+            *term.args
+        )
         n_out = term.function.numel_out(0)
         nz = jacobians.shape[1] // term.count if term.count else 0
         if n_out == 0:

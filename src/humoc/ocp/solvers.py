@@ -187,7 +187,6 @@ def extract_solution(
     transcription, x, g, nlp, *, status, success, iterations, timings, solver
 ) -> Solution:
     """Evaluate every named block at ``x`` and assemble the :class:`Solution`."""
-    blocks = {}
     outputs = []
     for v in transcription.phases:
         outputs += [
@@ -238,7 +237,6 @@ def extract_solution(
         impulses[f"{names[index]}->{names[index + 1]}"] = rest.pop(0).ravel()
     objective = rest.pop(0).item()
     terms = {name: rest.pop(0).item() for name in transcription.objective_terms}
-    blocks.clear()
     return Solution(
         status=status,
         success=success,

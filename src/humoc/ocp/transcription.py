@@ -68,10 +68,6 @@ class _Block:
     initial: np.ndarray
     scale: float = 1.0
 
-    @property
-    def size(self) -> int:
-        return self.symbol.numel()
-
 
 @dataclass
 class _NodeTerm:
@@ -131,7 +127,6 @@ class Transcription:
     blocks: list[_Block] = field(default_factory=list)
     constraint_blocks: list[_ConstraintBlock] = field(default_factory=list)
     objective_terms: dict[str, ca.MX] = field(default_factory=dict)
-    residuals: list[ca.MX] = field(default_factory=list)
     objective_parts: list[_ObjectiveTerm] = field(default_factory=list)
     phases: list[PhaseVariables] = field(default_factory=list)
     impulses: dict[int, ca.MX] = field(default_factory=dict)
@@ -198,7 +193,7 @@ class Transcription:
 
     def _apply(self, function: ca.Function, args: list, count: int):
         """Evaluate ``function`` over ``count`` columns of ``args``; returns (values, term)."""
-        values = self._map(function, count)(*args)
+        values = self.map_over_nodes(function, count)(*args)
         return values, _NodeTerm(function, list(args), count)
 
     # --- building ---------------------------------------------------------------------------
@@ -397,7 +392,8 @@ class Transcription:
             return ca.MX(0, phase.n_nodes)
         return ca.horzcat(controls, controls[:, -1])
 
-    def _map(self, function: ca.Function, count: int) -> ca.Function:
+    def map_over_nodes(self, function: ca.Function, count: int) -> ca.Function:
+        """``function`` mapped over ``count`` columns, in threads if the transcription asks."""
         if self.parallel_threads > 1:
             return function.map(count, "thread", self.parallel_threads)
         return function.map(count)
@@ -510,7 +506,7 @@ class Transcription:
         else:
             u_start = u_end = v.tau
             e_start = e_end = v.external_forces
-        gaps = self._map(shoot, n_intervals)(
+        gaps = self.map_over_nodes(shoot, n_intervals)(
             v.q[:, :-1],
             v.qdot[:, :-1],
             u_start,
@@ -529,7 +525,9 @@ class Transcription:
             [q, qd, tau_all, ext_all],
             [model.forward_dynamics(q, qd, generalized(q, tau_all, ext_all))],
         )
-        v.node_qddot = self._map(accel, phase.n_nodes)(v.q, v.qdot, v.node_tau, v.node_external)
+        v.node_qddot = self.map_over_nodes(accel, phase.n_nodes)(
+            v.q, v.qdot, v.node_tau, v.node_external
+        )
 
     # --- transitions ------------------------------------------------------------------------
 
@@ -728,8 +726,7 @@ class Transcription:
                 samples, node = self._apply(self._scalar_wrapper(function, kind), args, len(nodes))
                 residual_term = None
                 if kind == "least_squares":
-                    residuals, residual_term = self._apply(function, args, len(nodes))
-                    self.residuals.append(np.sqrt(max(weight, 0.0)) * ca.vec(residuals))
+                    _, residual_term = self._apply(function, args, len(nodes))
                 self.objective_parts.append(_ObjectiveTerm(node, weight, residual_term))
                 value = ca.sum2(samples)
             else:

@@ -15,14 +15,20 @@ import traceback
 from pathlib import Path
 
 from humoc.anthropometry import (
-    PRESETS,
     PROSTHETIC_SHANKS,
     SegmentTable,
     Subject,
     preset,
     segment_table,
 )
-from humoc.anthropometry.subject import parse_age_group, parse_sex
+from humoc.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILURE,
+    EXIT_OK,
+    add_common,
+    add_subject,
+    subject_from,
+)
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.model import (
@@ -34,7 +40,8 @@ from humoc.model import (
     write_biomod,
 )
 
-EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+# Subcommands kept in their own modules (see humoc.cli.common).
+COMMAND_MODULES: tuple = ()
 
 EXAMPLES = """examples:
   humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly
@@ -43,42 +50,6 @@ EXAMPLES = """examples:
   humoc model --kind sts2d --subject elderly-male-p50 --out out/sts
   humoc demo --out out
 """
-
-
-def _add_common(parser: argparse.ArgumentParser, needs_out: bool) -> None:
-    parser.add_argument(
-        "--out",
-        type=Path,
-        required=needs_out,
-        metavar="DIR",
-        help="folder for the results and results.json",
-    )
-    parser.add_argument(
-        "--force", action="store_true", help="overwrite humoc's files in an existing --out folder"
-    )
-    parser.add_argument(
-        "--quiet", action="store_true", help="no progress output (errors are still shown)"
-    )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
-
-
-def _add_subject(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group("subject (a preset, or sex, height and mass)")
-    group.add_argument(
-        "--subject",
-        metavar="PRESET",
-        choices=sorted(PRESETS),
-        help="a named subject: " + ", ".join(PRESETS),
-    )
-    group.add_argument("--sex", help="female or male")
-    group.add_argument("--height", type=float, metavar="M", help="body height [m]")
-    group.add_argument("--mass", type=float, metavar="KG", help="body mass [kg]")
-    group.add_argument(
-        "--age-group",
-        default=None,
-        metavar="GROUP",
-        help="adult (de Leva, default) or elderly (thesis regression)",
-    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,9 +67,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the segment table: length, mass, COM from the proximal joint, "
         "radii of gyration and principal moments of inertia (SI units).",
     )
-    _add_subject(anthropometry)
+    add_subject(anthropometry)
     anthropometry.add_argument("--json", action="store_true", help="print one JSON object")
-    _add_common(anthropometry, needs_out=False)
+    add_common(anthropometry, needs_out=False)
 
     model = commands.add_parser(
         "model",
@@ -107,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(DoF names, bounds, contact points, markers).",
     )
     model.add_argument("--kind", required=True, choices=[str(k) for k in ModelKind])
-    _add_subject(model)
+    add_subject(model)
     model.add_argument(
         "--prosthesis",
         choices=sorted(PROSTHETIC_SHANKS),
@@ -121,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NM",
         help="joint torque bound of Table B.3 for the 3D models [N m]",
     )
-    _add_common(model, needs_out=True)
+    add_common(model, needs_out=True)
 
     demo = commands.add_parser(
         "demo",
@@ -130,33 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
         "model of the average young adult male, print their segment tables and write their "
         "bioMod files.",
     )
-    _add_common(demo, needs_out=True)
+    add_common(demo, needs_out=True)
     return parser
-
-
-def _subject_from(args) -> Subject:
-    if args.subject:
-        base = preset(args.subject)
-        if args.age_group:
-            return Subject(
-                base.sex, base.height_m, base.mass_kg, parse_age_group(args.age_group), base.name
-            )
-        return base
-    missing = [
-        flag
-        for flag, value in (("--sex", args.sex), ("--height", args.height), ("--mass", args.mass))
-        if value is None
-    ]
-    if missing:
-        raise InputError(
-            missing[0], "is required", "give --sex, --height and --mass, or --subject PRESET"
-        )
-    return Subject(
-        sex=parse_sex(args.sex, "--sex"),
-        height_m=args.height,
-        mass_kg=args.mass,
-        age_group=parse_age_group(args.age_group or "adult", "--age-group"),
-    )
 
 
 def format_segment_table(table: SegmentTable) -> str:
@@ -208,7 +154,7 @@ def anthropometry_json(table: SegmentTable) -> dict:
 
 
 def _run_anthropometry(args, reporter: Reporter) -> int:
-    table = segment_table(_subject_from(args))
+    table = segment_table(subject_from(args))
     out = prepare_output_folder(args.out, args.force) if args.out else None
     if args.json:
         reporter.result(json.dumps(anthropometry_json(table), indent=2))
@@ -240,7 +186,7 @@ def _write_model(model: HumanModel, out: Path, reporter: Reporter) -> dict:
 
 
 def _run_model(args, reporter: Reporter) -> int:
-    subject = _subject_from(args)
+    subject = subject_from(args)
     model = build_model(args.kind, subject, args.prosthesis, args.torque_limit)
     out = prepare_output_folder(args.out, args.force)
     entry = _write_model(model, out, reporter)
@@ -269,6 +215,7 @@ def _run_demo(args, reporter: Reporter) -> int:
 
 
 _COMMANDS = {"anthropometry": _run_anthropometry, "model": _run_model, "demo": _run_demo}
+_COMMANDS.update({module.NAME: module.run for module in COMMAND_MODULES})
 
 
 def main(argv: list[str] | None = None) -> int:

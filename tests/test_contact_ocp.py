@@ -145,6 +145,24 @@ def test_biped_contacts_hold_and_impact_stops_the_striking_foot(biped, stepping)
     assert min(swing) >= 0.02 - 1e-7
 
 
+def test_biped_step_with_midpoint_dynamics_keeps_its_contacts(biped):
+    """The stepping biped with the Simpson formulation: unilateral forces at nodes and
+    midpoints, and the stance foot still on the ground at every node."""
+    problem = stepping_problem(biped)
+    # With both feet held the body has two DoFs left, and the fourth-order scheme keeps the
+    # feet at rest so closely that "all velocities zero" would repeat the contacts: state
+    # rest through the hip velocities only (see docs/ocp.md).
+    problem.constraints["end_at_rest"] = NodeConstraint(lambda n: n.qdot[:2], "double", "end")
+    solution = problem.solve(Ipopt(), formulation="implicit_simpson")
+    assert solution.success and solution.max_constraint_violation < 1e-7
+    single = solution.phase("single")
+    heights = [float(biped.point_position(q, "foot_left")[2]) for q in single.q.T]
+    assert np.max(np.abs(heights)) < 1e-3
+    normal = [i for i, (_, axis) in enumerate(single.contact_axes) if axis == "z"]
+    assert np.all(single.contact_forces[normal] >= -1e-6)
+    assert np.max(np.abs(solution.phase("double").qdot[:, -1])) < 1e-6
+
+
 def test_biped_obeys_newtons_law_for_the_whole_body(biped, stepping):
     """Sum of contact forces = total mass x (COM acceleration - gravity) at every node."""
     q, v, a = (ca.SX.sym(s, 6) for s in ("q", "v", "a"))
@@ -203,9 +221,11 @@ def test_derived_initial_guess_satisfies_the_inverse_dynamics(biped):
         bare.derive_initial_guess("single")
 
 
-def test_structured_derivatives_equal_casadis_generic_ones(biped):
+@pytest.mark.parametrize("formulation", ["implicit", "implicit_simpson"])
+def test_structured_derivatives_equal_casadis_generic_ones(biped, formulation):
     """The node-by-node Hessian of the Lagrangian and constraint Jacobian (with free
-    durations, impacts, contacts and user terms) against CasADi's whole-NLP derivatives."""
+    durations, impacts, contacts, midpoints and user terms) against CasADi's whole-NLP
+    derivatives."""
     problem = stepping_problem(biped)
     problem.phases[0] = Phase(
         "single",
@@ -222,7 +242,8 @@ def test_structured_derivatives_equal_casadis_generic_ones(biped):
         contacts=problem.phases[1].contacts,
     )
     problem.add_objective("late", Mayer(lambda n: n.t * ca.sumsqr(n.qdot), "double"), 0.3)
-    transcription = problem.transcribe()
+    problem.add_objective("speed", Lagrange(lambda n: n.t * ca.sumsqr(n.qdot)), 0.2)
+    transcription = problem.transcribe(formulation)
     nlp = transcription.nlp
     x, g = nlp["x"], nlp["g"]
     lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", g.numel())

@@ -80,6 +80,57 @@ def test_minimum_energy_double_integrator_matches_closed_form(mass_1d, formulati
         assert solution.objective == pytest.approx(12, rel=5e-3)
 
 
+def test_simpson_formulation_is_exact_on_the_double_integrator(mass_1d):
+    """The optimal control 6 - 12 t is linear, so continuous piecewise-linear controls hold
+    it exactly, and Simpson's rule integrates u^2 exactly: no O(h^2) bias remains, even at
+    the end nodes."""
+    solution = rest_to_rest(mass_1d, 0.0, 1.0, intervals=10).solve(
+        Ipopt(), formulation="implicit_simpson"
+    )
+    assert solution.success
+    phase = solution.phase("move")
+    t = phase.time
+    assert np.allclose(phase.tau[0], 6 - 12 * t, atol=1e-6)
+    assert np.allclose(phase.q[0], 3 * t**2 - 2 * t**3, atol=1e-8)
+    assert solution.objective == pytest.approx(12.0, rel=1e-8)
+
+
+def test_simpson_formulation_refuses_piecewise_constant_controls(mass_1d):
+    problem = rest_to_rest(mass_1d, 0.0, 1.0, controls="piecewise_constant")
+    with pytest.raises(InputError, match="piecewise-linear"):
+        problem.transcribe("implicit_simpson")
+
+
+@pytest.mark.parametrize("intervals", [10, 20])
+def test_simpson_formulation_resimulates_more_accurately_than_the_trapezoidal_one(intervals):
+    """Pendulum swing-up on a coarse grid: re-simulating each formulation's optimal torque
+    with an accurate integrator lands closer to the target for the fourth-order scheme."""
+    misses = {}
+    for formulation in ("implicit", "implicit_simpson"):
+        model = pendulum(torque_limit=30.0)
+        problem = OptimalControlProblem()
+        problem.add_phase(Phase("swing", model, intervals=intervals, duration=2.0))
+        problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)))
+        problem.add_constraint(
+            "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "swing", "start")
+        )
+        problem.add_constraint(
+            "upright", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
+        )
+        problem.set_initial_guess("swing", "q", guess.linear([0.0], [np.pi]))
+        solution = problem.solve(Ipopt(), formulation=formulation)
+        assert solution.success
+        phase = solution.phase("swing")
+
+        def rhs(t, x, phase=phase):
+            return [x[1], np.interp(t, phase.time, phase.tau[0]) - 9.81 * np.sin(x[0])]
+
+        end = solve_ivp(rhs, (0, 2.0), [0.0, 0.0], rtol=1e-11, atol=1e-11).y[0, -1]
+        misses[formulation] = abs(end - np.pi)
+    assert misses["implicit_simpson"] < 0.05 * misses["implicit"]
+    assert misses["implicit_simpson"] < 5e-3
+
+
 def test_both_formulations_agree_exactly_on_the_double_integrator(mass_1d):
     a = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt(), formulation="implicit")
     b = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt(), formulation="explicit_rk4")

@@ -20,6 +20,16 @@ Two formulations of the dynamics inside the shooting intervals:
     of the 34-DoF model is about 2.7k SX nodes against about 200k for biorbd's contact forward
     dynamics, and its Jacobian costs well under a millisecond.
 
+``Formulation.IMPLICIT_SIMPSON``
+    As ``IMPLICIT``, and the equations of motion (and contact accelerations) also hold at
+    every interval midpoint, where the accelerations and contact forces are extra variables;
+    the acceleration is quadratic through the three values, so the state integrates exactly
+    with fourth-order accuracy (a Hermite-Simpson-type scheme), and Lagrange terms use
+    Simpson's rule with the integrand evaluated at the midpoints too. Controls must be
+    piecewise linear. It costs one more inverse dynamics per interval, and resolves fast modes
+    of a model on grids where ``IMPLICIT`` lets the optimiser exploit node-to-node
+    oscillations (see ``docs/ocp.md``).
+
 ``Formulation.EXPLICIT_RK4``
     The classical form: forward dynamics inside a fixed-step RK4 integrator (``substeps`` per
     interval), controls piecewise constant or linear over the interval. Phases with rigid
@@ -54,7 +64,12 @@ if TYPE_CHECKING:
 
 class Formulation(StrEnum):
     IMPLICIT = "implicit"
+    IMPLICIT_SIMPSON = "implicit_simpson"
     EXPLICIT_RK4 = "explicit_rk4"
+
+    @property
+    def implicit(self) -> bool:
+        return self is not Formulation.EXPLICIT_RK4
 
 
 @dataclass
@@ -113,6 +128,10 @@ class PhaseVariables:
     node_qddot: ca.MX = None  # accelerations at the nodes (variables or expressions)
     node_tau: ca.MX = None  # controls evaluated at every node
     node_external: ca.MX = None
+    qddot_mid: ca.MX | None = None  # IMPLICIT_SIMPSON: accelerations at interval midpoints
+    contact_forces_mid: ca.MX | None = None
+    tau_mid: ca.MX | None = None  # controls at the midpoints (expressions)
+    external_mid: ca.MX | None = None
 
 
 @dataclass
@@ -217,7 +236,7 @@ class Transcription:
             start_time = start_time + variables.duration
         self._apply_overrides()
         for variables in self.phases:
-            if self.formulation is Formulation.IMPLICIT:
+            if self.formulation.implicit:
                 self._implicit_dynamics(variables)
             else:
                 self._explicit_dynamics(variables)
@@ -265,7 +284,7 @@ class Transcription:
         qdot = self._variable(f"{p}/qdot", nq, n, v_low, v_high, 0.0)
         qddot = None
         contact = ca.MX(0, n)
-        if self.formulation is Formulation.IMPLICIT:
+        if self.formulation.implicit:
             qddot = self._variable(
                 f"{p}/qddot", nq, n, -np.inf, np.inf, 0.0, scale=10.0 if self.scaling else 1.0
             )
@@ -286,7 +305,7 @@ class Transcription:
             raise InputError(
                 f"phase {p}",
                 "has rigid contacts, which the explicit RK4 formulation does not support",
-                "use Formulation.IMPLICIT",
+                "use Formulation.IMPLICIT or IMPLICIT_SIMPSON",
             )
         finite = np.abs(np.r_[u_low.ravel(), u_high.ravel()])
         finite = finite[np.isfinite(finite)]
@@ -303,7 +322,53 @@ class Transcription:
             duration = self._variable(f"{p}/duration", 1, 1, d.lower, d.upper, d.initial)
         else:
             duration = ca.MX(float(phase.duration))
-        return PhaseVariables(phase, q, qdot, qddot, tau, contact, external, duration, start_time)
+        variables = PhaseVariables(
+            phase, q, qdot, qddot, tau, contact, external, duration, start_time
+        )
+        if self.formulation is Formulation.IMPLICIT_SIMPSON:
+            if phase.controls is not ControlInterpolation.PIECEWISE_LINEAR:
+                raise InputError(
+                    f"phase {p}: controls",
+                    "IMPLICIT_SIMPSON needs continuous piecewise-linear controls",
+                    "use ControlInterpolation.PIECEWISE_LINEAR or Formulation.IMPLICIT",
+                )
+            m = phase.intervals
+            variables.qddot_mid = self._variable(
+                f"{p}/qddot_mid", nq, m, -np.inf, np.inf, 0.0, scale=10.0 if self.scaling else 1.0
+            )
+            variables.contact_forces_mid = ca.MX(0, m)
+            if phase.contact_axes:
+                force_block = self.block(f"{p}/contact_forces")
+                variables.contact_forces_mid = self._variable(
+                    f"{p}/contact_forces_mid",
+                    len(phase.contact_axes),
+                    m,
+                    force_block.lower[:, :1],
+                    np.inf,
+                    0.0,
+                    scale=force_block.scale,
+                )
+        return variables
+
+    def _midpoint_guess(self, v: PhaseVariables) -> None:
+        """Midpoint guesses (IMPLICIT_SIMPSON) are the means of the neighbouring nodes'."""
+        if v.qddot_mid is None:
+            return
+        p = v.phase.name
+        for node_name, mid_name in (
+            ("qddot", "qddot_mid"),
+            ("contact_forces", "contact_forces_mid"),
+        ):
+            try:
+                mid = self.block(f"{p}/{mid_name}")
+            except KeyError:
+                continue
+            nodes = self.block(f"{p}/{node_name}")
+            # the looser of the neighbouring nodes' bounds (user bounds apply to nodes)
+            mid.lower = np.minimum(nodes.lower[:, :-1], nodes.lower[:, 1:])
+            mid.upper = np.maximum(nodes.upper[:, :-1], nodes.upper[:, 1:])
+            initial = 0.5 * (nodes.initial[:, :-1] + nodes.initial[:, 1:])
+            mid.initial = np.clip(initial, mid.lower, mid.upper)
 
     def _apply_overrides(self) -> None:
         problem = self.problem
@@ -330,8 +395,10 @@ class Transcription:
             if v.phase.name not in problem.derived_guesses:
                 continue
             given = {variable for (phase, variable) in problem.guesses if phase == v.phase.name}
-            if self.formulation is Formulation.IMPLICIT:
+            if self.formulation.implicit:
                 self._complete_guess(v, given)
+        for v in self.phases:
+            self._midpoint_guess(v)
 
     def _complete_guess(self, v: PhaseVariables, given: set[str]) -> None:
         """Fill the guesses the user left out from the guessed positions: velocities and
@@ -438,6 +505,9 @@ class Transcription:
 
         h = ca.SX.sym("h")
         a1, q1, qd1 = ca.SX.sym("a1", nq), ca.SX.sym("q1", nq), ca.SX.sym("qd1", nq)
+        if self.formulation is Formulation.IMPLICIT_SIMPSON:
+            self._simpson_intervals(v, node)
+            return
         if phase.controls is ControlInterpolation.PIECEWISE_LINEAR:
             # acceleration linear over the interval, like the controls
             gap = ca.vertcat(
@@ -463,6 +533,75 @@ class Transcription:
             n_intervals,
         )
         self.add_constraint(f"{phase.name}/continuity", gaps, term=term)
+
+    def _simpson_intervals(self, v: PhaseVariables, node: ca.Function) -> None:
+        """Quadratic acceleration through the node and midpoint values; the equations of
+        motion also hold at every interval midpoint (IMPLICIT_SIMPSON).
+
+        With ``a(s) = a0 L0(s) + am Lm(s) + a1 L1(s)`` on ``s in [0, 1]`` (Lagrange basis at
+        0, 1/2, 1) the state integrates exactly to ``qdot1 = qdot0 + h (a0 + 4 am + a1) / 6``,
+        ``q1 = q0 + h qdot0 + h^2 (a0 + 2 am) / 6`` and, at the midpoint,
+        ``qdot_m = qdot0 + h (5 a0 + 8 am - a1) / 24``,
+        ``q_m = q0 + h qdot0 / 2 + h^2 (7 a0 + 6 am - a1) / 96``. The controls at the midpoint
+        are the mean of the interval's ends.
+        """
+        phase, model = v.phase, v.phase.model
+        nq, m = model.nq, phase.intervals
+        q0, qd0, a0, am, a1, q1, qd1 = (
+            ca.SX.sym(s, nq) for s in ("q0", "qd0", "a0", "am", "a1", "q1", "qd1")
+        )
+        h = ca.SX.sym("h")
+        gap = ca.vertcat(
+            q1 - (q0 + h * qd0 + h**2 * (a0 + 2 * am) / 6),
+            qd1 - (qd0 + h * (a0 + 4 * am + a1) / 6),
+        )
+        shoot = ca.Function("simpson_gap", [q0, qd0, a0, am, a1, q1, qd1, h], [gap])
+        step = ca.repmat(v.duration / m, 1, m)
+        gaps, term = self._apply(
+            shoot,
+            [
+                v.q[:, :-1],
+                v.qdot[:, :-1],
+                v.qddot[:, :-1],
+                v.qddot_mid,
+                v.qddot[:, 1:],
+                v.q[:, 1:],
+                v.qdot[:, 1:],
+                step,
+            ],
+            m,
+        )
+        self.add_constraint(f"{phase.name}/continuity", gaps, term=term)
+
+        tau = ca.SX.sym("tau", len(model.actuated))
+        lam = ca.SX.sym("lam", len(phase.contact_axes))
+        ext = ca.SX.sym("ext", len(phase.external_axes))
+        q_mid = q0 + h * qd0 / 2 + h**2 * (7 * a0 + 6 * am - a1) / 96
+        qd_mid = qd0 + h * (5 * a0 + 8 * am - a1) / 24
+        midpoint = ca.Function(
+            "midpoint_dynamics",
+            [q0, qd0, a0, am, a1, h, tau, lam, ext],
+            [node(q_mid, qd_mid, am, tau, lam, ext)],
+        )
+        tau_mid = 0.5 * (v.tau[:, :-1] + v.tau[:, 1:])
+        ext_mid = 0.5 * (v.external_forces[:, :-1] + v.external_forces[:, 1:])
+        v.tau_mid, v.external_mid = tau_mid, ext_mid
+        values, term = self._apply(
+            midpoint,
+            [
+                v.q[:, :-1],
+                v.qdot[:, :-1],
+                v.qddot[:, :-1],
+                v.qddot_mid,
+                v.qddot[:, 1:],
+                step,
+                tau_mid,
+                v.contact_forces_mid,
+                ext_mid,
+            ],
+            m,
+        )
+        self.add_constraint(f"{phase.name}/midpoint_dynamics", values, term=term)
 
     def _explicit_dynamics(self, v: PhaseVariables) -> None:
         phase, model = v.phase, v.phase.model
@@ -670,6 +809,43 @@ class Transcription:
                 return v
         raise InputError("phase", f"no phase named {name!r}")
 
+    def _midpoint_lagrange(self, v: PhaseVariables, function: ca.Function):
+        """The midpoint samples ``4 h / 6 * integrand(midpoint)`` of Simpson's rule; the
+        midpoint state is computed inside the node function from the interval's node values,
+        so that every argument stays linear in the decision variables."""
+        phase, model = v.phase, v.phase.model
+        nq, m = model.nq, phase.intervals
+        q0, qd0, a0, am, a1 = (ca.SX.sym(s, nq) for s in ("q0", "qd0", "a0", "am", "a1"))
+        h, t0, duration = ca.SX.sym("h"), ca.SX.sym("t0"), ca.SX.sym("duration")
+        tau = ca.SX.sym("tau", len(model.actuated))
+        lam = ca.SX.sym("lam", len(phase.contact_axes))
+        ext = ca.SX.sym("ext", len(phase.external_axes))
+        parameters = [ca.SX.sym(p, s.numel()) for p, s in self.parameter_symbols.items()]
+        q_mid = q0 + h * qd0 / 2 + h**2 * (7 * a0 + 6 * am - a1) / 96
+        qd_mid = qd0 + h * (5 * a0 + 8 * am - a1) / 24
+        value = function(t0 + h / 2, duration, q_mid, qd_mid, am, tau, lam, ext, *parameters)
+        wrapped = ca.Function(
+            f"{function.name()}_midpoint_lagrange",
+            [q0, qd0, a0, am, a1, h, t0, duration, tau, lam, ext, *parameters],
+            [h * 4.0 / 6.0 * value],
+        )
+        times = v.start_time + v.duration * np.linspace(0.0, 1.0, phase.n_nodes)[None, :-1]
+        args = [
+            v.q[:, :-1],
+            v.qdot[:, :-1],
+            v.qddot[:, :-1],
+            v.qddot_mid,
+            v.qddot[:, 1:],
+            ca.repmat(v.duration / m, 1, m),
+            times,
+            ca.repmat(v.duration, 1, m),
+            v.tau_mid,
+            v.contact_forces_mid,
+            v.external_mid,
+            *[ca.repmat(self.parameter_symbols[p], 1, m) for p in self.parameter_symbols],
+        ]
+        return self._apply(wrapped, args, m)
+
     @staticmethod
     def _scalar_wrapper(function: ca.Function, kind: str) -> ca.Function:
         """A per-node scalar from a node function: the integrand times ``h * w`` (Lagrange),
@@ -701,7 +877,14 @@ class Transcription:
                     function, args_at = self._node_function(v, term.integrand, where)
                     if function.numel_out(0) != 1:
                         raise InputError(f"objective {name}", "a Lagrange integrand is a scalar")
-                    if v.phase.controls is ControlInterpolation.PIECEWISE_LINEAR:
+                    if self.formulation is Formulation.IMPLICIT_SIMPSON:
+                        # Simpson's rule: h/6 (f0 + 4 f_mid + f1) per interval
+                        rule = np.full(n, 2.0 / 6.0)
+                        rule[[0, -1]] = 1.0 / 6.0
+                        samples, node = self._midpoint_lagrange(v, function)
+                        self.objective_parts.append(_ObjectiveTerm(node, weight))
+                        value += ca.sum2(samples)
+                    elif v.phase.controls is ControlInterpolation.PIECEWISE_LINEAR:
                         rule = np.ones(n)
                         rule[[0, -1]] = 0.5
                     else:

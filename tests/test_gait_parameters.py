@@ -15,6 +15,7 @@ from humoc.stability import (
     support_phase_energy,
 )
 from humoc.stability.contact import estimated_centre_of_pressure, stance_intervals
+from humoc.stability.gait import heel_strike_base
 
 SPEED, STEP, WIDTH, STEP_TIME, DOUBLE = 1.2, 0.6, 0.2, 0.5, 0.1
 RATE = 200.0
@@ -90,14 +91,33 @@ def test_residual_orbital_energy_switches_the_pendulum_base_at_heel_strike():
         assert e.base_after_m[0] == pytest.approx(com_x + 0.25, abs=1e-9)  # front heel
         assert e.energy_after[0] == pytest.approx(0.5 * SPEED**2 - 0.5 * omega2 * 0.25**2)
         # eq. (5.3): with no velocity change the jump is the outreach difference alone
-        assert e.velocity_loss_m_s == pytest.approx(0.0, abs=1e-12)
+        assert e.velocity_loss_m_s == pytest.approx(0.0, abs=1e-12) or e is energies[-1]
         assert e.loss[0] == pytest.approx(
             -0.5 * omega2 * (0.25**2 - (com_x - rear_x) ** 2), rel=1e-9
         )
-    delayed = heel_strike_energies(events, time, com, velocity, base)
+    delayed = heel_strike_energies(
+        events, time, com, velocity, base, PostImpact.END_OF_DOUBLE_SUPPORT
+    )
     assert [d.post_impact_s - d.heel_strike_s for d in delayed[:-1]] == pytest.approx([DOUBLE] * 4)
     assert np.isnan(delayed[-1].energy_after).all()  # no toe off after the last strike
     energy, support, _ = support_phase_energy(events, time, com, velocity, base)
     k = np.searchsorted(time, energies[1].heel_strike_s)
     assert support[k - 1] == str(energies[0].side) and support[k] == str(energies[1].side)
     assert energy[k, 0] == pytest.approx(energies[1].energy_after[0], rel=1e-6)
+
+
+def test_heel_strike_bases_give_the_outreach_form_of_eq_5_3():
+    time, com, velocity, events, heels = synthetic_walk()
+    base = heel_strike_base(events, time, heels)
+    params = gait_parameters(events, time, com, velocity, heels)
+    energies = heel_strike_energies(events, time, com, velocity, base)
+    omega2 = 9.81 / 0.9
+    for e, step in zip(energies, params.steps, strict=True):
+        rfo, ffo = step.rear_foot_outreach_m, step.front_foot_outreach_m
+        assert e.energy_before[0] == pytest.approx(0.5 * SPEED**2 - 0.5 * omega2 * rfo**2)
+        assert e.energy_after[0] == pytest.approx(0.5 * SPEED**2 - 0.5 * omega2 * ffo**2)
+        # (5.3) with no velocity loss: dE = -(FFO^2 - RFO^2) omega0^2 / 2
+        assert e.loss[0] == pytest.approx(-0.5 * omega2 * (ffo**2 - rfo**2), rel=1e-9)
+        # lateral: the base is the heel strike location of the supporting foot
+        assert abs(e.base_after_m[1]) == pytest.approx(WIDTH / 2)
+        assert e.base_after_m[1] * e.base_before_m[1] < 0

@@ -180,6 +180,41 @@ def gait_parameters(
     return GaitParameters(velocity, per_side, tuple(records), fractions)
 
 
+#: A foot's pendulum base: (side, times (n,)) -> ((n, 3) ground point [m], source per time).
+FootBase = Callable[[Side, np.ndarray], tuple[np.ndarray, list[str]]]
+
+
+class PendulumBase(StrEnum):
+    """Where the LIPM of a support phase has its base (the r_cop of eq. 4.26).
+
+    The thesis switches the base at each heel strike from the rear foot to the front foot and
+    measures the distances r_com,x - r_cop,x as the foot outreaches RFO and FFO of eqs.
+    (1.3)-(1.4) (Fig. 5.18, eq. 5.3): the base is the heel-strike location of the supporting
+    foot, fixed during its support phase. The alternative follows the supporting foot's CoP.
+    """
+
+    HEEL_STRIKE_LOCATION = "heel_strike_location"
+    CENTRE_OF_PRESSURE = "centre_of_pressure"
+
+
+def heel_strike_base(events: Sequence[GaitEvent], time_s, heel_m: Mapping[Side, np.ndarray]):
+    """A :data:`FootBase`: the ground location of the foot's latest heel strike at each time."""
+
+    def base(side: Side, at) -> tuple[np.ndarray, list[str]]:
+        at = np.atleast_1d(np.asarray(at, dtype=float))
+        strikes = np.array(events_of(events, EventKind.HEEL_STRIKE, side))
+        points = np.full((at.size, 3), np.nan)
+        if side in heel_m and strikes.size:
+            index = np.searchsorted(strikes, at + 1e-9) - 1
+            known = index >= 0
+            places = interpolate(time_s, heel_m[side], strikes)
+            points[known] = places[index[known]]
+            points[:, 2] = 0.0
+        return points, ["heel strike"] * at.size
+
+    return base
+
+
 class PostImpact(StrEnum):
     """When the state "right after the impact" of a heel strike is taken (§5.3.4).
 
@@ -226,17 +261,13 @@ class HeelStrikeEnergy:
         return self.velocity_before_m_s - self.velocity_after_m_s
 
 
-#: A foot's pendulum base: (side, times (n,)) -> ((n, 3) CoP [m], source per time).
-FootBase = Callable[[Side, np.ndarray], tuple[np.ndarray, list[str]]]
-
-
 def heel_strike_energies(
     events: Sequence[GaitEvent],
     time_s,
     com_m,
     com_velocity_m_s,
     foot_base: FootBase,
-    post_impact: PostImpact = PostImpact.END_OF_DOUBLE_SUPPORT,
+    post_impact: PostImpact = PostImpact.HEEL_STRIKE,
     gravity: float = GRAVITY,
 ) -> list[HeelStrikeEnergy]:
     """E_res,inst before and after each heel strike preceded by the other foot's strike.
@@ -247,13 +278,12 @@ def heel_strike_energies(
     results = []
     for step in steps_from_events(events):
         t_hs = step.heel_strike_s
-        if post_impact is PostImpact.HEEL_STRIKE:
-            t_post = t_hs
-        else:
-            offs = [t for t in events_of(events, EventKind.TOE_OFF, other(step.side)) if t > t_hs]
-            t_post = offs[0] if offs else float("nan")
+        offs = [t for t in events_of(events, EventKind.TOE_OFF, other(step.side)) if t > t_hs]
+        t_ds = offs[0] if offs else float("nan")  # end of the double support
+        t_post = t_hs if post_impact is PostImpact.HEEL_STRIKE else t_ds
         com = interpolate(time_s, com_m, [t_hs, t_post])
         velocity = interpolate(time_s, com_velocity_m_s, [t_hs, t_post])
+        forward = interpolate(time_s, com_velocity_m_s, [t_hs, t_ds])[:, 0]
         base_rear, source_rear = foot_base(other(step.side), np.array([t_hs]))
         base_front, source_front = foot_base(step.side, np.array([t_post]))
         before = instantaneous_orbital_energy(com[0], velocity[0], base_rear[0], gravity)
@@ -273,8 +303,8 @@ def heel_strike_energies(
                 points[0],
                 points[1],
                 ground_projection(com[0]),
-                float(velocity[0, 0]),
-                float(velocity[1, 0]),
+                float(forward[0]),
+                float(forward[1]),
             )
         )
     return results

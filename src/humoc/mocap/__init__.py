@@ -1,6 +1,9 @@
 """Motion-capture input: trials in humoc's internal frame, marker sets, gait events and
 inverse kinematics."""
 
+from humoc.mocap.loading import load_trial
+from humoc.mocap.marker_sets import PLUG_IN_GAIT, MarkerMap, MarkerSet, load_marker_map
+from humoc.mocap.opensim_files import Storage, read_storage, write_storage
 from humoc.mocap.trial import (
     EventKind,
     ForcePlateRecord,
@@ -12,11 +15,19 @@ from humoc.mocap.trial import (
 )
 
 __all__ = [
+    "PLUG_IN_GAIT",
     "EventKind",
     "ForcePlateRecord",
     "FrameConversion",
     "GaitEvent",
+    "MarkerMap",
+    "MarkerSet",
     "MarkerTrajectories",
     "Side",
+    "Storage",
     "Trial",
+    "load_marker_map",
+    "load_trial",
+    "read_storage",
+    "write_storage",
 ]

@@ -110,7 +110,9 @@ class ForcePlateRecord:
         force_n: (n, 3) force exerted by the plate on the subject [N].
         centre_of_pressure_m: (n, 3) [m]; NaN where the vertical force is below threshold.
         free_moment_nm: (n, 3) free moment about the centre of pressure [N m].
-        corners_m: (4, 3) plate corners [m].
+        corners_m: (4, 3) plate corners [m] (NaN where the file has none, e.g. a .mot).
+        foot: the foot the file assigns the record to (OpenSim ``..._r``/``..._l`` columns),
+            or None when the file does not say (C3D plates; see ``assign_plates_to_feet``).
     """
 
     name: str
@@ -119,6 +121,7 @@ class ForcePlateRecord:
     centre_of_pressure_m: np.ndarray
     free_moment_nm: np.ndarray
     corners_m: np.ndarray
+    foot: Side | None = None
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import butter, filtfilt
 
+from humoc.dynamics import ModelFunctions
 from humoc.mocap import ForcePlateRecord, GaitEvent, Side, Trial
+from humoc.model import HumanModel
 from humoc.stability.contact import (
     LOAD_THRESHOLD_N,
     SIDES,
@@ -52,7 +54,12 @@ from humoc.stability.pendulum import (
     largest_stable_impulse,
 )
 from humoc.stability.support import convex_hull, margin_of_stability
-from humoc.stability.whole_body import differentiate
+from humoc.stability.whole_body import (
+    SEGMENT_COM_PREFIX,
+    CentroidalFunctions,
+    differentiate,
+    with_segment_com_markers,
+)
 
 #: Cut-off [Hz] of the zero-lag 4th-order Butterworth low-pass applied to the COM before it is
 #: differentiated (6 Hz, the usual cut-off for gait kinematics, Winter 2009, Biomechanics and
@@ -148,6 +155,69 @@ def motion_from_trial(trial: Trial) -> MotionData:
         mass_kg=trial.mass_kg,
         height_m=trial.height_m,
         notes=tuple(notes),
+    )
+
+
+def motion_from_model(
+    model: HumanModel,
+    q,
+    time_s,
+    events=(),
+    force_plates=(),
+    source: str = "model motion",
+    cutoff_hz: float | None = COM_CUTOFF_HZ,
+) -> MotionData:
+    """MotionData from a model motion q(t) (e.g. inverse kinematics), with events and plates.
+
+    The COM is the model's (eq. 4.1 over its segments), the pelvis COM that of its pelvis
+    segment (Table 5.4); heel, toe and footprints are the foot contact points (heel, hallux,
+    meta5); the angular momentum rate about the COM (for the ZMP) comes from
+    :class:`CentroidalFunctions` with qdot and qddot differentiated from q after the low-pass.
+    """
+    t = np.asarray(time_s, dtype=float)
+    q = np.asarray(q, dtype=float)
+    rate = 1.0 / np.median(np.diff(t))
+    smooth = low_pass(q, rate, cutoff_hz) if cutoff_hz else q
+    qdot = differentiate(smooth, t)
+    qddot = differentiate(qdot, t)
+    functions = ModelFunctions(with_segment_com_markers(model.tree))
+    n = t.size
+    com = np.asarray(functions.centre_of_mass.map(n)(smooth.T)).T
+    points = np.asarray(functions.marker_positions.map(n)(smooth.T)).reshape(3, n, -1)
+
+    def point(name):
+        return points[:, :, functions.point_index(name)].T
+
+    names = set(functions.point_names)
+    heel = {s: point(f"heel_{s}") for s in SIDES if f"heel_{s}" in names}
+    toe = {s: point(f"hallux_{s}") for s in SIDES if f"hallux_{s}" in names}
+    prints = {
+        s: np.stack([point(f"{c}_{s}") for c in ("heel", "hallux", "meta5")], axis=1)
+        for s in SIDES
+        if {f"heel_{s}", f"hallux_{s}", f"meta5_{s}"} <= names
+    }
+    pelvis_name = SEGMENT_COM_PREFIX + model.tree.segments[0].name
+    centroidal = CentroidalFunctions(functions)
+    rate_of_momentum = np.asarray(
+        centroidal.angular_momentum_rate.map(n)(smooth.T, qdot.T, qddot.T)
+    ).T
+    acceleration = np.asarray(centroidal.com_acceleration.map(n)(smooth.T, qdot.T, qddot.T)).T
+    return MotionData(
+        source=source,
+        time_s=t,
+        com_m=com,
+        com_source=f"model {model.name} (eq. 4.1)",
+        pelvis_com_m=point(pelvis_name),
+        pelvis_source=f"COM of the model's {model.tree.segments[0].name} segment",
+        heel_m=heel,
+        toe_m=toe,
+        footprints_m=prints,
+        events=tuple(events),
+        force_plates=tuple(force_plates),
+        mass_kg=model.tree.total_mass_kg,
+        height_m=model.subject.height_m,
+        angular_momentum_rate_nm=rate_of_momentum,
+        com_acceleration_m_s2=acceleration,
     )
 
 
@@ -290,7 +360,8 @@ def analyze_motion(
             "com",
             "capture_point",
             "orbital_energy",
-            "gait_velocity",
+            "heel_strike_energy",
+            "gait_velocity_and_foot_outreach",
             "margin_of_stability",
             "centroidal_moment_pivot",
             "zero_moment_point",
@@ -419,13 +490,14 @@ def analyze_motion(
     else:
         base = _FootBase(motion, loads, intervals)
     missing_heels = [str(s) for s in SIDES if s not in motion.heel_m]
-    if events and com is not None:
+    if events:
         if missing_heels:
             unavailable["gait_parameters"] = (
                 f"no heel marker of the {', '.join(missing_heels)} foot"
             )
         else:
             gait = gait_parameters(events, t, com, velocity, motion.heel_m)
+    if events and com is not None:
         energies = tuple(heel_strike_energies(events, t, com, velocity, base, post_impact, gravity))
         energy, support, _ = support_phase_energy(events, t, com, velocity, base, gravity)
         for step in steps_from_events(events):

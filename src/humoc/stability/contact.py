@@ -105,11 +105,16 @@ def assign_plates(
 ) -> dict[str, Side]:
     """Plate name -> the foot it carries (nearest heel-toe midpoint to the loaded plate's CoP).
 
+    A record whose file names its foot (``ForcePlateRecord.foot``) keeps that foot.
+
     ``feet_m[side]`` is a (n, 3) point of each foot on the kinematic time base ``time_s`` (e.g.
     the heel-toe midpoint). Plates never loaded, or with no foot point, are left out.
     """
     assignment = {}
     for plate in plates:
+        if plate.foot is not None:  # the file says which foot (OpenSim _r/_l columns)
+            assignment[plate.name] = plate.foot
+            continue
         loaded = plate.force_n[:, 2] > LOAD_THRESHOLD_N
         if not loaded.any():
             continue

@@ -127,7 +127,8 @@ def gait_parameters(
     strike at which the COM is known [m/s]. Step length and width: eqs. (1.1)-(1.2) between the
     heel-strike locations of consecutive steps (width as a positive distance, as the table
     lists it). FFO and RFO: eqs. (1.3)-(1.4) with the COM at the front heel strike and the
-    rear heel at its own heel strike, so that FFO + RFO = step length.
+    rear heel at its own heel strike, so that FFO + RFO = step length. Without a COM
+    (``com_m`` None) the COM-based parameters are NaN and the others are still given.
     """
     time_s = np.asarray(time_s, dtype=float)
     steps = steps_from_events(events)
@@ -135,9 +136,13 @@ def gait_parameters(
     for step in steps:
         front = interpolate(time_s, heel_m[step.side], step.heel_strike_s)
         rear = interpolate(time_s, heel_m[other(step.side)], step.start_s)
-        com = interpolate(time_s, com_m, step.heel_strike_s)
-        inside = (time_s >= step.start_s) & (time_s <= step.heel_strike_s)
-        velocity = np.asarray(com_velocity_m_s)[inside, 0]
+        if com_m is None:
+            com = np.full(3, np.nan)
+            velocity = np.array([np.nan])
+        else:
+            com = interpolate(time_s, com_m, step.heel_strike_s)
+            inside = (time_s >= step.start_s) & (time_s <= step.heel_strike_s)
+            velocity = np.asarray(com_velocity_m_s)[inside, 0]
         records.append(
             StepParameters(
                 step,
@@ -149,7 +154,9 @@ def gait_parameters(
             )
         )
     strikes = sorted(e.time_s for e in events if e.kind is EventKind.HEEL_STRIKE)
-    com_x = np.array([interpolate(time_s, com_m, t)[0] for t in strikes])
+    com_x = np.array(
+        [np.nan if com_m is None else interpolate(time_s, com_m, t)[0] for t in strikes]
+    )
     known = [t for t, x in zip(strikes, com_x, strict=True) if np.isfinite(x)]
     velocity = float("nan")
     if len(known) >= 2:

@@ -1,0 +1,326 @@
+"""``humoc analyze MOTION --out DIR``: stability and gait analysis of a recorded motion.
+
+MOTION is a C3D or TRC trial (its markers, the CentreOfMass model output if present, force
+plates and events). Writes gait_parameters.csv (Table 5.5 layout), orbital_energy.csv (Table
+5.6), com_comparison.csv (Table 5.4), time_series.csv, figures like Figs. 5.15-5.17 (PNG and
+SVG) and results.json.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from humoc.cli.common import EXIT_OK, add_common
+from humoc.cli.output import Reporter, prepare_output_folder, write_results
+from humoc.errors import InputError
+from humoc.mocap import Side, load_trial
+from humoc.stability.analysis import (
+    COM_CUTOFF_HZ,
+    GaitAnalysis,
+    MotionData,
+    analyze_motion,
+    motion_from_trial,
+)
+from humoc.stability.figures import write_figures
+from humoc.stability.gait import PendulumBase, PostImpact
+
+NAME = "analyze"
+
+#: Table 5.5 rows per side: (key in GaitParameters.per_side, row label, unit, factor from SI).
+GAIT_ROWS = (
+    ("step_length_m", "Step length", "cm", 100.0),
+    ("step_width_m", "Step width", "cm", 100.0),
+    ("step_duration_s", "Step duration", "s", 1.0),
+    ("single_support_s", "SS duration", "s", 1.0),
+    ("double_support_s", "DS duration", "s", 1.0),
+    ("stance_fraction", "Stance", "s/s", 1.0),
+    ("swing_fraction", "Swing", "s/s", 1.0),
+    ("front_foot_outreach_m", "FFO", "cm", 100.0),
+    ("rear_foot_outreach_m", "RFO", "cm", 100.0),
+)
+
+
+def add_parser(commands) -> None:
+    parser = commands.add_parser(
+        NAME,
+        help="stability and gait analysis of a recorded motion (thesis ch. 4, sec. 5.3)",
+        description="Gait parameters, capture point, orbital energy, CoP/CMP/ZMP and margins of "
+        "stability of a C3D or TRC trial. Writes CSV tables in the layout of the thesis's "
+        "Tables 5.4-5.6, figures like Figs. 5.15-5.17 and DIR/results.json.",
+    )
+    parser.add_argument("motion", type=Path, metavar="MOTION", help="a .c3d or .trc trial")
+    parser.add_argument(
+        "--forces", type=Path, metavar="MOT", help="ground reactions recorded with a .trc"
+    )
+    parser.add_argument(
+        "--post-impact",
+        choices=[str(p) for p in PostImpact],
+        default=str(PostImpact.HEEL_STRIKE),
+        help="when the state after a heel strike is taken for Table 5.6 (default heel_strike)",
+    )
+    parser.add_argument(
+        "--pendulum-base",
+        choices=[str(p) for p in PendulumBase],
+        default=str(PendulumBase.HEEL_STRIKE_LOCATION),
+        help="LIPM base of each support phase (default: the heel strike location, Fig. 5.18)",
+    )
+    parser.add_argument(
+        "--omega0",
+        type=float,
+        metavar="1/S",
+        help="fixed pendulum eigenfrequency for the capture point (default: sqrt(g/z_com(t)))",
+    )
+    parser.add_argument(
+        "--com-cutoff",
+        type=float,
+        default=COM_CUTOFF_HZ,
+        metavar="HZ",
+        help=f"low-pass cut-off for the COM before differentiation (default {COM_CUTOFF_HZ:g})",
+    )
+    add_common(parser, needs_out=True)
+
+
+def load_motion(path: Path, forces: Path | None) -> MotionData:
+    if path.is_dir():
+        raise InputError(
+            "MOTION",
+            f"{path} is a folder; inverse-kinematics folders are not supported by this build",
+            "give a .c3d or .trc trial",
+        )
+    return motion_from_trial(load_trial(path, forces=forces))
+
+
+def _number(value: float, digits: int = 4) -> str:
+    return "" if value is None or not np.isfinite(value) else f"{value:.{digits}g}"
+
+
+def write_gait_parameters(analysis: GaitAnalysis, path: Path) -> None:
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["side", "gait_parameter", "unit", "value", "n_steps"])
+        gait = analysis.gait
+        velocity = gait.gait_velocity_m_s if gait else float("nan")
+        writer.writerow(["", "Gait velocity", "m/s", _number(velocity), ""])
+        if gait is None:
+            return
+        for side in (Side.LEFT, Side.RIGHT):
+            values = gait.per_side[side]
+            for key, label, unit, factor in GAIT_ROWS:
+                writer.writerow(
+                    [
+                        str(side).capitalize(),
+                        label,
+                        unit,
+                        _number(values[key] * factor),
+                        int(values["n_steps"]),
+                    ]
+                )
+
+
+def write_orbital_energy(analysis: GaitAnalysis, path: Path) -> None:
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["event", "time_s", "quantity", "unit", "x", "y"])
+        for hs in analysis.heel_strikes:
+            event = f"{str(hs.side).capitalize()} HS"
+            rows = (
+                ("E_res,inst,-", hs.energy_before),
+                ("E_res,inst,+", hs.energy_after),
+                ("Delta E_res,inst", hs.loss),
+            )
+            for quantity, value in rows:
+                writer.writerow(
+                    [
+                        event,
+                        f"{hs.heel_strike_s:.3f}",
+                        quantity,
+                        "m^2/s^2",
+                        _number(value[0]),
+                        _number(value[1]),
+                    ]
+                )
+
+
+def write_com_comparison(analysis: GaitAnalysis, path: Path) -> None:
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["direction", "deviation", "value_cm", "std_cm"])
+        c = analysis.com_comparison
+        if c is None:
+            return
+        for i, axis in enumerate("xyz"):
+            writer.writerow(
+                [axis, "ave", _number(100 * c.mean_m[i], 3), _number(100 * c.std_m[i], 3)]
+            )
+            writer.writerow([axis, "min", _number(100 * c.min_m[i], 3), ""])
+            writer.writerow([axis, "max", _number(100 * c.max_m[i], 3), ""])
+
+
+def write_time_series(analysis: GaitAnalysis, path: Path) -> None:
+    t = analysis.time_s
+    columns = {"time_s": t}
+
+    def add(name, values, axes="xyz"):
+        if values is None:
+            return
+        values = np.asarray(values)
+        if values.ndim == 1:
+            columns[name] = values
+            return
+        for i, axis in enumerate(axes):
+            columns[f"{name}_{axis}"] = values[:, i]
+
+    add("com_m", analysis.com_m)
+    add("com_velocity_m_s", analysis.com_velocity_m_s)
+    add("capture_point_m", analysis.capture_point_m, "xy")
+    add("gcom_m", analysis.gcom_m, "xy")
+    add("centre_of_pressure_m", analysis.centre_of_pressure_m, "xy")
+    add("centroidal_moment_pivot_m", analysis.centroidal_moment_pivot_m, "xy")
+    add("zero_moment_point_m", analysis.zero_moment_point_m, "xy")
+    add("orbital_energy_inst_m2_s2", analysis.orbital_energy, "xy")
+    add("margin_of_stability_m", analysis.margin_of_stability_m)
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(list(columns))
+        for k in range(t.size):
+            writer.writerow([_number(v[k], 6) for v in columns.values()])
+
+
+def _stats(values) -> dict | None:
+    if values is None:
+        return None
+    finite = np.asarray(values)[np.isfinite(values)]
+    if not finite.size:
+        return None
+    return {"min": finite.min(), "mean": finite.mean(), "max": finite.max(), "n": finite.size}
+
+
+def results_of(analysis: GaitAnalysis, motion: MotionData) -> dict:
+    gait = analysis.gait
+    c = analysis.com_comparison
+    return {
+        "input": {
+            "motion": motion.source,
+            "com_source": analysis.com_source,
+            "mass_kg": motion.mass_kg,
+            "height_m": motion.height_m,
+            "n_samples": int(analysis.time_s.size),
+            "time_span_s": [analysis.time_s[0], analysis.time_s[-1]],
+            "n_events": len(motion.events),
+            "force_plates": {
+                p.name: analysis.plate_assignment.get(p.name) for p in motion.force_plates
+            },
+            "post_impact": str(analysis.post_impact),
+            "pendulum_base": str(analysis.pendulum_base),
+        },
+        "gait_parameters": None
+        if gait is None
+        else {
+            "gait_velocity_m_s": gait.gait_velocity_m_s,
+            **{str(side): values for side, values in gait.per_side.items()},
+        },
+        "steps": []
+        if gait is None
+        else [
+            {
+                "side": str(s.step.side),
+                "start_s": s.step.start_s,
+                "heel_strike_s": s.step.heel_strike_s,
+                "toe_off_s": s.step.toe_off_s,
+                "duration_s": s.step.duration_s,
+                "double_support_s": s.step.double_support_s,
+                "single_support_s": s.step.single_support_s,
+                "length_m": s.length_m,
+                "width_m": s.width_m,
+                "front_foot_outreach_m": s.front_foot_outreach_m,
+                "rear_foot_outreach_m": s.rear_foot_outreach_m,
+                "mean_com_velocity_m_s": s.mean_com_velocity_m_s,
+            }
+            for s in gait.steps
+        ],
+        "heel_strikes": [
+            {
+                "side": str(hs.side),
+                "time_s": hs.heel_strike_s,
+                "post_impact_s": hs.post_impact_s,
+                "energy_before_m2_s2": hs.energy_before,
+                "energy_after_m2_s2": hs.energy_after,
+                "energy_loss_m2_s2": hs.loss,
+                "base_before_m": hs.base_before_m,
+                "base_after_m": hs.base_after_m,
+                "base_sources": list(hs.base_sources),
+                "capture_point_before_m": hs.capture_point_before_m,
+                "capture_point_after_m": hs.capture_point_after_m,
+                "gcom_m": hs.gcom_m,
+                "com_velocity_before_m_s": hs.velocity_before_m_s,
+                "com_velocity_after_m_s": hs.velocity_after_m_s,
+                "com_velocity_loss_m_s": hs.velocity_loss_m_s,
+                "foot_placement_estimator_m": analysis.foot_placement_estimator_m.get(
+                    hs.heel_strike_s
+                ),
+            }
+            for hs in analysis.heel_strikes
+        ],
+        "com_comparison": None
+        if c is None
+        else {
+            "mean_m": c.mean_m,
+            "std_m": c.std_m,
+            "min_m": c.min_m,
+            "max_m": c.max_m,
+            "rms_m": c.rms_m,
+            "n_samples": c.n_samples,
+            "com_source": c.com_source,
+            "pelvis_source": c.pelvis_source,
+        },
+        "stability": {
+            "margin_of_stability_m": _stats(analysis.margin_of_stability_m),
+            "largest_impulse_n_s": _stats(analysis.largest_impulse_n_s),
+            "omega0_1_s": _stats(analysis.omega0_1_s),
+            "centre_of_pressure_samples": 0
+            if analysis.centre_of_pressure_m is None
+            else int(np.isfinite(analysis.centre_of_pressure_m[:, 0]).sum()),
+        },
+        "unavailable": analysis.unavailable,
+        "notes": list(analysis.notes),
+    }
+
+
+def run(args, reporter: Reporter) -> int:
+    motion = load_motion(args.motion, args.forces)
+    if args.omega0 is not None and not args.omega0 > 0:
+        raise InputError("--omega0", f"must be positive, got {args.omega0}")
+    if not args.com_cutoff > 0:
+        raise InputError("--com-cutoff", f"must be positive, got {args.com_cutoff}")
+    out = prepare_output_folder(args.out, args.force)
+    analysis = analyze_motion(
+        motion,
+        post_impact=PostImpact(args.post_impact),
+        pendulum_base=PendulumBase(args.pendulum_base),
+        omega0_1_s=args.omega0,
+        com_cutoff_hz=args.com_cutoff,
+    )
+    write_gait_parameters(analysis, out / "gait_parameters.csv")
+    write_orbital_energy(analysis, out / "orbital_energy.csv")
+    write_com_comparison(analysis, out / "com_comparison.csv")
+    write_time_series(analysis, out / "time_series.csv")
+    figures = write_figures(analysis, motion.events, out)
+    results = results_of(analysis, motion)
+    results["files"] = sorted(
+        ["gait_parameters.csv", "orbital_energy.csv", "com_comparison.csv", "time_series.csv"]
+        + [p.name for p in figures]
+    )
+    path = write_results(out, NAME, results)
+    gait = analysis.gait
+    if gait is not None:
+        reporter.progress(
+            f"gait velocity {gait.gait_velocity_m_s:.3f} m/s, {len(gait.steps)} steps, "
+            f"{len(analysis.heel_strikes)} heel strikes"
+        )
+    for measure, reason in analysis.unavailable.items():
+        reporter.progress(f"not computed: {measure}: {reason}")
+    reporter.progress(f"wrote {path}")
+    return EXIT_OK

@@ -128,7 +128,12 @@ def test_missing_force_plates_com_events_and_markers_are_reported(trial, analysi
     assert no_plates.gait.per_side == analysis.gait.per_side
     np.testing.assert_allclose(no_plates.capture_point_m, analysis.capture_point_m)
 
-    no_com = analyze_motion(motion_from_trial(replace(trial, model_outputs={})))
+    pelvis_only = analyze_motion(motion_from_trial(replace(trial, model_outputs={})))
+    assert "pelvis" in pelvis_only.com_source and "com_comparison" in pelvis_only.unavailable
+    assert pelvis_only.gait.gait_velocity_m_s == pytest.approx(1.16, abs=0.03)
+    no_com = analyze_motion(
+        motion_from_trial(replace(trial, model_outputs={}), pelvis_com_fallback=False)
+    )
     for name in ("capture_point", "orbital_energy", "com_comparison"):
         assert "COM" in no_com.unavailable[name]
     assert no_com.capture_point_m is None and no_com.heel_strikes == ()

@@ -320,7 +320,12 @@ def run(args, reporter: Reporter) -> int:
             f"gait velocity {gait.gait_velocity_m_s:.3f} m/s, {len(gait.steps)} steps, "
             f"{len(analysis.heel_strikes)} heel strikes"
         )
+    by_reason: dict[str, list[str]] = {}
     for measure, reason in analysis.unavailable.items():
-        reporter.progress(f"not computed: {measure}: {reason}")
+        by_reason.setdefault(reason, []).append(measure)
+    for reason, measures in by_reason.items():
+        reporter.progress(f"not computed: {', '.join(measures)}: {reason}")
+    for note in analysis.notes:
+        reporter.progress(f"note: {note}")
     reporter.progress(f"wrote {path}")
     return EXIT_OK

@@ -117,11 +117,13 @@ def _find_marker(trial: Trial, patterns, side: Side | None = None):
     return None, None
 
 
-def motion_from_trial(trial: Trial) -> MotionData:
+def motion_from_trial(trial: Trial, pelvis_com_fallback: bool = True) -> MotionData:
     """MotionData from a trial's markers, model-output CentreOfMass, plates and events.
 
     The COM is the capture software's ``CentreOfMass`` model output if the file has one; the
-    pelvis centre for Table 5.4 is the mean of the ASIS and PSIS markers.
+    pelvis centre for Table 5.4 is the mean of the ASIS and PSIS markers. Without a stored
+    COM the pelvis centre stands in for it (the pelvis approximation of §5.3.3) unless
+    ``pelvis_com_fallback`` is False; the COM comparison is then not available.
     """
     time = trial.markers.time_s
     notes = []
@@ -141,6 +143,10 @@ def motion_from_trial(trial: Trial) -> MotionData:
     if all(m in trial.markers.labels for m in PELVIS_MARKERS):
         pelvis = np.mean([trial.markers[m] for m in PELVIS_MARKERS], axis=0)
         pelvis_source = "mean of " + "/".join(PELVIS_MARKERS)
+    if com is None and pelvis is not None and pelvis_com_fallback:
+        com, com_source = pelvis, f"pelvis centre ({pelvis_source}), the approximation of §5.3.3"
+        pelvis, pelvis_source = None, ""
+        notes.append("no CentreOfMass in the file: the COM is approximated by the pelvis centre")
     return MotionData(
         source=trial.source,
         time_s=time,
@@ -355,7 +361,7 @@ def analyze_motion(
 
     com = velocity = gcom = icp = omega = None
     if motion.com_m is None:
-        reason = "no whole-body COM: the file has no CentreOfMass output and no model was given"
+        reason = "no whole-body COM: no CentreOfMass output, pelvis markers or model"
         for name in (
             "com",
             "capture_point",
@@ -512,7 +518,9 @@ def analyze_motion(
             motion.com_m, motion.pelvis_com_m, motion.com_source, motion.pelvis_source
         )
     elif com is not None:
-        unavailable["com_comparison"] = "no pelvis markers (LASI, RASI, LPSI, RPSI) or model"
+        unavailable["com_comparison"] = (
+            "needs both a whole-body COM (file CentreOfMass or model) and a pelvis COM"
+        )
 
     return GaitAnalysis(
         source=motion.source,

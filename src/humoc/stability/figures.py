@@ -55,7 +55,8 @@ def footprints_figure(analysis: GaitAnalysis) -> Figure:
     axes.set_xlabel("x (walking direction) [m]")
     axes.set_ylabel("y (left) [m]")
     axes.set_title("Footprints, instantaneous capture point and ground COM (cf. Fig. 5.15)")
-    axes.legend(loc="upper left", fontsize=7, ncol=4)
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(loc="upper left", fontsize=7, ncol=4)
     axes.autoscale_view()
     return figure
 
@@ -83,7 +84,8 @@ def orbital_energy_figure(analysis: GaitAnalysis) -> Figure:
     axes.set_xlabel("time [s]")
     axes.set_ylabel("E_inst,x [m^2/s^2]")
     axes.set_title("Instantaneous orbital energy per support phase (cf. Fig. 5.17)")
-    axes.legend(fontsize=8)
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(fontsize=8)
     return figure
 
 

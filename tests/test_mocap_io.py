@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from humoc.errors import InputError
-from humoc.mocap import EventKind, Side, load_trial
+from humoc.mocap import EventKind, MarkerTrajectories, Side, load_trial
+from humoc.mocap.events import (
+    compare_with_file_events,
+    detect_gait_events,
+    plate_contacts,
+)
+from humoc.mocap.gaps import fill_gaps, low_pass, recorded_mask, zero_lag_gain
 from humoc.mocap.marker_sets import (
     PLUG_IN_GAIT,
     as_marker_map,
@@ -369,3 +375,117 @@ def test_truncated_c3d_is_an_input_error(tmp_path):
         truncated.write_bytes(whole[:cut])
         with pytest.raises(InputError, match=f"truncated_{cut}.c3d: file: truncated"):
             load_trial(truncated)
+
+
+def _sine_markers(frequency_hz, n_frames=2000, rate=100.0, amplitude=0.1):
+    time = np.arange(n_frames) / rate
+    wave = amplitude * np.sin(2 * np.pi * frequency_hz * time)
+    positions = np.stack([wave, 2 * wave, wave + 1.0], axis=-1)[:, None, :]
+    return MarkerTrajectories(("M",), positions, rate, 0.5), positions
+
+
+def test_fill_gaps_refills_short_gaps_only():
+    markers, truth = _sine_markers(1.0, n_frames=300)
+    holes = truth.copy()
+    holes[100:110] = np.nan  # 0.10 s: filled
+    holes[200:240] = np.nan  # 0.40 s: left
+    holes[:3] = np.nan  # at the start: left (no extrapolation)
+    filled = fill_gaps(MarkerTrajectories(("M",), holes, 100.0, 0.5), max_gap_s=0.1)
+    # Spline error for a 1 Hz, 0.1 m sine over a 0.1 s gap: < 1e-4 m (measured 4e-5 m).
+    np.testing.assert_allclose(filled.positions_m[100:110], truth[100:110], atol=1e-4)
+    assert np.isnan(filled.positions_m[200:240]).all() and np.isnan(filled.positions_m[:3]).all()
+    np.testing.assert_array_equal(filled.positions_m[110:200], truth[110:200])
+    assert recorded_mask(filled)[:, 0].sum() == 300 - 40 - 3
+    shorter = fill_gaps(MarkerTrajectories(("M",), holes, 100.0, 0.5), max_gap_s=0.09)
+    assert np.isnan(shorter.positions_m[100:110]).all()
+
+
+@pytest.mark.parametrize("frequency_hz", [1.0, 6.0, 12.0])
+def test_low_pass_gain_is_minus_3_db_at_the_cutoff(frequency_hz):
+    markers, truth = _sine_markers(frequency_hz)
+    filtered = low_pass(markers, cutoff_hz=6.0, order=2).positions_m[500:1500, 0, 0]
+    gain = np.sqrt(2.0 * np.mean(filtered**2)) / 0.1
+    expected = zero_lag_gain(frequency_hz, 6.0, 100.0, 2)
+    assert gain == pytest.approx(expected, rel=1e-6)
+    if frequency_hz == 6.0:
+        assert 20 * np.log10(gain) == pytest.approx(-3.0103, abs=1e-4)
+    # Zero lag: away from the ends the output is the input scaled by the gain, no phase.
+    np.testing.assert_allclose(filtered, expected * truth[500:1500, 0, 0], atol=1e-9)
+
+
+def test_low_pass_keeps_gaps_and_filters_around_them():
+    markers, truth = _sine_markers(1.0, n_frames=600)
+    noisy = truth.copy()
+    noisy[:, 0, 0] += 0.002 * np.sin(2 * np.pi * 30.0 * np.arange(600) / 100.0)
+    noisy[250:300] = np.nan
+    filtered = low_pass(MarkerTrajectories(("M",), noisy, 100.0, 0.5)).positions_m
+    assert np.isnan(filtered[250:300]).all()
+    inner = np.r_[50:200, 350:550]
+    # 30 Hz ripple (2 mm) attenuated to zero_lag_gain(30) ~ 1e-3 of it; 1 Hz kept.
+    np.testing.assert_allclose(filtered[inner, 0, 0], truth[inner, 0, 0], atol=5e-5)
+
+
+@needs_data
+def test_plate_events_of_the_plug_in_gait_walk_match_the_file():
+    walk = trial(PIG_WALK)
+    plates = detect_gait_events(walk, method="force_plate")
+    assert [(e.kind, e.side) for e in plates] == [
+        (EventKind.HEEL_STRIKE, Side.RIGHT),
+        (EventKind.HEEL_STRIKE, Side.LEFT),
+        (EventKind.TOE_OFF, Side.RIGHT),
+        (EventKind.TOE_OFF, Side.LEFT),
+    ]
+    differences = [c.difference_s for c in compare_with_file_events(plates, walk.events)]
+    assert all(d is not None and abs(d) <= 0.020 for d in differences)  # measured 11, 3, 4, 1 ms
+
+
+@needs_data
+def test_kinematic_events_of_the_plug_in_gait_walk():
+    walk = trial(PIG_WALK)
+    kinematic = detect_gait_events(walk, method="kinematics")
+    comparisons = compare_with_file_events(kinematic, walk.events)
+    strikes = [
+        c.difference_s
+        for c in comparisons
+        if c.detected.kind is EventKind.HEEL_STRIKE and c.difference_s is not None
+    ]
+    offs = [
+        c.difference_s
+        for c in comparisons
+        if c.detected.kind is EventKind.TOE_OFF and c.difference_s is not None
+    ]
+    # Zeni's heel strike comes early here (measured -31 to -74 ms), toe off close (-8..11 ms).
+    assert len(strikes) == 6 and len(offs) == 5
+    assert all(-0.085 < d < -0.02 for d in strikes)
+    assert all(abs(d) < 0.02 for d in offs)
+    # Right and left strikes alternate, one stride (about 1 s) apart.
+    right = [
+        e.time_s for e in kinematic if e.kind is EventKind.HEEL_STRIKE and e.side is Side.RIGHT
+    ]
+    assert np.allclose(np.diff(right), 1.02, atol=0.08)
+
+
+@needs_data
+@pytest.mark.parametrize(
+    ("name", "n_plate_events", "median_ms", "max_ms"),
+    [(RCH_WALK, 10, 3, 35), (FUNCTIONAL_WALK, 6, 8, 12)],
+)
+def test_plate_events_of_multi_stride_walks(name, n_plate_events, median_ms, max_ms):
+    walk = trial(name)
+    plates = detect_gait_events(walk, method="force_plate")
+    assert len(plates) == n_plate_events
+    differences = np.abs([c.difference_s for c in compare_with_file_events(plates, walk.events)])
+    assert np.median(differences) <= median_ms / 1000 and differences.max() <= max_ms / 1000
+    # "auto" keeps every plate event and adds kinematic ones for steps off the plates.
+    combined = detect_gait_events(walk)
+    assert set(plates) <= set(combined)
+    assert len(combined) >= len(walk.events)
+
+
+@needs_data
+def test_sit_to_stand_plates_belong_to_the_feet_of_the_manifest():
+    contacts = [c for c in plate_contacts(trial(STS)) if c.end_s - c.start_s > 1.0]
+    assert len(contacts) >= 10
+    for contact in contacts:
+        assert contact.foot is (Side.RIGHT if contact.plate == "ground_1" else Side.LEFT)
+    assert detect_gait_events(trial(STS), method="kinematics") == ()  # no walking

@@ -1,6 +1,14 @@
 """Motion-capture input: trials in humoc's internal frame, marker sets, gait events and
 inverse kinematics."""
 
+from humoc.mocap.events import (
+    EventComparison,
+    PlateContact,
+    compare_with_file_events,
+    detect_gait_events,
+    plate_contacts,
+)
+from humoc.mocap.gaps import fill_gaps, low_pass, recorded_mask
 from humoc.mocap.loading import load_trial
 from humoc.mocap.marker_sets import PLUG_IN_GAIT, MarkerMap, MarkerSet, load_marker_map
 from humoc.mocap.opensim_files import Storage, read_storage, write_storage
@@ -16,6 +24,7 @@ from humoc.mocap.trial import (
 
 __all__ = [
     "PLUG_IN_GAIT",
+    "EventComparison",
     "EventKind",
     "ForcePlateRecord",
     "FrameConversion",
@@ -23,11 +32,18 @@ __all__ = [
     "MarkerMap",
     "MarkerSet",
     "MarkerTrajectories",
+    "PlateContact",
     "Side",
     "Storage",
     "Trial",
+    "compare_with_file_events",
+    "detect_gait_events",
+    "fill_gaps",
     "load_marker_map",
     "load_trial",
+    "low_pass",
+    "plate_contacts",
     "read_storage",
+    "recorded_mask",
     "write_storage",
 ]

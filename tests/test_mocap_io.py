@@ -163,6 +163,11 @@ def test_centre_of_pressure_lies_on_its_plate(name):
         centre = plate.centre_of_pressure_m[loaded]
         assert np.all(centre[:, :2] > low[:2] - 0.02) and np.all(centre[:, :2] < high[:2] + 0.02)
         assert np.all(np.abs(centre[:, 2] - low[2]) < 0.01)
+        # The free moment is about the vertical, a few N m in walking.
+        free_moment = plate.free_moment_nm[loaded]
+        tilt = np.abs(free_moment[:, :2]) / (np.abs(free_moment[:, 2:]) + 1e-3)
+        assert np.all(tilt < 0.01)  # along the plate normal; RCH plates tilt by ~0.2 deg
+        assert 0.5 < np.max(np.abs(free_moment[:, 2])) < 20.0
 
 
 @needs_data

@@ -297,6 +297,39 @@ def test_trc_user_map_prefixes_gaps_and_frame(tmp_path):
     assert load_trial(trc, marker_map=json_map).markers.labels == tuple(labels)
 
 
+def test_synthetic_c3d_prefixes_zeros_events_subject_and_clock(tmp_path):
+    labels, positions = _standing_subject(n_frames=20)
+    # Lab: Z up, the subject faces -Y, its left is +X: p_file = (y, -x, z) of the internal p.
+    file_positions = np.stack([positions[..., 1], -positions[..., 0], positions[..., 2]], -1)
+    file_positions[7, 2, :] = 0.0  # LPSI missing in frame 7, stored as zeros
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = [f"Bob:{label}" for label in labels]
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    points = np.ones((4, len(labels), 20))
+    points[:3] = np.transpose(file_positions, (2, 1, 0))
+    c3d["data"]["points"] = points
+    c3d["header"]["points"]["first_frame"] = 50
+    c3d.add_parameter("EVENT", "LABELS", ["Foot Strike", "Foot Off", "General"])
+    c3d.add_parameter("EVENT", "CONTEXTS", ["Left", "Right", "General"])
+    c3d.add_parameter("EVENT", "TIMES", np.array([[0.0, 1.0, 0.0], [0.6, 0.05, 0.6]]))
+    c3d.add_parameter("PROCESSING", "Bodymass", [71.5])
+    c3d.add_parameter("PROCESSING", "Height", [1.78])  # in metres here
+    c3d.write(str(tmp_path / "synthetic.c3d"))
+    loaded = load_trial(tmp_path / "synthetic.c3d")
+    assert loaded.markers.labels == tuple(labels)
+    assert loaded.frame.up_axis == "+z" and loaded.frame.walking_axis == "-y"
+    assert loaded.markers.first_time_s == pytest.approx(0.5)
+    expected = positions / 1000.0
+    expected[7, 2, :] = np.nan
+    np.testing.assert_allclose(loaded.markers.positions_m, expected, atol=1e-6)
+    assert [(e.kind, e.side, round(e.time_s, 6)) for e in loaded.events] == [
+        (EventKind.HEEL_STRIKE, Side.LEFT, 0.6),
+        (EventKind.TOE_OFF, Side.RIGHT, 60.05),
+    ]
+    assert (loaded.mass_kg, loaded.height_m) == (pytest.approx(71.5), pytest.approx(1.78))
+
+
 def test_marker_map_formats_and_model_output_names(tmp_path):
     assert strip_prefix("Subject01:LASI") == "LASI"
     pipeline = as_marker_map({"R.ASIS": "RASI"}, [])
@@ -380,6 +413,10 @@ def test_truncated_c3d_is_an_input_error(tmp_path):
         truncated.write_bytes(whole[:cut])
         with pytest.raises(InputError, match=f"truncated_{cut}.c3d: file: truncated"):
             load_trial(truncated)
+    garbled = tmp_path / "garbled.c3d"  # a C3D header, then the rest of the file reversed
+    garbled.write_bytes(whole[:516] + bytes(reversed(whole[516:])))
+    with pytest.raises(InputError, match="garbled.c3d: file: not a readable C3D file"):
+        load_trial(garbled)
 
 
 def _sine_markers(frequency_hz, n_frames=2000, rate=100.0, amplitude=0.1):

@@ -161,6 +161,7 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
     first_time = header["points"]["first_frame"] / rate
     points = np.asarray(c3d["data"]["points"], dtype=float)
     labels = _labels(parameters)[: points.shape[1]]
+    labels += [f"point_{i + 1}" for i in range(len(labels), points.shape[1])]  # unlabelled
     if points.shape[1] == 0 or points.shape[2] == 0:
         raise InputError("POINT", "no points in the file", "export markers with the C3D", source)
     unit, scale = _length_unit(parameters, source)

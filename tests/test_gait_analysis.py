@@ -142,7 +142,10 @@ def test_missing_force_plates_com_events_and_markers_are_reported(trial, analysi
     assert np.isnan(left["front_foot_outreach_m"]) and np.isnan(no_com.gait.gait_velocity_m_s)
     assert no_com.centre_of_pressure_m is not None  # the plates still give the CoP
 
-    no_events = analyze_motion(motion_from_trial(replace(trial, events=())))
+    detected = analyze_motion(motion_from_trial(replace(trial, events=())))
+    assert any("detected" in note for note in detected.notes)
+    assert detected.gait.gait_velocity_m_s == pytest.approx(1.16, abs=0.03)
+    no_events = analyze_motion(motion_from_trial(replace(trial, events=()), detect_events=False))
     assert "events" in no_events.unavailable["gait_parameters"]
     assert no_events.gait is None and no_events.capture_point_m is not None
 

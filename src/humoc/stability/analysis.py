@@ -12,10 +12,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import butter, filtfilt
 
 from humoc.dynamics import ModelFunctions
-from humoc.mocap import ForcePlateRecord, GaitEvent, Side, Trial
+from humoc.mocap import (
+    ForcePlateRecord,
+    GaitEvent,
+    MarkerTrajectories,
+    Side,
+    Trial,
+    detect_gait_events,
+)
+from humoc.mocap import low_pass as mocap_low_pass
 from humoc.model import HumanModel
 from humoc.stability.contact import (
     LOAD_THRESHOLD_N,
@@ -117,13 +124,17 @@ def _find_marker(trial: Trial, patterns, side: Side | None = None):
     return None, None
 
 
-def motion_from_trial(trial: Trial, pelvis_com_fallback: bool = True) -> MotionData:
+def motion_from_trial(
+    trial: Trial, pelvis_com_fallback: bool = True, detect_events: bool = True
+) -> MotionData:
     """MotionData from a trial's markers, model-output CentreOfMass, plates and events.
 
     The COM is the capture software's ``CentreOfMass`` model output if the file has one; the
     pelvis centre for Table 5.4 is the mean of the ASIS and PSIS markers. Without a stored
     COM the pelvis centre stands in for it (the pelvis approximation of §5.3.3) unless
-    ``pelvis_com_fallback`` is False; the COM comparison is then not available.
+    ``pelvis_com_fallback`` is False; the COM comparison is then not available. A trial
+    without events gets those of :func:`humoc.mocap.detect_gait_events` unless
+    ``detect_events`` is False.
     """
     time = trial.markers.time_s
     notes = []
@@ -147,6 +158,12 @@ def motion_from_trial(trial: Trial, pelvis_com_fallback: bool = True) -> MotionD
         com, com_source = pelvis, f"pelvis centre ({pelvis_source}), the approximation of §5.3.3"
         pelvis, pelvis_source = None, ""
         notes.append("no CentreOfMass in the file: the COM is approximated by the pelvis centre")
+    events = tuple(trial.events)
+    if not events and detect_events:
+        events = tuple(detect_gait_events(trial))
+        if events:
+            sources = sorted({e.source for e in events})
+            notes.append(f"no events in the file: {len(events)} detected ({', '.join(sources)})")
     return MotionData(
         source=trial.source,
         time_s=time,
@@ -156,7 +173,7 @@ def motion_from_trial(trial: Trial, pelvis_com_fallback: bool = True) -> MotionD
         pelvis_source=pelvis_source,
         heel_m=heel,
         toe_m=toe,
-        events=tuple(trial.events),
+        events=events,
         force_plates=tuple(trial.force_plates),
         mass_kg=trial.mass_kg,
         height_m=trial.height_m,
@@ -228,16 +245,17 @@ def motion_from_model(
 
 
 def low_pass(values, rate_hz: float, cutoff_hz: float = COM_CUTOFF_HZ) -> np.ndarray:
-    """Zero-lag 4th-order Butterworth low-pass along axis 0, over each run of finite samples."""
+    """Zero-lag Butterworth low-pass of (n, k) samples along time, by
+    :func:`humoc.mocap.low_pass` (-3 dB at ``cutoff_hz`` after both passes, each finite run
+    filtered on its own); the columns are packed three by three as pseudo-markers."""
     values = np.asarray(values, dtype=float)
-    out = values.copy()
-    b, a = butter(2, cutoff_hz / (0.5 * rate_hz))  # order 2 twice (filtfilt): 4th order
-    finite = np.isfinite(values).all(axis=1)
-    edges = np.flatnonzero(np.diff(np.r_[0, finite.astype(int), 0]))
-    for start, stop in zip(edges[::2], edges[1::2], strict=True):
-        if stop - start > 3 * max(len(a), len(b)):
-            out[start:stop] = filtfilt(b, a, values[start:stop], axis=0)
-    return out
+    n, k = values.shape
+    padded = np.zeros((n, 3 * -(-k // 3)))
+    padded[:, :k] = values
+    packed = MarkerTrajectories(
+        tuple(f"c{i}" for i in range(padded.shape[1] // 3)), padded.reshape(n, -1, 3), rate_hz, 0.0
+    )
+    return mocap_low_pass(packed, cutoff_hz).positions_m.reshape(n, -1)[:, :k]
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,550 @@
+"""Inverse kinematics: joint angles that fit a model's virtual markers to measured markers.
+
+For every frame k the generalized coordinates solve (thesis §5.2)
+
+    q_k = argmin_q  sum_i w_ik || p_i(q) - m_ik ||^2    subject to  q_lo <= q <= q_hi,
+
+over the whole kinematic chain, where p_i(q) is the model's virtual marker i, m_ik the measured
+marker and w_ik its weight (0 when the marker is missing in that frame). As in the thesis's
+IK (PUPPETEER, a Levenberg-Marquardt method), each frame is solved by a bounded
+Levenberg-Marquardt iteration with the analytical Jacobian dp/dq of a CasADi SX function,
+warm-started from the previous frame. DoFs at a bound whose gradient points outward are held
+there for the step (an active set); every step is projected onto the bounds.
+
+The first frame starts from the pelvis pose fitted to the pelvis markers (heading from the
+ASIS/PSIS midpoints, then the six pelvis DoFs alone), then all DoFs with more iterations.
+
+DoFs that no present marker depends on (the arms when a lower-body marker set has no arm
+markers) are held at their neutral value, 0 clipped into the bounds, and listed in
+``InverseKinematicsResult.locked_dofs``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
+
+from humoc.dynamics import ModelFunctions
+from humoc.errors import InputError
+from humoc.mocap.trial import MarkerTrajectories, Trial
+from humoc.model import DofKind, HumanModel
+
+#: Normal active ranges of motion [rad] used by ``joint_range="anatomical"`` (American Academy
+#: of Orthopaedic Surgeons normal values: hip flexion 120 deg, extension 30 deg; knee flexion
+#: 135 deg; ankle dorsiflexion 20 deg, plantarflexion 50 deg), with the model's sign
+#: conventions (positive rotY: hip extension, knee flexion, ankle plantarflexion, trunk
+#: forward tilt). Other DoFs keep Table B.1.
+ANATOMICAL_RANGES_RAD: Mapping[str, tuple[float, float]] = {
+    **{f"hip_{s}_rotY": (-2.09, 0.52) for s in ("right", "left")},
+    **{f"knee_{s}_rotY": (0.0, 2.36) for s in ("right", "left")},
+    **{f"ankle_{s}_rotY": (-0.35, 0.87) for s in ("right", "left")},
+    "middle_trunk_rotY": (-0.5, 1.0),
+}
+
+#: Marker group placed by Plug-in-Gait on the pelvis; used to start the first frame.
+_ROOT = "pelvis"
+
+
+def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
+    """Bounds (nq, 2) for inverse kinematics.
+
+    The pelvis (root) pose is free: its translations unbounded (the laboratory's origin is
+    anywhere), its rotations within +-pi. Joints keep Table B.1 (``joint_range="gait"``) or
+    widen to :data:`ANATOMICAL_RANGES_RAD` (``"anatomical"``, e.g. for sit-to-stand, where the
+    hips flex beyond Table B.1's 0.8 rad).
+    """
+    if joint_range not in ("gait", "anatomical"):
+        raise InputError("joint_range", f"unknown range {joint_range!r}", "use gait or anatomical")
+    bounds = []
+    for segment in model.tree.segments:
+        for dof in segment.dofs:
+            if segment.parent is None:
+                if dof.kind is DofKind.TRANSLATION:
+                    bounds.append((-np.inf, np.inf))
+                else:
+                    bounds.append((-np.pi, np.pi))
+            elif joint_range == "anatomical" and dof.name in ANATOMICAL_RANGES_RAD:
+                bounds.append(ANATOMICAL_RANGES_RAD[dof.name])
+            else:
+                bounds.append(dof.position_bounds)
+    return np.array(bounds, dtype=float)
+
+
+class MarkerKinematics:
+    """Positions of chosen model markers, their Jacobian dp/dq and the Gauss-Newton normal
+    equations of the weighted marker fit, as CasADi SX functions of the model.
+
+    ``evaluate(q)`` returns ``(positions (m, 3), jacobian (3m, nq))``; rows of the Jacobian are
+    ordered marker by marker, x, y, z. Functions are called through preallocated CasADi
+    buffers (no argument conversion). With ``compile=True`` the normal equations are compiled
+    to C by CasADi's just-in-time compiler (a C compiler on the path; about 6 s once per
+    model and marker set, then about 12 us per call instead of about 80 us in CasADi's
+    SX virtual machine).
+
+    Args:
+        model: the human model.
+        marker_names: model markers to evaluate, in this order.
+        compile: compile the normal equations to C (falls back to the SX virtual machine,
+            with ``compiled`` False, when compilation fails).
+    """
+
+    def __init__(self, model: HumanModel, marker_names: Sequence[str], compile: bool = False):
+        functions = ModelFunctions(model)
+        self.model = model
+        self.marker_names = tuple(marker_names)
+        self.nq = functions.nq
+        n = 3 * len(self.marker_names)
+        indices = [functions.point_index(name) for name in self.marker_names]
+        q = ca.SX.sym("q", self.nq)
+        stacked = ca.vec(functions.marker_positions(q)[:, indices])
+        jacobian = ca.jacobian(stacked, q)
+        self.sparsity = np.array(ca.DM(jacobian.sparsity(), 1)) != 0  # (3m, nq)
+        # J^T in CasADi's column-major layout is J in numpy's row-major layout.
+        self.function = ca.Function(
+            "marker_kinematics", [q], [stacked, ca.densify(jacobian.T)], ["q"], ["p", "J_T"]
+        )
+        self._q = np.zeros(self.nq)
+        self._p = np.zeros(n)
+        self._jacobian = np.zeros((n, self.nq))
+        self._call = _bind(self.function, [self._q], [self._p, self._jacobian])
+        self.compiled = False
+        if compile:
+            target = ca.SX.sym("target", n)
+            sqrt_w = ca.SX.sym("sqrt_w", n)
+            residual = (stacked - target) * sqrt_w
+            weighted = jacobian * ca.repmat(sqrt_w, 1, self.nq)
+            outputs = [
+                ca.dot(residual, residual),
+                weighted.T @ residual,
+                ca.densify(weighted.T @ weighted),
+                stacked,
+            ]
+            try:
+                normal = ca.Function(
+                    "marker_normal_equations",
+                    [q, target, sqrt_w],
+                    outputs,
+                    {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}},
+                )
+                self._target = np.zeros(n)
+                self._sqrt_w = np.zeros(n)
+                self._cost = np.zeros(1)
+                self._gradient = np.zeros(self.nq)
+                self._hessian = np.zeros((self.nq, self.nq))
+                self._normal = _bind(
+                    normal,
+                    [self._q, self._target, self._sqrt_w],
+                    [self._cost, self._gradient, self._hessian, self._p],
+                )
+                self.compiled = True
+            except RuntimeError:
+                self.compiled = False
+
+    def _evaluate_in_place(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self._q[:] = q
+        self._call()
+        return self._p, self._jacobian
+
+    def normal_equations(self, q, target, sqrt_w):
+        """``(cost, gradient, Gauss-Newton Hessian, positions)`` of the weighted fit
+        ``sum (sqrt_w * (p(q) - target))^2``; the arrays are reused by the next call."""
+        self._q[:] = q
+        if self.compiled:
+            self._target[:] = target
+            self._sqrt_w[:] = sqrt_w
+            self._normal()
+            return self._cost[0], self._gradient, self._hessian, self._p
+        self._call()
+        residual = (self._p - target) * sqrt_w
+        weighted = self._jacobian * sqrt_w[:, None]
+        return residual @ residual, weighted.T @ residual, weighted.T @ weighted, self._p
+
+    def evaluate(self, q) -> tuple[np.ndarray, np.ndarray]:
+        p, jacobian = self._evaluate_in_place(np.asarray(q, dtype=float))
+        return p.reshape(-1, 3).copy(), jacobian.copy()
+
+    def positions(self, q) -> np.ndarray:
+        """Marker positions (m, 3) [m] at ``q``."""
+        return self.evaluate(q)[0]
+
+
+def _cholesky_solve(matrix: np.ndarray, rhs: np.ndarray):
+    """Solve a symmetric positive definite system by LAPACK's dposv; returns (x, info)."""
+    _, x, info = _dposv(matrix, rhs, lower=0, overwrite_a=1, overwrite_b=0)
+    return x, info
+
+
+def _bind(function: ca.Function, inputs, outputs):
+    """A call of ``function`` reading ``inputs`` and writing ``outputs`` (numpy arrays)."""
+    buffer, call = function.buffer()
+    for k, array in enumerate(inputs):
+        buffer.set_arg(k, memoryview(array))
+    for k, array in enumerate(outputs):
+        buffer.set_res(k, memoryview(array))
+    call._buffer = buffer  # keep the buffer alive with the call
+    return call
+
+
+@dataclass(frozen=True)
+class InverseKinematicsResult:
+    """Joint angles per frame and how well they fit the markers.
+
+    Attributes:
+        time_s: (n,) absolute times [s].
+        q: (n, nq) generalized coordinates [m, rad] in ``dof_names`` order.
+        dof_names: the model's DoF names.
+        marker_names: the fitted markers (model names).
+        residuals_m: (n, m) distance between model and measured marker [m]; NaN where missing.
+        iterations: (n,) Levenberg-Marquardt iterations per frame.
+        locked_dofs: DoFs held at their neutral value (no marker depends on them).
+        solve_s: wall time of the frame loop [s] (the first frame's start included).
+    """
+
+    time_s: np.ndarray
+    q: np.ndarray
+    dof_names: tuple[str, ...]
+    marker_names: tuple[str, ...]
+    residuals_m: np.ndarray
+    iterations: np.ndarray
+    locked_dofs: tuple[str, ...] = ()
+    solve_s: float = float("nan")
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def n_frames(self) -> int:
+        return self.q.shape[0]
+
+    @property
+    def rms_m(self) -> np.ndarray:
+        """(n,) root mean square of the present markers' residuals per frame [m]."""
+        with np.errstate(invalid="ignore"):
+            return np.sqrt(np.nanmean(self.residuals_m**2, axis=1))
+
+    @property
+    def mean_residual_m(self) -> float:
+        """Mean over frames and present markers of the residual distance [m]."""
+        return float(np.nanmean(self.residuals_m))
+
+    @property
+    def frames_per_second(self) -> float:
+        return self.n_frames / self.solve_s if self.solve_s > 0 else float("nan")
+
+    def marker_statistics(self) -> dict[str, dict[str, float]]:
+        """Per marker: mean, sd and max residual over the frames it was present [m], and the
+        fraction of frames present (like Tables 5.1/5.2)."""
+        stats = {}
+        for j, name in enumerate(self.marker_names):
+            values = self.residuals_m[:, j]
+            values = values[np.isfinite(values)]
+            if values.size == 0:
+                stats[name] = {"mean_m": np.nan, "sd_m": np.nan, "max_m": np.nan, "present": 0.0}
+                continue
+            stats[name] = {
+                "mean_m": float(values.mean()),
+                "sd_m": float(values.std()),
+                "max_m": float(values.max()),
+                "present": values.size / self.n_frames,
+            }
+        return stats
+
+    def angle(self, dof: str) -> np.ndarray:
+        return self.q[:, self.dof_names.index(dof)]
+
+
+class InverseKinematics:
+    """A bounded Levenberg-Marquardt IK solver for one model and one set of measured labels.
+
+    Args:
+        model: the (scaled) human model; its markers named like the trial's labels (after
+            any marker map).
+        labels: the trial's marker labels. Markers of the model absent from ``labels`` and
+            labels absent from the model are ignored.
+        weights: per-marker weights by model marker name (default 1; 0 removes a marker).
+        joint_range: ``"gait"`` (Table B.1) or ``"anatomical"``; see :func:`ik_position_bounds`.
+        source: the trial's file, named in errors.
+        compile: compile the normal equations to C (see :class:`MarkerKinematics`): worth its
+            few seconds for a few thousand frames or more.
+
+    Raises:
+        InputError: if fewer than three pelvis markers, or no marker of a leg segment, are in
+            ``labels``.
+    """
+
+    def __init__(
+        self,
+        model: HumanModel,
+        labels: Sequence[str],
+        *,
+        weights: Mapping[str, float] | None = None,
+        joint_range: str = "gait",
+        source: str | None = None,
+        compile: bool = False,
+    ):
+        weights = dict(weights or {})
+        tree = model.tree
+        label_index = {label: k for k, label in enumerate(labels)}
+        skin = [m for m in tree.markers if m.group != "landmark" or m.name in label_index]
+        used = [m for m in skin if m.name in label_index and weights.get(m.name, 1.0) > 0]
+        self._check_markers(model, used, source)
+        self.model = model
+        self.source = source
+        self.marker_names = tuple(m.name for m in used)
+        self.label_columns = np.array([label_index[m.name] for m in used], dtype=int)
+        self.weights = np.array([weights.get(m.name, 1.0) for m in used], dtype=float)
+        self.kinematics = MarkerKinematics(model, self.marker_names, compile=compile)
+        self.bounds = ik_position_bounds(model, joint_range)
+        self.nq = model.nq
+        observed = self.kinematics.sparsity.any(axis=0)
+        self.locked = ~observed
+        self.neutral = np.clip(np.zeros(self.nq), self.bounds[:, 0], self.bounds[:, 1])
+        self.root_dofs = np.array(
+            [k for k, name in enumerate(model.dof_names) if name.startswith(_ROOT + "_")]
+        )
+        self.root_markers = np.array(
+            [j for j, m in enumerate(used) if m.segment == _ROOT], dtype=int
+        )
+
+    @staticmethod
+    def _check_markers(model: HumanModel, used, source: str | None) -> None:
+        on_pelvis = [m.name for m in used if m.segment == _ROOT]
+        if len(on_pelvis) < 3:
+            candidates = [m.name for m in model.tree.markers if m.segment == _ROOT]
+            raise InputError(
+                "markers",
+                f"only {len(on_pelvis)} pelvis marker(s) found ({', '.join(on_pelvis) or 'none'});"
+                f" inverse kinematics needs at least 3 of {', '.join(candidates)}",
+                "check the labels, or give a --marker-map that renames them",
+                source,
+            )
+        segments = {m.segment for m in used}
+        missing = [
+            s.name
+            for s in model.tree.segments
+            if s.name.split("_")[0] in ("thigh", "shank", "foot") and s.name not in segments
+        ]
+        if missing:
+            raise InputError(
+                "markers",
+                f"no marker on segment(s) {', '.join(missing)}",
+                "check the labels, or give a --marker-map that renames them",
+                source,
+            )
+
+    # --- one frame --------------------------------------------------------------------------
+
+    def _lm(self, q, target, sqrt_w, free_mask, max_iterations, damping, tolerance, prior=None):
+        """Bounded Levenberg-Marquardt from ``q``; returns (q, p - target, its, damping).
+
+        ``prior`` = (q_previous, s2) adds ``s2 * |q - q_previous|^2`` to the cost.
+        """
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        kinematics = self.kinematics
+
+        def evaluate(point):
+            cost, gradient, hessian, p = kinematics.normal_equations(point, target, sqrt_w)
+            gradient, hessian = gradient.copy(), hessian.copy()
+            if prior is not None:
+                offset = point - prior[0]
+                cost += prior[1] * (offset @ offset)
+                gradient += prior[1] * offset
+                hessian[np.diag_indices_from(hessian)] += prior[1]
+            return cost, gradient, hessian, p - target
+
+        cost, gradient, hessian, raw = evaluate(q)
+        iterations = 0
+        all_free = free_mask.all()
+        while iterations < max_iterations:
+            iterations += 1
+            active = ((q <= lo) & (gradient > 0)) | ((q >= hi) & (gradient < 0))
+            if all_free and not active.any():
+                free = None
+                system_base, rhs = hessian, -gradient
+            else:
+                free = ~active & free_mask
+                system_base, rhs = hessian[np.ix_(free, free)], -gradient[free]
+            diagonal = np.diag(system_base).copy()
+            diagonal += 1e-9 * max(diagonal.max(initial=0.0), 1.0)
+            while True:
+                system = system_base.copy()
+                system[np.diag_indices_from(system)] += damping * diagonal
+                step, info = _cholesky_solve(system, rhs)
+                if info != 0:  # not positive definite: damp more
+                    damping *= 10.0
+                    continue
+                trial = q + step if free is None else q.copy()
+                if free is not None:
+                    trial[free] += step
+                np.clip(trial, lo, hi, out=trial)
+                new_cost, new_gradient, new_hessian, new_raw = evaluate(trial)
+                if new_cost <= cost:
+                    decrease = cost - new_cost
+                    moved = np.abs(trial - q).max()
+                    q, cost, gradient, hessian, raw = (
+                        trial,
+                        new_cost,
+                        new_gradient,
+                        new_hessian,
+                        new_raw,
+                    )
+                    damping = max(damping / 3.0, 1e-7)
+                    break
+                damping *= 4.0
+                if damping > 1e8:
+                    return q, raw, iterations, 1e-3
+            if decrease <= tolerance * cost or moved < 1e-7:
+                break
+        return q, raw, iterations, damping
+
+    def _initial_pose(self, target, sqrt_w, present) -> np.ndarray:
+        """Pelvis heading and position from the pelvis markers, then the pelvis DoFs alone."""
+        q = self.neutral.copy()
+        names = self.model.dof_names
+        points = target.reshape(-1, 3)
+        root_present = [j for j in self.root_markers if present[j]]
+        centroid = points[root_present].mean(axis=0)
+        model_points = self.kinematics.positions(q)
+        offset = centroid - model_points[root_present].mean(axis=0)
+        for axis, k in zip("XYZ", range(3), strict=True):
+            name = f"{_ROOT}_trans{axis}"
+            if name in names:
+                q[names.index(name)] += offset[k]
+        front = [j for j in root_present if "ASI" in self.marker_names[j]]
+        back = [j for j in root_present if j not in front]
+        if front and back and f"{_ROOT}_rotZ" in names:
+            heading = points[front].mean(axis=0) - points[back].mean(axis=0)
+            q[names.index(f"{_ROOT}_rotZ")] = np.arctan2(heading[1], heading[0])
+        only_root = np.zeros(self.nq, dtype=bool)
+        only_root[self.root_dofs] = True
+        root_weights = np.zeros_like(sqrt_w)
+        for j in root_present:
+            root_weights[3 * j : 3 * j + 3] = sqrt_w[3 * j : 3 * j + 3]
+        q, _, _, _ = self._lm(q, target, root_weights, only_root, 50, 1e-2, 1e-10)
+        return q
+
+    # --- a whole trial ----------------------------------------------------------------------
+
+    def solve(
+        self,
+        markers: MarkerTrajectories,
+        *,
+        initial_q: np.ndarray | None = None,
+        max_iterations: int = 20,
+        first_frame_iterations: int = 200,
+        tolerance: float = 1e-6,
+        smoothing_m_per_rad: float = 0.03,
+    ) -> InverseKinematicsResult:
+        """Fit every frame of ``markers`` (positions in the internal frame [m]).
+
+        Args:
+            initial_q: start of the first frame instead of the pelvis initialisation.
+            max_iterations: Levenberg-Marquardt iterations per frame at most.
+            first_frame_iterations: the same for the first frame.
+            tolerance: stop when an accepted step lowers the cost by less than this fraction.
+            smoothing_m_per_rad: s of a term ``s^2 |q_k - q_(k-1)|^2`` added to each frame's
+                cost after the first: a change of 1 rad (or 1 m) from the previous frame costs
+                as much as a marker s metres off. It keeps directions the markers hardly see
+                (the foot's roll with Plug-in-Gait's two foot markers) from jumping with the
+                noise, and changes well-observed angles by far less than the noise does.
+        """
+        positions = markers.positions_m[:, self.label_columns, :]
+        n_frames, n_markers = positions.shape[:2]
+        present = np.isfinite(positions).all(axis=2)
+        weights3 = np.repeat(np.sqrt(self.weights), 3)
+        q_out = np.full((n_frames, self.nq), np.nan)
+        residuals = np.full((n_frames, n_markers), np.nan)
+        iterations = np.zeros(n_frames, dtype=int)
+        free_mask = ~self.locked
+        started = time.perf_counter()
+        q = None if initial_q is None else np.clip(initial_q, self.bounds[:, 0], self.bounds[:, 1])
+        damping = 1e-3
+        smoothing = smoothing_m_per_rad**2
+        for k in range(n_frames):
+            mask3 = np.repeat(present[k], 3)
+            root_seen = present[k][self.root_markers].sum() if self.root_markers.size else 0
+            if mask3.sum() < 6 * 3 or (q is None and root_seen < 3):
+                if q is not None:
+                    q_out[k] = q
+                continue
+            target = np.where(mask3, positions[k].ravel(), 0.0)
+            sqrt_w = np.where(mask3, weights3, 0.0)
+            budget, prior = max_iterations, None
+            if q is None:
+                q = self._initial_pose(target, sqrt_w, present[k])
+                budget = first_frame_iterations
+            elif smoothing > 0:
+                prior = (q.copy(), smoothing)
+            q, raw, iterations[k], damping = self._lm(
+                q, target, sqrt_w, free_mask, budget, damping, tolerance, prior
+            )
+            q_out[k] = q
+            distance = np.linalg.norm(raw.reshape(-1, 3), axis=1)
+            residuals[k] = np.where(present[k], distance, np.nan)
+        solve_s = time.perf_counter() - started
+        if q is None:
+            raise InputError(
+                "markers",
+                "no frame has enough markers (3 on the pelvis and 6 in all)",
+                "check the marker labels and the gaps",
+                self.source,
+            )
+        # Frames before the first solvable one take its pose.
+        first = int(np.argmax(np.isfinite(q_out[:, 0])))
+        q_out[:first] = q_out[first]
+        return InverseKinematicsResult(
+            time_s=markers.time_s,
+            q=q_out,
+            dof_names=self.model.dof_names,
+            marker_names=self.marker_names,
+            residuals_m=residuals,
+            iterations=iterations,
+            locked_dofs=tuple(np.array(self.model.dof_names)[self.locked]),
+            solve_s=solve_s,
+        )
+
+
+def inverse_kinematics(
+    model: HumanModel,
+    trial: Trial | MarkerTrajectories,
+    *,
+    weights: Mapping[str, float] | None = None,
+    joint_range: str = "gait",
+    frames: slice | None = None,
+    compile: bool = False,
+    **options,
+) -> InverseKinematicsResult:
+    """Joint angles of ``model`` fitted to every frame of ``trial``; see :class:`InverseKinematics`.
+
+    ``frames`` selects a window (e.g. ``slice(0, 50)``); ``options`` go to
+    :meth:`InverseKinematics.solve`.
+    """
+    markers = trial.markers if isinstance(trial, Trial) else trial
+    source = trial.source if isinstance(trial, Trial) else None
+    if frames is not None:
+        markers = window(markers, frames)
+    solver = InverseKinematics(
+        model,
+        markers.labels,
+        weights=weights,
+        joint_range=joint_range,
+        source=source,
+        compile=compile,
+    )
+    return solver.solve(markers, **options)
+
+
+def window(markers: MarkerTrajectories, frames: slice) -> MarkerTrajectories:
+    """The frames ``frames`` of ``markers`` (a new object; times stay absolute)."""
+    start, _, step = frames.indices(markers.n_frames)
+    if step != 1:
+        raise InputError("frames", "a window must have step 1", "use slice(start, stop)")
+    return MarkerTrajectories(
+        labels=markers.labels,
+        positions_m=markers.positions_m[frames],
+        rate_hz=markers.rate_hz,
+        first_time_s=markers.first_time_s + start / markers.rate_hz,
+    )

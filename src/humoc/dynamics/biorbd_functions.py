@@ -50,6 +50,7 @@ class ModelFunctions:
         marker_positions: q -> every point, (3 x n_points) [m], in the order of ``point_names``.
         inverse_dynamics: (q, qdot, qddot) -> generalized forces [N, N m] with no contact.
         forward_dynamics: (q, qdot, tau) -> qddot with no contact (tau over all DoFs).
+        segment_frames: q -> every segment's frame as a 4x4 transform, stacked.
     """
 
     def __init__(self, model: HumanModel | SegmentTree):
@@ -112,6 +113,13 @@ class ModelFunctions:
             ["q", "qdot", "tau"],
             ["qddot"],
         ).expand()
+
+    @cached_property
+    def segment_frames(self) -> ca.Function:
+        """q -> the homogeneous transforms of every segment frame in the ground frame, stacked
+        (4 n_segments x 4), in the tree's segment order."""
+        frames = ca.vertcat(*[rt.to_mx() for rt in self.biorbd_model.allGlobalJCS(self._q)])
+        return ca.Function("segment_frames", [self._q], [frames], ["q"], ["frames"]).expand()
 
     def point_index(self, name: str) -> int:
         try:

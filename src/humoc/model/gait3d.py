@@ -262,6 +262,7 @@ def build_gait_model(
     table: SegmentTable | None = None,
     proportions: BodyProportions | None = None,
     torque_limit_nm: float = THESIS_TORQUE_LIMIT_NM,
+    side_segments: Mapping[tuple[str, str], SegmentParameters] | None = None,
 ) -> HumanModel:
     """The 34-DoF whole-body gait model of §5.1 for ``subject``.
 
@@ -271,12 +272,21 @@ def build_gait_model(
         proportions: geometry the thesis does not tabulate; default :class:`BodyProportions`.
         torque_limit_nm: symmetric joint-torque bound of Table B.3 [N m]; the thesis's 50 N m
             can be infeasible for heavy subjects.
+        side_segments: parameters of one side's bilateral segment, keyed ``(side, name)``
+            (e.g. ``("left", "thigh")``), for a subject measured asymmetric; the table's
+            entry stands for the other side.
     """
     table = table or segment_table(subject)
     proportions = proportions or BodyProportions()
     _check_positive("torque_limit_nm", torque_limit_nm)
+    side_segments = dict(side_segments or {})
+    for side, name in side_segments:
+        if side not in SIDES or name not in table.segments:
+            raise InputError(
+                "side_segments", f"unknown side or segment {(side, name)!r}", "e.g. ('left', 'thigh')"
+            )
     dofs = _dofs_by_segment(torque_limit_nm, frozenset())
-    tree = _build_tree(table, proportions, dofs, {})
+    tree = _build_tree(table, proportions, dofs, side_segments)
     return HumanModel(ModelKind.GAIT3D, subject, table, tree, proportions)
 
 

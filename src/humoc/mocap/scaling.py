@@ -1,0 +1,454 @@
+"""A subject-specific gait model from a static trial, the subject's mass and height.
+
+Steps (thesis §5.2: a subject-specific model before inverse kinematics):
+
+1. **Static pose.** Each marker's median position over the static trial's frames.
+2. **Joint centres.** Hip joint centres by the regression of Harrington et al. (2007) from the
+   pelvis markers (inter-ASIS width PW and the ASIS-PSIS depth PD measured; see
+   :class:`humoc.model.BodyProportions`). Knee and ankle centres lie medial of the lateral
+   KNE and ANK markers by half the knee (ankle) width plus the marker radius, along the
+   pelvis's lateral axis (the knee axis of a subject standing with parallel feet), as in
+   Plug-in-Gait. Widths come from the C3D ``PROCESSING`` group (``RKneeWidth``,
+   ``LAnkleWidth``, ... in mm, ``Marker Diameter``) when the trial stored them, otherwise
+   from :data:`DEFAULT_KNEE_WIDTH_PER_HEIGHT` and :data:`DEFAULT_ANKLE_WIDTH_PER_HEIGHT`
+   times body height and a 14 mm marker.
+3. **Segment lengths.** Thigh = |HJC - KJC| and shank = |KJC - AJC| per side; foot length
+   from the heel and toe markers, foot height from the ankle centres above the floor (z = 0);
+   pelvis, mid and upper trunk scaled together by the height of C7 above the hip centres;
+   upper arm and forearm from the shoulder, elbow and wrist markers; shoulder width from the
+   shoulder markers. A segment whose markers are missing keeps its anthropometric length
+   (de Leva via :func:`humoc.anthropometry.segment_table`); masses are always
+   anthropometric. A changed length scales the segment's COM distance and radii of gyration
+   with it.
+4. **Marker offsets.** The static pose q and the markers' positions in their segment frames
+   are solved for alternately: IK of the static pose with the markers and the estimated
+   joint centres as targets, then each marker moved to its measured position in its segment
+   frame; twice. Markers of the trial that the model lacks can be attached to a segment
+   (``attach``) and are placed the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from humoc.anthropometry import SegmentParameters, Subject, segment_table
+from humoc.dynamics import ModelFunctions
+from humoc.errors import InputError
+from humoc.model import BodyProportions, HumanModel, Marker, build_gait_model
+from humoc.mocap.inverse_kinematics import InverseKinematics, InverseKinematicsResult
+from humoc.mocap.trial import MarkerTrajectories, Trial
+
+#: Knee width (femoral epicondyles) / body height when the trial stores none (about 105 mm
+#: at 1.75 m, a typical adult value as recorded for Plug-in-Gait).
+DEFAULT_KNEE_WIDTH_PER_HEIGHT = 0.060
+#: Ankle width (malleoli) / body height when the trial stores none (about 70 mm at 1.75 m).
+DEFAULT_ANKLE_WIDTH_PER_HEIGHT = 0.040
+DEFAULT_MARKER_DIAMETER_M = 0.014
+
+SIDES = ("right", "left")
+_PREFIX = {"right": "R", "left": "L"}
+_LATERAL = {"right": -1.0, "left": 1.0}  # the left side is +y
+_REFERENCE_HEIGHT_M = 1.75  # plug_in_gait.py's scale of skin offsets
+
+
+@dataclass(frozen=True)
+class BodyMeasurements:
+    """Widths measured on the subject (Plug-in-Gait's subject measurements) [m].
+
+    ``source`` says where each came from: ``"file"`` (the C3D's PROCESSING group),
+    ``"given"`` or ``"default"`` (anthropometric default).
+    """
+
+    knee_width_m: Mapping[str, float]
+    ankle_width_m: Mapping[str, float]
+    marker_diameter_m: float = DEFAULT_MARKER_DIAMETER_M
+    source: str = "default"
+
+    @classmethod
+    def defaults(cls, height_m: float) -> BodyMeasurements:
+        return cls(
+            knee_width_m={s: DEFAULT_KNEE_WIDTH_PER_HEIGHT * height_m for s in SIDES},
+            ankle_width_m={s: DEFAULT_ANKLE_WIDTH_PER_HEIGHT * height_m for s in SIDES},
+        )
+
+    @classmethod
+    def from_parameters(cls, parameters: Mapping[str, float], height_m: float):
+        """From C3D PROCESSING values in mm (``RKneeWidth``, ``LAnkleWidth``, ...,
+        ``Marker Diameter``); a missing or zero value takes the default."""
+        default = cls.defaults(height_m)
+
+        def width(key: str, fallback: float) -> tuple[float, bool]:
+            value = parameters.get(key)
+            if value is None or not np.isfinite(value) or value <= 0:
+                return fallback, False
+            return float(value) / 1000.0, True
+
+        knee, ankle, found = {}, {}, False
+        for side in SIDES:
+            knee[side], a = width(f"{_PREFIX[side]}KneeWidth", default.knee_width_m[side])
+            ankle[side], b = width(f"{_PREFIX[side]}AnkleWidth", default.ankle_width_m[side])
+            found = found or a or b
+        diameter, _ = width("Marker Diameter", DEFAULT_MARKER_DIAMETER_M)
+        return cls(knee, ankle, diameter, "file" if found else "default")
+
+    def to_dict(self) -> dict:
+        return {
+            "knee_width_m": dict(self.knee_width_m),
+            "ankle_width_m": dict(self.ankle_width_m),
+            "marker_diameter_m": self.marker_diameter_m,
+            "source": self.source,
+        }
+
+
+def measurements_from_c3d(path, height_m: float) -> BodyMeasurements:
+    """The knee and ankle widths and marker diameter stored in a C3D's PROCESSING group."""
+    import ezc3d  # the C3D library; only this optional look-up needs it here
+
+    try:
+        parameters = ezc3d.c3d(str(path), ignore_data=True)["parameters"]
+    except Exception:  # not a C3D: nothing stored
+        return BodyMeasurements.defaults(height_m)
+    processing = parameters.get("PROCESSING", {})
+    values = {}
+    for key, entry in processing.items():
+        if isinstance(entry, dict) and "value" in entry:
+            value = np.asarray(entry["value"]).ravel()
+            if value.size and np.issubdtype(value.dtype, np.number):
+                values[key] = float(value[0])
+    return BodyMeasurements.from_parameters(values, height_m)
+
+
+@dataclass(frozen=True)
+class ScalingResult:
+    """The scaled model and what it was made from.
+
+    Attributes:
+        model: the subject-specific :class:`HumanModel` (a new tree).
+        static_q: (nq,) the static pose [m, rad].
+        static_fit: the IK result of the static pose with the final markers.
+        joint_centres: estimated centres in the static pose, by name (``hip_right``, ...) [m].
+        segment_lengths: the lengths used, by ``segment`` or ``segment_side`` [m], and how
+            each was obtained (``"markers"`` or ``"anthropometry"``) in ``length_sources``.
+        measurements: the knee/ankle widths used.
+    """
+
+    model: HumanModel
+    static_q: np.ndarray
+    static_fit: InverseKinematicsResult
+    joint_centres: Mapping[str, np.ndarray]
+    segment_lengths: Mapping[str, float]
+    length_sources: Mapping[str, str]
+    measurements: BodyMeasurements
+    notes: tuple[str, ...] = field(default=())
+
+    def to_dict(self) -> dict:
+        return {
+            "segment_lengths_m": dict(self.segment_lengths),
+            "length_sources": dict(self.length_sources),
+            "joint_centres_m": {k: np.asarray(v).tolist() for k, v in self.joint_centres.items()},
+            "measurements": self.measurements.to_dict(),
+            "static_marker_rms_m": float(np.nanmean(self.static_fit.rms_m)),
+            "notes": list(self.notes),
+        }
+
+
+def static_pose(trial: Trial) -> dict[str, np.ndarray]:
+    """Median position of every marker over the static trial's frames (those present) [m]."""
+    positions = trial.markers.positions_m
+    pose = {}
+    with np.errstate(all="ignore"):
+        for k, label in enumerate(trial.markers.labels):
+            values = positions[:, k, :]
+            values = values[np.isfinite(values).all(axis=1)]
+            if len(values):
+                pose[label] = np.median(values, axis=0)
+    return pose
+
+
+def subject_of(
+    trial: Trial, mass_kg: float | None, height_m: float | None, sex: str, name: str = ""
+) -> Subject:
+    """The subject from the given values or the trial's; InputError naming the file if none."""
+    mass = mass_kg if mass_kg is not None else trial.mass_kg
+    height = height_m if height_m is not None else trial.height_m
+    for field_name, value, flag in (("mass", mass, "--mass KG"), ("height", height, "--height M")):
+        if value is None:
+            raise InputError(
+                field_name,
+                f"the trial stores no subject {field_name} and none was given",
+                f"give {flag}",
+                trial.source,
+            )
+    return Subject(sex=sex, height_m=height, mass_kg=mass, name=name)
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    return vector / np.linalg.norm(vector)
+
+
+def pelvis_frame(pose: Mapping[str, np.ndarray], source: str | None):
+    """(origin = mid-ASIS, rotation columns x anterior, y left, z up, width PW, depth PD)."""
+    missing = [m for m in ("LASI", "RASI") if m not in pose]
+    back = [pose[m] for m in ("LPSI", "RPSI") if m in pose]
+    if len(back) < 2:
+        back = [pose["SACR"]] if "SACR" in pose else []
+    if missing or not back:
+        raise InputError(
+            "markers",
+            "the static trial lacks pelvis markers "
+            + ", ".join(missing or ["LPSI/RPSI or SACR"])
+            + " needed to place the hip joint centres",
+            "check the static trial's labels or give a --marker-map",
+            source,
+        )
+    mid_asis = 0.5 * (pose["LASI"] + pose["RASI"])
+    mid_back = np.mean(back, axis=0)
+    y = _unit(pose["LASI"] - pose["RASI"])
+    forward = mid_asis - mid_back
+    x = _unit(forward - (forward @ y) * y)
+    z = np.cross(x, y)
+    width = float(np.linalg.norm(pose["LASI"] - pose["RASI"]))
+    depth = float(forward @ x)
+    return mid_asis, np.column_stack([x, y, z]), width, depth
+
+
+def joint_centres(
+    pose: Mapping[str, np.ndarray],
+    measurements: BodyMeasurements,
+    source: str | None = None,
+) -> tuple[dict[str, np.ndarray], float, float]:
+    """Hip, knee and ankle centres in the static pose [m], and the pelvis width and depth."""
+    origin, rotation, width, depth = pelvis_frame(pose, source)
+    centres = {}
+    radius = 0.5 * measurements.marker_diameter_m
+    lateral_axis = rotation[:, 1]
+    for side in SIDES:
+        sign = _LATERAL[side]
+        local = np.array(
+            [-0.24 * depth - 0.0099, sign * (0.33 * width + 0.0073), -0.30 * width - 0.0109]
+        )  # Harrington et al. (2007), the same regression as BodyProportions
+        centres[f"hip_{side}"] = origin + rotation @ local
+        for joint, marker, widths in (
+            ("knee", "KNE", measurements.knee_width_m),
+            ("ankle", "ANK", measurements.ankle_width_m),
+        ):
+            label = _PREFIX[side] + marker
+            if label in pose:
+                medial = -sign * lateral_axis
+                centres[f"{joint}_{side}"] = pose[label] + (0.5 * widths[side] + radius) * medial
+    return centres, width, depth
+
+
+def _with_length(params: SegmentParameters, length: float) -> SegmentParameters:
+    ratio = length / params.length_m
+    return SegmentParameters(
+        length_m=length,
+        mass_kg=params.mass_kg,
+        com_m=params.com_m * ratio,
+        radii_of_gyration_m=tuple(r * ratio for r in params.radii_of_gyration_m),
+    )
+
+
+def _plausible(value: float, nominal: float) -> bool:
+    return np.isfinite(value) and 0.6 * nominal <= value <= 1.5 * nominal
+
+
+def scale_model(
+    static: Trial,
+    *,
+    mass_kg: float | None = None,
+    height_m: float | None = None,
+    sex: str = "female",
+    measurements: BodyMeasurements | None = None,
+    attach: Mapping[str, str] | None = None,
+    iterations: int = 2,
+) -> ScalingResult:
+    """A subject-specific 34-DoF gait model from a static trial (see the module docstring).
+
+    Args:
+        static: the static trial, labels renamed to the model's marker names.
+        mass_kg, height_m: the subject's; default the trial's (``Trial.mass_kg``/``height_m``).
+        sex: selects de Leva's female or male tables for the masses and default lengths.
+        measurements: knee and ankle widths; default from the C3D file when it stores them,
+            else anthropometric defaults.
+        attach: trial labels the model has no marker for, mapped to the segment they are on
+            (e.g. ``{"R.TH1": "thigh_right"}``); they become model markers.
+        iterations: alternations of static IK and marker placement.
+
+    Raises:
+        InputError: no mass or height, missing pelvis markers, an unknown segment in
+            ``attach``.
+    """
+    subject = subject_of(static, mass_kg, height_m, sex, name="scaled")
+    height = subject.height_m
+    if measurements is None:
+        measurements = measurements_from_c3d(static.source, height)
+    pose = static_pose(static)
+    centres, pelvis_width, pelvis_depth = joint_centres(pose, measurements, static.source)
+    k = height / _REFERENCE_HEIGHT_M
+    base = segment_table(subject)
+    lengths: dict[str, float] = {}
+    sources: dict[str, str] = {}
+    notes: list[str] = [f"knee/ankle widths: {measurements.source}"]
+
+    def measured(key: str, value: float, nominal: float) -> None:
+        if _plausible(value, nominal):
+            lengths[key], sources[key] = value, "markers"
+        else:
+            lengths[key], sources[key] = nominal, "anthropometry"
+            if np.isfinite(value):
+                notes.append(f"{key}: measured {value:.3f} m implausible, kept {nominal:.3f} m")
+
+    def distance(a: str, b: str, table: Mapping[str, np.ndarray]) -> float:
+        return float(np.linalg.norm(table[a] - table[b])) if a in table and b in table else np.nan
+
+    for side in SIDES:
+        p = _PREFIX[side]
+        measured(
+            f"thigh_{side}",
+            distance(f"hip_{side}", f"knee_{side}", centres),
+            base["thigh"].length_m,
+        )
+        measured(
+            f"shank_{side}",
+            distance(f"knee_{side}", f"ankle_{side}", centres),
+            base["shank"].length_m,
+        )
+        heel_toe = np.nan
+        if f"{p}HEE" in pose and f"{p}TOE" in pose:
+            heel_toe = (np.linalg.norm((pose[f"{p}TOE"] - pose[f"{p}HEE"])[:2]) - 0.02 * k) / 0.75
+        measured(f"foot_{side}", heel_toe, base["foot"].length_m)
+        measured(
+            f"upper_arm_{side}",
+            distance(f"{p}SHO", f"{p}ELB", pose) - 0.04 * k,
+            base["upper_arm"].length_m,
+        )
+        wrist = (
+            {"wrist": 0.5 * (pose[f"{p}WRA"] + pose[f"{p}WRB"])}
+            if f"{p}WRA" in pose and f"{p}WRB" in pose
+            else {}
+        )
+        measured(
+            f"forearm_{side}",
+            distance(f"{p}ELB", "wrist", {**pose, **wrist}),
+            base["forearm"].length_m,
+        )
+    ankle_heights = [centres[f"ankle_{s}"][2] for s in SIDES if f"ankle_{s}" in centres]
+    foot_height = float(np.mean(ankle_heights)) if ankle_heights else np.nan
+    if not _plausible(foot_height, base.foot_height_m):
+        foot_height = base.foot_height_m
+    trunk_nominal = sum(base[s].length_m for s in ("pelvis", "mid_trunk", "upper_trunk"))
+    trunk = np.nan
+    if "C7" in pose:
+        mid_hip = 0.5 * (centres["hip_right"] + centres["hip_left"])
+        trunk = float(pose["C7"][2] - mid_hip[2])
+    measured("trunk", trunk, trunk_nominal)
+
+    overrides = {
+        name: _with_length(base[name], lengths["trunk"] * base[name].length_m / trunk_nominal)
+        for name in ("pelvis", "mid_trunk", "upper_trunk")
+    }
+    side_segments = {}
+    for name in ("thigh", "shank", "foot", "upper_arm", "forearm"):
+        right, left = lengths[f"{name}_right"], lengths[f"{name}_left"]
+        overrides[name] = _with_length(base[name], 0.5 * (right + left))
+        for side, value in (("right", right), ("left", left)):
+            side_segments[(side, name)] = _with_length(base[name], value)
+    table = dataclasses.replace(base.with_overrides(overrides), foot_height_m=foot_height)
+    shoulder_width = np.nan
+    if "LSHO" in pose and "RSHO" in pose:
+        shoulder_width = (np.linalg.norm(pose["LSHO"] - pose["RSHO"]) - 0.02 * k) / height
+    defaults = BodyProportions()
+    proportions = dataclasses.replace(
+        defaults,
+        pelvis_width=pelvis_width / height,
+        pelvis_depth_ratio=pelvis_depth / pelvis_width,
+        shoulder_width=shoulder_width
+        if _plausible(shoulder_width, defaults.shoulder_width)
+        else defaults.shoulder_width,
+    )
+    model = build_gait_model(
+        subject, table=table, proportions=proportions, side_segments=side_segments
+    )
+    model = _with_landmarks_and_attachments(model, attach or {}, static.source)
+
+    targets = dict(pose)
+    for name, centre in centres.items():
+        targets[_LANDMARK[name.split("_")[0]] + "_" + name.split("_")[1]] = centre
+    labels = tuple(targets)
+    frame = MarkerTrajectories(labels, np.array([[targets[n] for n in labels]]), 1.0, 0.0)
+    static_q = None
+    attached = set(attach or {})
+    for iteration in range(iterations + 1):
+        # Attached markers have no placement yet: leave them out of the first fit.
+        weights = {name: 0.0 for name in attached} if iteration == 0 else None
+        solver = InverseKinematics(model, labels, weights=weights, source=static.source)
+        fit = solver.solve(frame, initial_q=static_q, first_frame_iterations=300)
+        static_q = fit.q[0]
+        if iteration == iterations:
+            break
+        model = _placed_markers(model, static_q, targets)
+    notes.append(
+        f"static fit: marker RMS {np.nanmean(fit.rms_m) * 1000:.1f} mm after {iterations} "
+        "placements"
+    )
+    model = dataclasses.replace(model, notes=model.notes + tuple(notes))
+    return ScalingResult(
+        model=model,
+        static_q=static_q,
+        static_fit=fit,
+        joint_centres=centres,
+        segment_lengths={**lengths, "foot_height": foot_height},
+        length_sources=sources,
+        measurements=measurements,
+        notes=tuple(notes),
+    )
+
+
+#: Landmark marker names of the joint centres (the hip ones are built by the model).
+_LANDMARK = {"hip": "hip_joint_centre", "knee": "knee_joint_centre", "ankle": "ankle_joint_centre"}
+
+
+def _with_landmarks_and_attachments(
+    model: HumanModel, attach: Mapping[str, str], source: str | None
+) -> HumanModel:
+    tree = model.tree
+    extra = []
+    for side in SIDES:
+        extra.append(Marker(f"knee_joint_centre_{side}", f"shank_{side}", (0.0, 0.0, 0.0)))
+        extra.append(Marker(f"ankle_joint_centre_{side}", f"foot_{side}", (0.0, 0.0, 0.0)))
+    existing = {m.name for m in tree.markers}
+    for label, segment in attach.items():
+        if not tree.has_segment(segment):
+            raise InputError(
+                "attach",
+                f"marker {label!r}: unknown segment {segment!r}",
+                "use one of " + ", ".join(s.name for s in tree.segments),
+                source,
+            )
+        if label not in existing:
+            extra.append(Marker(label, segment, (0.0, 0.0, 0.0), "attached"))
+    extra = [m for m in extra if m.name not in existing]
+    return dataclasses.replace(model, tree=dataclasses.replace(tree, markers=tree.markers + tuple(extra)))
+
+
+def _placed_markers(
+    model: HumanModel, q: np.ndarray, targets: Mapping[str, np.ndarray]
+) -> HumanModel:
+    """Every skin marker with a target moved to it, in its segment's frame at pose ``q``."""
+    tree = model.tree
+    frames = np.asarray(ModelFunctions(model).segment_frames(q)).reshape(-1, 4, 4)
+    index = {s.name: k for k, s in enumerate(tree.segments)}
+    markers = []
+    for marker in tree.markers:
+        if marker.group == "landmark" or marker.name not in targets:
+            markers.append(marker)
+            continue
+        frame = frames[index[marker.segment]]
+        local = frame[:3, :3].T @ (targets[marker.name] - frame[:3, 3])
+        markers.append(dataclasses.replace(marker, position=tuple(float(v) for v in local)))
+    return dataclasses.replace(model, tree=dataclasses.replace(tree, markers=tuple(markers)))

@@ -108,7 +108,7 @@ def test_noise_free_markers_give_back_the_angles_exactly(subject_model):
     q = smooth_trajectory(model, 60, ik_position_bounds(model))
     markers = synthetic_markers(kinematics, q, 0.0, np.random.default_rng(0))
     result = InverseKinematics(model, names).solve(
-        markers, tolerance=1e-12, smoothing_m_per_rad=0.0
+        markers, tolerance=1e-12, smoothing_m_per_rad=0.0, neutral_weight_m_per_rad=0.0
     )
     assert np.degrees(np.abs(result.q[:, 3:] - q[:, 3:])).max() < 0.01
     assert np.abs(result.q[:, :3] - q[:, :3]).max() < 1e-5

@@ -340,7 +340,8 @@ class InverseKinematics:
     def _lm(self, q, target, sqrt_w, free_mask, max_iterations, damping, tolerance, prior=None):
         """Bounded Levenberg-Marquardt from ``q``; returns (q, p - target, its, damping).
 
-        ``prior`` = (q_previous, s2) adds ``s2 * |q - q_previous|^2`` to the cost.
+        ``prior`` = (q_reference, s2) adds ``sum s2 * (q - q_reference)^2`` to the cost
+        (``s2`` a number or one weight per DoF).
         """
         lo, hi = self.bounds[:, 0], self.bounds[:, 1]
         kinematics = self.kinematics
@@ -350,7 +351,7 @@ class InverseKinematics:
             gradient, hessian = gradient.copy(), hessian.copy()
             if prior is not None:
                 offset = point - prior[0]
-                cost += prior[1] * (offset @ offset)
+                cost += (prior[1] * offset) @ offset
                 gradient += prior[1] * offset
                 hessian[np.diag_indices_from(hessian)] += prior[1]
             return cost, gradient, hessian, p - target
@@ -437,6 +438,8 @@ class InverseKinematics:
         first_frame_iterations: int = 200,
         tolerance: float = 1e-6,
         smoothing_m_per_rad: float = 0.03,
+        neutral_weight_m_per_rad: float = 0.005,
+        static_weight_m_per_rad: float = 0.0,
     ) -> InverseKinematicsResult:
         """Fit every frame of ``markers`` (positions in the internal frame [m]).
 
@@ -450,6 +453,13 @@ class InverseKinematics:
                 as much as a marker s metres off. It keeps directions the markers hardly see
                 (the foot's roll with Plug-in-Gait's two foot markers) from jumping with the
                 noise, and changes well-observed angles by far less than the noise does.
+            neutral_weight_m_per_rad: s of a term ``s^2 |q_joints - q_neutral|^2`` in every
+                frame, pulling the joint angles (not the pelvis pose) toward 0 clipped into
+                the bounds. The default is weak (a 0.1 rad angle costs like a marker 0.5 mm
+                off): it only keeps directions no marker sees (the foot's roll) from drifting
+                to a bound.
+            static_weight_m_per_rad: the same on the first frame, at least as strong; for a
+                static trial, in which the subject stands in the neutral pose.
         """
         positions = markers.positions_m[:, self.label_columns, :]
         n_frames, n_markers = positions.shape[:2]
@@ -461,8 +471,18 @@ class InverseKinematics:
         free_mask = ~self.locked
         started = time.perf_counter()
         q = None if initial_q is None else np.clip(initial_q, self.bounds[:, 0], self.bounds[:, 1])
+        first = True
+        # Quadratic priors: toward the neutral pose (joints only), and from the second frame
+        # on toward the previous frame; both in one term with a combined reference.
+        neutral_weights = np.full(self.nq, neutral_weight_m_per_rad**2)
+        neutral_weights[self.root_dofs] = 0.0
+        first_weights = np.full(self.nq, static_weight_m_per_rad**2)
+        first_weights[self.root_dofs] = 0.0
+        first_weights = np.maximum(first_weights, neutral_weights)
+        later_weights = neutral_weights + smoothing_m_per_rad**2
         damping = 1e-3
         smoothing = smoothing_m_per_rad**2
+        observed_later = later_weights > 0
         for k in range(n_frames):
             mask3 = np.repeat(present[k], 3)
             root_seen = present[k][self.root_markers].sum() if self.root_markers.size else 0
@@ -472,12 +492,19 @@ class InverseKinematics:
                 continue
             target = np.where(mask3, positions[k].ravel(), 0.0)
             sqrt_w = np.where(mask3, weights3, 0.0)
-            budget, prior = max_iterations, None
+            budget = max_iterations
             if q is None:
                 q = self._initial_pose(target, sqrt_w, present[k])
+            if first:
                 budget = first_frame_iterations
-            elif smoothing > 0:
-                prior = (q.copy(), smoothing)
+                prior = (self.neutral, first_weights) if first_weights.any() else None
+            else:
+                reference = q.copy()
+                reference[observed_later] = (smoothing * q + neutral_weights * self.neutral)[
+                    observed_later
+                ] / later_weights[observed_later]
+                prior = (reference, later_weights) if later_weights.any() else None
+            first = False
             q, raw, iterations[k], damping = self._lm(
                 q, target, sqrt_w, free_mask, budget, damping, tolerance, prior
             )

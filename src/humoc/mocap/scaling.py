@@ -109,7 +109,7 @@ def measurements_from_c3d(path, height_m: float) -> BodyMeasurements:
     import ezc3d  # the C3D library; only this optional look-up needs it here
 
     try:
-        parameters = ezc3d.c3d(str(path), ignore_data=True)["parameters"]
+        parameters = ezc3d.c3d(str(path))["parameters"]
     except Exception:  # not a C3D: nothing stored
         return BodyMeasurements.defaults(height_m)
     processing = parameters.get("PROCESSING", {})
@@ -265,7 +265,8 @@ def scale_model(
     sex: str = "female",
     measurements: BodyMeasurements | None = None,
     attach: Mapping[str, str] | None = None,
-    iterations: int = 2,
+    iterations: int = 3,
+    neutral_weight_m_per_rad: float = 0.1,
 ) -> ScalingResult:
     """A subject-specific 34-DoF gait model from a static trial (see the module docstring).
 
@@ -278,6 +279,12 @@ def scale_model(
         attach: trial labels the model has no marker for, mapped to the segment they are on
             (e.g. ``{"R.TH1": "thigh_right"}``); they become model markers.
         iterations: alternations of static IK and marker placement.
+        neutral_weight_m_per_rad: pull of the static pose's joint angles toward 0 (the
+            subject stands in the neutral pose; ``static_weight_m_per_rad`` of
+            :meth:`InverseKinematics.solve`): a 0.1 rad joint angle costs like a marker 1 cm
+            off by default. What the markers'
+            layout says about a segment's orientation beyond that (a pelvis's anatomical
+            tilt) goes into the marker offsets.
 
     Raises:
         InputError: no mass or height, missing pelvis markers, an unknown segment in
@@ -387,7 +394,12 @@ def scale_model(
         # Attached markers have no placement yet: leave them out of the first fit.
         weights = {name: 0.0 for name in attached} if iteration == 0 else None
         solver = InverseKinematics(model, labels, weights=weights, source=static.source)
-        fit = solver.solve(frame, initial_q=static_q, first_frame_iterations=300)
+        fit = solver.solve(
+            frame,
+            initial_q=static_q,
+            first_frame_iterations=300,
+            static_weight_m_per_rad=neutral_weight_m_per_rad,
+        )
         static_q = fit.q[0]
         if iteration == iterations:
             break
@@ -433,7 +445,9 @@ def _with_landmarks_and_attachments(
         if label not in existing:
             extra.append(Marker(label, segment, (0.0, 0.0, 0.0), "attached"))
     extra = [m for m in extra if m.name not in existing]
-    return dataclasses.replace(model, tree=dataclasses.replace(tree, markers=tree.markers + tuple(extra)))
+    return dataclasses.replace(
+        model, tree=dataclasses.replace(tree, markers=tree.markers + tuple(extra))
+    )
 
 
 def _placed_markers(

@@ -283,7 +283,9 @@ def build_gait_model(
     for side, name in side_segments:
         if side not in SIDES or name not in table.segments:
             raise InputError(
-                "side_segments", f"unknown side or segment {(side, name)!r}", "e.g. ('left', 'thigh')"
+                "side_segments",
+                f"unknown side or segment {(side, name)!r}",
+                "e.g. ('left', 'thigh')",
             )
     dofs = _dofs_by_segment(torque_limit_nm, frozenset())
     tree = _build_tree(table, proportions, dofs, side_segments)

@@ -50,6 +50,20 @@ ANATOMICAL_RANGES_RAD: Mapping[str, tuple[float, float]] = {
 _ROOT = "pelvis"
 
 
+#: Segments whose markers :func:`lower_body_weights` weights out (their DoFs then lock).
+UPPER_LIMB_AND_HEAD = ("upper_arm", "forearm", "hand", "head")
+
+
+def lower_body_weights(model: HumanModel) -> dict[str, float]:
+    """Weight 0 for every marker on the arms and the head: for a lower-body marker set, whose
+    few arm markers cannot pin the arms' DoFs (they lock at the neutral pose instead)."""
+    return {
+        m.name: 0.0
+        for m in model.tree.markers
+        if any(m.segment.startswith(s) for s in UPPER_LIMB_AND_HEAD)
+    }
+
+
 def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
     """Bounds (nq, 2) for inverse kinematics.
 
@@ -269,6 +283,8 @@ class InverseKinematics:
         source: the trial's file, named in errors.
         compile: compile the normal equations to C (see :class:`MarkerKinematics`): worth its
             few seconds for a few thousand frames or more.
+        check_markers: require three pelvis markers and one per leg segment (off for a
+            static fit that has joint-centre targets).
 
     Raises:
         InputError: if fewer than three pelvis markers, or no marker of a leg segment, are in
@@ -284,13 +300,15 @@ class InverseKinematics:
         joint_range: str = "gait",
         source: str | None = None,
         compile: bool = False,
+        check_markers: bool = True,
     ):
         weights = dict(weights or {})
         tree = model.tree
         label_index = {label: k for k, label in enumerate(labels)}
         skin = [m for m in tree.markers if m.group != "landmark" or m.name in label_index]
         used = [m for m in skin if m.name in label_index and weights.get(m.name, 1.0) > 0]
-        self._check_markers(model, used, source)
+        if check_markers:
+            self._check_markers(model, used, source)
         self.model = model
         self.source = source
         self.marker_names = tuple(m.name for m in used)
@@ -529,7 +547,7 @@ class InverseKinematics:
             marker_names=self.marker_names,
             residuals_m=residuals,
             iterations=iterations,
-            locked_dofs=tuple(np.array(self.model.dof_names)[self.locked]),
+            locked_dofs=tuple(str(n) for n in np.array(self.model.dof_names)[self.locked]),
             solve_s=solve_s,
         )
 

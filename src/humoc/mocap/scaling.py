@@ -216,12 +216,36 @@ def pelvis_frame(pose: Mapping[str, np.ndarray], source: str | None):
     return mid_asis, np.column_stack([x, y, z]), width, depth
 
 
+#: Joint-centre points some capture pipelines store with the static trial (CGM 2, Vicon):
+#: ``LHJC``, ``RKJC``, ``LAJC``, ...; used instead of the estimates when present.
+_FILE_CENTRES = {"hip": "HJC", "knee": "KJC", "ankle": "AJC"}
+
+
+def file_joint_centres(trial: Trial) -> dict[str, np.ndarray]:
+    """Joint centres the capture software stored as points (median over frames) [m]."""
+    centres = {}
+    for joint, suffix in _FILE_CENTRES.items():
+        for side in SIDES:
+            values = trial.model_outputs.get(_PREFIX[side] + suffix)
+            if values is None:
+                continue
+            values = np.asarray(values, dtype=float)
+            values = values[np.isfinite(values).all(axis=1)]
+            if len(values):
+                centres[f"{joint}_{side}"] = np.median(values, axis=0)
+    return centres
+
+
 def joint_centres(
     pose: Mapping[str, np.ndarray],
     measurements: BodyMeasurements,
     source: str | None = None,
+    stored: Mapping[str, np.ndarray] | None = None,
 ) -> tuple[dict[str, np.ndarray], float, float]:
-    """Hip, knee and ankle centres in the static pose [m], and the pelvis width and depth."""
+    """Hip, knee and ankle centres in the static pose [m], and the pelvis width and depth.
+
+    ``stored`` centres (from :func:`file_joint_centres`) replace the estimates.
+    """
     origin, rotation, width, depth = pelvis_frame(pose, source)
     centres = {}
     radius = 0.5 * measurements.marker_diameter_m
@@ -240,6 +264,7 @@ def joint_centres(
             if label in pose:
                 medial = -sign * lateral_axis
                 centres[f"{joint}_{side}"] = pose[label] + (0.5 * widths[side] + radius) * medial
+    centres.update(stored or {})
     return centres, width, depth
 
 
@@ -264,9 +289,10 @@ def scale_model(
     height_m: float | None = None,
     sex: str = "female",
     measurements: BodyMeasurements | None = None,
-    attach: Mapping[str, str] | None = None,
+    attach: Mapping[str, str] | str | None = "auto",
     iterations: int = 3,
     neutral_weight_m_per_rad: float = 0.1,
+    weights: Mapping[str, float] | None = None,
 ) -> ScalingResult:
     """A subject-specific 34-DoF gait model from a static trial (see the module docstring).
 
@@ -277,7 +303,9 @@ def scale_model(
         measurements: knee and ankle widths; default from the C3D file when it stores them,
             else anthropometric defaults.
         attach: trial labels the model has no marker for, mapped to the segment they are on
-            (e.g. ``{"R.TH1": "thigh_right"}``); they become model markers.
+            (e.g. ``{"R.TH1": "thigh_right"}``); they become model markers. ``"auto"``
+            (default) attaches every such label to the nearest segment in the static pose
+            (:func:`nearest_segments`); None attaches none.
         iterations: alternations of static IK and marker placement.
         neutral_weight_m_per_rad: pull of the static pose's joint angles toward 0 (the
             subject stands in the neutral pose; ``static_weight_m_per_rad`` of
@@ -285,6 +313,7 @@ def scale_model(
             off by default. What the markers'
             layout says about a segment's orientation beyond that (a pelvis's anatomical
             tilt) goes into the marker offsets.
+        weights: per-marker weights of the static fit (e.g. :func:`lower_body_weights`).
 
     Raises:
         InputError: no mass or height, missing pelvis markers, an unknown segment in
@@ -295,12 +324,15 @@ def scale_model(
     if measurements is None:
         measurements = measurements_from_c3d(static.source, height)
     pose = static_pose(static)
-    centres, pelvis_width, pelvis_depth = joint_centres(pose, measurements, static.source)
+    stored = file_joint_centres(static)
+    centres, pelvis_width, pelvis_depth = joint_centres(pose, measurements, static.source, stored)
     k = height / _REFERENCE_HEIGHT_M
     base = segment_table(subject)
     lengths: dict[str, float] = {}
     sources: dict[str, str] = {}
     notes: list[str] = [f"knee/ankle widths: {measurements.source}"]
+    if stored:
+        notes.append("joint centres stored in the file: " + ", ".join(sorted(stored)))
 
     def measured(key: str, value: float, nominal: float) -> None:
         if _plausible(value, nominal):
@@ -381,7 +413,10 @@ def scale_model(
     model = build_gait_model(
         subject, table=table, proportions=proportions, side_segments=side_segments
     )
-    model = _with_landmarks_and_attachments(model, attach or {}, static.source)
+    explicit = {} if attach is None or isinstance(attach, str) else dict(attach)
+    if isinstance(attach, str) and attach != "auto":
+        raise InputError("attach", f"unknown value {attach!r}", "give 'auto', a mapping or None")
+    model = _with_landmarks_and_attachments(model, explicit, static.source)
 
     targets = dict(pose)
     for name, centre in centres.items():
@@ -389,11 +424,15 @@ def scale_model(
     labels = tuple(targets)
     frame = MarkerTrajectories(labels, np.array([[targets[n] for n in labels]]), 1.0, 0.0)
     static_q = None
-    attached = set(attach or {})
+    attached = set(explicit)
     for iteration in range(iterations + 1):
         # Attached markers have no placement yet: leave them out of the first fit.
-        weights = {name: 0.0 for name in attached} if iteration == 0 else None
-        solver = InverseKinematics(model, labels, weights=weights, source=static.source)
+        fit_weights = dict(weights or {})
+        if iteration == 0:
+            fit_weights.update({name: 0.0 for name in attached})
+        solver = InverseKinematics(
+            model, labels, weights=fit_weights, source=static.source, check_markers=False
+        )
         fit = solver.solve(
             frame,
             initial_q=static_q,
@@ -403,6 +442,17 @@ def scale_model(
         static_q = fit.q[0]
         if iteration == iterations:
             break
+        if iteration == 0 and attach == "auto":
+            known = {m.name for m in model.tree.markers}
+            candidates = [label for label in pose if label not in known]
+            assigned, skipped = nearest_segments(model, static_q, {c: pose[c] for c in candidates})
+            model = _with_landmarks_and_attachments(model, assigned, static.source)
+            if weights is not None and any(v == 0 for v in weights.values()):
+                weights = {**weights, **_zero_on_weighted_segments(model, weights)}
+            if assigned:
+                notes.append(f"attached {len(assigned)} markers to their nearest segment")
+            if skipped:
+                notes.append("not attached (far from every segment): " + ", ".join(skipped))
         model = _placed_markers(model, static_q, targets)
     notes.append(
         f"static fit: marker RMS {np.nanmean(fit.rms_m) * 1000:.1f} mm after {iterations} "
@@ -448,6 +498,72 @@ def _with_landmarks_and_attachments(
     return dataclasses.replace(
         model, tree=dataclasses.replace(tree, markers=tree.markers + tuple(extra))
     )
+
+
+def _zero_on_weighted_segments(model: HumanModel, weights: Mapping[str, float]):
+    """Weight 0 for markers on segments all of whose weighted markers have weight 0."""
+    tree = model.tree
+    zero = {tree.marker(n).segment for n, w in weights.items() if w == 0 and _has(tree, n)}
+    kept = {tree.marker(n).segment for n, w in weights.items() if w > 0 and _has(tree, n)}
+    return {m.name: 0.0 for m in tree.markers if m.segment in zero - kept}
+
+
+def _has(tree, name: str) -> bool:
+    return any(m.name == name for m in tree.markers)
+
+
+#: A marker farther than this from every segment's axis is not attached [m].
+ATTACH_DISTANCE_M = 0.15
+
+
+def _segment_axes(model: HumanModel, frames: np.ndarray) -> dict[str, tuple]:
+    """Each segment's axis in the ground frame: (start, end) [m]. The end is its farthest
+    child joint, or for a leaf its farthest marker or contact point."""
+    tree = model.tree
+    far = {}
+    for segment in tree.segments:
+        if segment.parent is not None:
+            far.setdefault(segment.parent, []).append(segment.joint_position)
+    for point in (*tree.markers, *tree.contact_points):
+        if point.segment not in far or not any(s.parent == point.segment for s in tree.segments):
+            far.setdefault(point.segment, []).append(point.position)
+    axes = {}
+    for k, segment in enumerate(tree.segments):
+        ends = np.array(far.get(segment.name, [(0.0, 0.0, 0.0)]), dtype=float)
+        end = ends[np.argmax(np.linalg.norm(ends, axis=1))]
+        frame = frames[k]
+        axes[segment.name] = (frame[:3, 3], frame[:3, 3] + frame[:3, :3] @ end)
+    return axes
+
+
+def nearest_segments(
+    model: HumanModel, q: np.ndarray, points: Mapping[str, np.ndarray]
+) -> tuple[dict[str, str], list[str]]:
+    """Assign each point to the segment whose axis (joint to joint) passes nearest, at pose
+    ``q``. Within 1 cm of a tie the parent segment wins (a marker at the knee belongs to the
+    thigh, as the epicondyles do). Points farther than :data:`ATTACH_DISTANCE_M` from every
+    axis are returned apart."""
+    tree = model.tree
+    frames = np.asarray(ModelFunctions(model).segment_frames(q)).reshape(-1, 4, 4)
+    axes = _segment_axes(model, frames)
+    assigned, skipped = {}, []
+    for label, point in points.items():
+        distances = {}
+        for name, (start, end) in axes.items():
+            direction = end - start
+            length2 = direction @ direction
+            t = 0.0 if length2 == 0 else np.clip((point - start) @ direction / length2, 0, 1)
+            distances[name] = float(np.linalg.norm(point - (start + t * direction)))
+        ranked = sorted(distances, key=distances.get)
+        best = ranked[0]
+        if distances[best] > ATTACH_DISTANCE_M:
+            skipped.append(label)
+            continue
+        parent = tree.segment(best).parent
+        if parent is not None and distances[parent] - distances[best] < 0.01:
+            best = parent
+        assigned[label] = best
+    return assigned, skipped
 
 
 def _placed_markers(

@@ -38,9 +38,9 @@ import numpy as np
 from humoc.anthropometry import SegmentParameters, Subject, segment_table
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
-from humoc.model import BodyProportions, HumanModel, Marker, build_gait_model
 from humoc.mocap.inverse_kinematics import InverseKinematics, InverseKinematicsResult
 from humoc.mocap.trial import MarkerTrajectories, Trial
+from humoc.model import BodyProportions, HumanModel, Marker, build_gait_model
 
 #: Knee width (femoral epicondyles) / body height when the trial stores none (about 105 mm
 #: at 1.75 m, a typical adult value as recorded for Plug-in-Gait).

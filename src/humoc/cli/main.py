@@ -21,6 +21,7 @@ from humoc.anthropometry import (
     preset,
     segment_table,
 )
+from humoc.cli import ik
 from humoc.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -41,7 +42,7 @@ from humoc.model import (
 )
 
 # Subcommands kept in their own modules (see humoc.cli.common).
-COMMAND_MODULES: tuple = ()
+COMMAND_MODULES: tuple = (ik,)
 
 EXAMPLES = """examples:
   humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly
@@ -102,6 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
         "bioMod files.",
     )
     add_common(demo, needs_out=True)
+    for module in COMMAND_MODULES:
+        module.add_parser(commands)
     return parser
 
 

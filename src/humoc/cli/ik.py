@@ -1,0 +1,225 @@
+"""``humoc ik``: scale the gait model to a subject and fit its joint angles to a recording.
+
+Steps: read the trial (and the static trial) with the marker map; scale the 34-DoF model from
+the static trial (or build it from anthropometry when there is none); fill short gaps and
+low-pass the markers; inverse kinematics of every frame; gait events from the force plates and
+the kinematics, compared with the file's; write the IK folder (:mod:`humoc.mocap.ik_files`),
+``events.csv`` and ``results.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from humoc.anthropometry import Subject
+from humoc.cli.common import EXIT_OK, add_common
+from humoc.cli.output import Reporter, prepare_output_folder, write_results
+from humoc.errors import InputError
+from humoc.mocap import (
+    PLUG_IN_GAIT,
+    Trial,
+    compare_with_file_events,
+    detect_gait_events,
+    fill_gaps,
+    load_trial,
+    low_pass,
+)
+from humoc.mocap.ik_files import write_ik_folder
+from humoc.mocap.inverse_kinematics import (
+    InverseKinematics,
+    ik_position_bounds,
+    lower_body_weights,
+    window,
+)
+from humoc.mocap.scaling import scale_model, subject_of
+from humoc.model import DofKind, build_gait_model
+
+NAME = "ik"
+EVENTS_FILE = "events.csv"
+#: Frames from which compiling the normal equations to C pays off (about 6 s of compilation).
+COMPILE_FROM_FRAMES = 5000
+
+
+def add_parser(commands) -> argparse.ArgumentParser:
+    parser = commands.add_parser(
+        NAME,
+        help="scale the gait model and fit joint angles to markers (inverse kinematics)",
+        description="Inverse kinematics of a C3D or TRC recording with the 34-DoF gait model, "
+        "scaled to the subject from a static trial. Writes DIR/ik.mot (joint angles, degrees), "
+        "ik_residuals.csv, ik_marker_residuals.sto, events.csv, model.bioMod, model.json and "
+        "results.json.",
+    )
+    parser.add_argument("trial", type=Path, help="the motion: .c3d or .trc")
+    parser.add_argument("--static", type=Path, help="static trial for scaling (.c3d or .trc)")
+    parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: the file's)")
+    parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
+    parser.add_argument("--sex", default="female", help="female (default) or male: de Leva table")
+    parser.add_argument(
+        "--marker-map", metavar="FILE", help="JSON/CSV renaming of labels, or a bundled map name"
+    )
+    parser.add_argument(
+        "--range",
+        dest="joint_range",
+        choices=("gait", "anatomical"),
+        default="gait",
+        help="joint bounds: Table B.1 (gait, default) or wider anatomical ranges (sit-to-stand)",
+    )
+    parser.add_argument(
+        "--body",
+        choices=("auto", "full", "lower"),
+        default="auto",
+        help="lower: arm and head markers weighted out, those joints held (auto: lower when "
+        "the trial lacks Plug-in-Gait's upper-body markers)",
+    )
+    parser.add_argument(
+        "--cutoff", type=float, default=6.0, metavar="HZ", help="marker low-pass (0: none)"
+    )
+    parser.add_argument("--frames", metavar="START:STOP", help="a window of frames only")
+    add_common(parser, needs_out=True)
+    return parser
+
+
+def _frames(text: str | None) -> slice | None:
+    if not text:
+        return None
+    try:
+        start, stop = (int(v) if v else None for v in text.split(":"))
+    except ValueError:
+        raise InputError("--frames", f"{text!r} is not START:STOP", "e.g. --frames 0:100") from None
+    return slice(start, stop)
+
+
+def _subject(trial: Trial, args) -> Subject:
+    return subject_of(trial, args.mass, args.height, args.sex)
+
+
+def run(args, reporter: Reporter) -> int:
+    out = prepare_output_folder(args.out, args.force)
+    trial = load_trial(args.trial, args.marker_map)
+    lower = args.body == "lower" or (
+        args.body == "auto"
+        and any(
+            entry not in PLUG_IN_GAIT.lower_body_required
+            for entry in PLUG_IN_GAIT.missing(trial.markers.labels, full_body=True)
+        )
+    )
+    scaling = None
+    if args.static is not None:
+        static = load_trial(args.static, args.marker_map)
+        if args.mass is None and static.mass_kg is None and trial.mass_kg is not None:
+            args.mass = trial.mass_kg
+        if args.height is None and static.height_m is None and trial.height_m is not None:
+            args.height = trial.height_m
+        subject = _subject(static, args)
+        weights = lower_body_weights(build_gait_model(subject)) if lower else None
+        reporter.progress(f"scaling from {args.static} ...")
+        scaling = scale_model(
+            static,
+            mass_kg=subject.mass_kg,
+            height_m=subject.height_m,
+            sex=args.sex,
+            weights=weights,
+        )
+        model = scaling.model
+    else:
+        model = build_gait_model(_subject(trial, args))
+    weights = lower_body_weights(model) if lower else None
+
+    markers = fill_gaps(trial.markers)
+    if args.cutoff > 0:
+        markers = low_pass(markers, args.cutoff)
+    frames = _frames(args.frames)
+    if frames is not None:
+        markers = window(markers, frames)
+    solver = InverseKinematics(
+        model,
+        markers.labels,
+        weights=weights,
+        joint_range=args.joint_range,
+        source=trial.source,
+        compile=markers.n_frames >= COMPILE_FROM_FRAMES,
+    )
+    reporter.progress(
+        f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
+    )
+    result = solver.solve(markers)
+    write_ik_folder(out, result, model)
+
+    detected = detect_gait_events(trial)
+    comparisons = compare_with_file_events(detected, trial.events)
+    events = [
+        {
+            "kind": str(c.detected.kind),
+            "side": str(c.detected.side),
+            "time_s": c.detected.time_s,
+            "source": c.detected.source,
+            "file_time_s": c.file_time_s,
+            "difference_s": c.difference_s,
+        }
+        for c in comparisons
+    ]
+    with open(out / EVENTS_FILE, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(events[0]) if events else ["kind"])
+        writer.writeheader()
+        writer.writerows(
+            {k: ("" if v is None else v) for k, v in event.items()} for event in events
+        )
+
+    summary = _summary(result, model, solver, args.joint_range, trial, scaling, events, lower)
+    path = write_results(out, NAME, summary)
+    reporter.result(
+        f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "
+        f"mean {summary['marker_mean_residual_m'] * 100:.2f} cm, RMS "
+        f"{summary['marker_rms_m'] * 100:.2f} cm; {len(events)} events"
+    )
+    reporter.progress(f"wrote {path}")
+    return EXIT_OK
+
+
+def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:
+    bounds = ik_position_bounds(model, joint_range)
+    finite = np.isfinite(result.q).all(axis=1)
+    q = result.q[finite]
+    at_bound = np.isclose(q, bounds[:, 0]) | np.isclose(q, bounds[:, 1])
+    steps = np.abs(np.diff(q, axis=0))
+    rotations = [k for k, d in enumerate(model.tree.dofs) if d.kind is DofKind.ROTATION]
+    largest = steps[:, rotations].max(axis=0) if len(steps) else np.zeros(len(rotations))
+    return {
+        "trial": trial.source,
+        "frames": result.n_frames,
+        "time_s": [float(result.time_s[0]), float(result.time_s[-1])],
+        "frames_per_second": result.frames_per_second,
+        "compiled": solver.kinematics.compiled,
+        "marker_rms_m": float(np.nanmean(result.rms_m)),
+        "marker_mean_residual_m": result.mean_residual_m,
+        "markers": list(result.marker_names),
+        "marker_residuals_m": result.marker_statistics(),
+        "joint_range": joint_range,
+        "lower_body_only": lower,
+        "locked_dofs": list(result.locked_dofs),
+        "fraction_at_bound": {
+            name: float(f)
+            for name, f in zip(model.dof_names, at_bound.mean(axis=0), strict=True)
+            if f > 0 and name not in result.locked_dofs
+        },
+        "largest_frame_step_rad": {
+            model.dof_names[k]: float(v) for k, v in zip(rotations, largest, strict=True)
+        },
+        "events": events,
+        "frame_conversion": None if trial.frame is None else trial.frame.to_dict(),
+        "model": {
+            "kind": str(model.kind),
+            "subject": model.subject.to_dict(),
+            "n_dof": model.nq,
+            "dof_names": list(model.dof_names),
+            "n_markers": len(model.tree.markers),
+            "total_mass_kg": model.tree.total_mass_kg,
+            "biomod": "model.bioMod",
+            "notes": list(model.notes),
+        },
+        "scaling": None if scaling is None else scaling.to_dict(),
+    }

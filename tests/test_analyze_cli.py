@@ -6,6 +6,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from humoc.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
@@ -50,5 +51,46 @@ def test_analyze_rejects_missing_files_and_folders(tmp_path, capsys):
     code = main(["analyze", str(tmp_path / "none.c3d"), "--out", str(tmp_path / "o")])
     assert code == EXIT_BAD_INPUT
     assert "not found" in capsys.readouterr().err
+    # a folder must be an IK output folder
     assert main(["analyze", str(tmp_path), "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
-    assert "MOTION" in capsys.readouterr().err
+    assert "humoc ik" in capsys.readouterr().err
+
+
+STATIC = PIG.with_name("btk_PiG_Calibration-FlatFoot-Full.c3d")
+
+
+@pytest.fixture(scope="module")
+def ik_analysis(tmp_path_factory):
+    if not (PIG.is_file() and STATIC.is_file()):
+        pytest.skip(f"recordings not found: {PIG.parent}")
+    folder = tmp_path_factory.mktemp("ik")
+    ik, out = folder / "ik", folder / "analysis"
+    assert main(["ik", str(PIG), "--static", str(STATIC), "--out", str(ik), "--quiet"]) == EXIT_OK
+    assert main(["analyze", str(ik), "--out", str(out), "--quiet"]) == EXIT_OK
+    return out
+
+
+def test_analyze_of_an_ik_folder_compares_the_model_com_with_the_file(ik_analysis):
+    results = json.loads((ik_analysis / "results.json").read_text())
+    assert results["unavailable"] == {}  # the model gives the ZMP too
+    assert results["gait_parameters"]["gait_velocity_m_s"] == pytest.approx(1.16, abs=0.03)
+    # the model COM (eq. 4.1 over the scaled model) against Vicon's CentreOfMass
+    reference = results["model_com_vs_file_com"]
+    assert reference["minus"] == "file CentreOfMass" and reference["n_samples"] > 250
+    assert reference["rms_3d_m"] < 0.05
+    # Table 5.4: the weighted-sum COM lies a few cm below the pelvis COM and follows it
+    # closely (thesis: -4.1 +- 0.2 cm and -2.3 +- 0.3 cm for the unimpaired subjects)
+    pelvis = results["com_comparison"]
+    assert -0.05 < pelvis["mean_m"][2] < -0.015 and pelvis["std_m"][2] < 0.005
+    assert abs(pelvis["mean_m"][0]) < 0.02 and abs(pelvis["mean_m"][1]) < 0.02
+    # ZMP from the model's centroidal momentum against the plates' CoP (both feet on plates)
+    with (ik_analysis / "time_series.csv").open() as handle:
+        rows = [r for r in csv.DictReader(handle) if r["centre_of_pressure_m_x"]]
+    distance = [
+        np.hypot(
+            float(r["zero_moment_point_m_x"]) - float(r["centre_of_pressure_m_x"]),
+            float(r["zero_moment_point_m_y"]) - float(r["centre_of_pressure_m_y"]),
+        )
+        for r in rows
+    ]
+    assert len(distance) > 50 and np.median(distance) < 0.04

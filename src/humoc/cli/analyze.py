@@ -1,27 +1,33 @@
 """``humoc analyze MOTION --out DIR``: stability and gait analysis of a recorded motion.
 
 MOTION is a C3D or TRC trial (its markers, the CentreOfMass model output if present, force
-plates and events). Writes gait_parameters.csv (Table 5.5 layout), orbital_energy.csv (Table
-5.6), com_comparison.csv (Table 5.4), time_series.csv, figures like Figs. 5.15-5.17 (PNG and
-SVG) and results.json.
+plates and events) or an IK output folder of ``humoc ik`` (the COM, pelvis COM, contact points
+and centroidal momentum from its model and ik.mot; events, plates and the file's CentreOfMass
+from the trial its results.json names). Writes gait_parameters.csv (Table 5.5 layout),
+orbital_energy.csv (Table 5.6), com_comparison.csv (Table 5.4), time_series.csv, figures like
+Figs. 5.15-5.17 (PNG and SVG) and results.json.
 """
 
 from __future__ import annotations
 
 import csv
+import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from humoc.cli.common import EXIT_OK, add_common
-from humoc.cli.output import Reporter, prepare_output_folder, write_results
+from humoc.cli.output import RESULTS_FILE, Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
-from humoc.mocap import Side, load_trial
+from humoc.mocap import EventKind, GaitEvent, Side, load_trial
+from humoc.mocap.ik_files import load_ik_result
 from humoc.stability.analysis import (
     COM_CUTOFF_HZ,
     GaitAnalysis,
     MotionData,
     analyze_motion,
+    motion_from_model,
     motion_from_trial,
 )
 from humoc.stability.figures import write_figures
@@ -51,7 +57,9 @@ def add_parser(commands) -> None:
         "stability of a C3D or TRC trial. Writes CSV tables in the layout of the thesis's "
         "Tables 5.4-5.6, figures like Figs. 5.15-5.17 and DIR/results.json.",
     )
-    parser.add_argument("motion", type=Path, metavar="MOTION", help="a .c3d or .trc trial")
+    parser.add_argument(
+        "motion", type=Path, metavar="MOTION", help="a .c3d or .trc trial, or a humoc ik folder"
+    )
     parser.add_argument(
         "--forces", type=Path, metavar="MOT", help="ground reactions recorded with a .trc"
     )
@@ -83,14 +91,71 @@ def add_parser(commands) -> None:
     add_common(parser, needs_out=True)
 
 
-def load_motion(path: Path, forces: Path | None) -> MotionData:
-    if path.is_dir():
-        raise InputError(
-            "MOTION",
-            f"{path} is a folder; inverse-kinematics folders are not supported by this build",
-            "give a .c3d or .trc trial",
+def _ik_trial(folder: Path) -> Path | None:
+    """The trial an IK folder was computed from (its results.json ``trial``), if it exists."""
+    try:
+        recorded = json.loads((folder / RESULTS_FILE).read_text()).get("trial")
+    except (OSError, ValueError):
+        return None
+    if not recorded:
+        return None
+    for candidate in (Path(recorded), folder / recorded, folder.parent / recorded):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _events_csv(path: Path) -> tuple[GaitEvent, ...]:
+    if not path.is_file():
+        return ()
+    with path.open() as handle:
+        return tuple(
+            GaitEvent(
+                EventKind(row["kind"]),
+                Side(row["side"]),
+                float(row["time_s"]),
+                row.get("source", "ik"),
+            )
+            for row in csv.DictReader(handle)
         )
-    return motion_from_trial(load_trial(path, forces=forces))
+
+
+def load_motion(path: Path, forces: Path | None, cutoff_hz: float) -> MotionData:
+    """A trial file, or an IK output folder (with its trial's events, plates and COM)."""
+    if not path.is_dir():
+        return motion_from_trial(load_trial(path, forces=forces))
+    ik = load_ik_result(path)
+    trial_path = _ik_trial(path)
+    notes = []
+    if trial_path is not None:
+        trial = load_trial(trial_path, forces=forces)
+        from_trial = motion_from_trial(trial, pelvis_com_fallback=False)
+        events, plates = from_trial.events, trial.force_plates
+        reference = from_trial.com_m
+        reference_source = from_trial.com_source
+        notes += list(from_trial.notes)
+    else:
+        events, plates, reference, reference_source = _events_csv(path / "events.csv"), (), None, ""
+        notes.append("the IK folder's trial was not found: events from events.csv, no plates")
+    motion = motion_from_model(
+        ik.model, ik.result.q, ik.result.time_s, events, plates, str(path), cutoff_hz
+    )
+    if reference is not None:
+        times = motion.time_s
+        trial_time = trial.markers.time_s
+        reference = np.stack(
+            [
+                np.interp(times, trial_time, reference[:, i], left=np.nan, right=np.nan)
+                for i in range(3)
+            ],
+            axis=1,
+        )
+    return replace(
+        motion,
+        reference_com_m=reference,
+        reference_com_source=reference_source,
+        notes=motion.notes + tuple(notes),
+    )
 
 
 def _number(value: float, digits: int = 4) -> str:
@@ -145,18 +210,49 @@ def write_orbital_energy(analysis: GaitAnalysis, path: Path) -> None:
 
 
 def write_com_comparison(analysis: GaitAnalysis, path: Path) -> None:
+    """Table 5.4 rows (COM minus pelvis COM), then the model COM minus the file's COM."""
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["direction", "deviation", "value_cm", "std_cm"])
-        c = analysis.com_comparison
-        if c is None:
-            return
-        for i, axis in enumerate("xyz"):
-            writer.writerow(
-                [axis, "ave", _number(100 * c.mean_m[i], 3), _number(100 * c.std_m[i], 3)]
-            )
-            writer.writerow([axis, "min", _number(100 * c.min_m[i], 3), ""])
-            writer.writerow([axis, "max", _number(100 * c.max_m[i], 3), ""])
+        writer.writerow(["comparison", "direction", "deviation", "value_cm", "std_cm"])
+        for name, c in (
+            ("com_minus_pelvis_com", analysis.com_comparison),
+            ("model_com_minus_file_com", analysis.reference_com_comparison),
+        ):
+            if c is None:
+                continue
+            for i, axis in enumerate("xyz"):
+                rows = (
+                    ("ave", c.mean_m[i], c.std_m[i]),
+                    ("min", c.min_m[i], None),
+                    ("max", c.max_m[i], None),
+                    ("rms", c.rms_m[i], None),
+                )
+                for label, value, spread in rows:
+                    writer.writerow(
+                        [
+                            name,
+                            axis,
+                            label,
+                            _number(100 * value, 3),
+                            "" if spread is None else _number(100 * spread, 3),
+                        ]
+                    )
+
+
+def _comparison(c) -> dict | None:
+    if c is None:
+        return None
+    return {
+        "mean_m": c.mean_m,
+        "std_m": c.std_m,
+        "min_m": c.min_m,
+        "max_m": c.max_m,
+        "rms_m": c.rms_m,
+        "rms_3d_m": float(np.sqrt((c.rms_m**2).sum())),
+        "n_samples": c.n_samples,
+        "of": c.com_source,
+        "minus": c.pelvis_source,
+    }
 
 
 def write_time_series(analysis: GaitAnalysis, path: Path) -> None:
@@ -200,7 +296,6 @@ def _stats(values) -> dict | None:
 
 def results_of(analysis: GaitAnalysis, motion: MotionData) -> dict:
     gait = analysis.gait
-    c = analysis.com_comparison
     return {
         "input": {
             "motion": motion.source,
@@ -264,18 +359,8 @@ def results_of(analysis: GaitAnalysis, motion: MotionData) -> dict:
             }
             for hs in analysis.heel_strikes
         ],
-        "com_comparison": None
-        if c is None
-        else {
-            "mean_m": c.mean_m,
-            "std_m": c.std_m,
-            "min_m": c.min_m,
-            "max_m": c.max_m,
-            "rms_m": c.rms_m,
-            "n_samples": c.n_samples,
-            "com_source": c.com_source,
-            "pelvis_source": c.pelvis_source,
-        },
+        "com_comparison": _comparison(analysis.com_comparison),
+        "model_com_vs_file_com": _comparison(analysis.reference_com_comparison),
         "stability": {
             "margin_of_stability_m": _stats(analysis.margin_of_stability_m),
             "largest_impulse_n_s": _stats(analysis.largest_impulse_n_s),
@@ -290,7 +375,9 @@ def results_of(analysis: GaitAnalysis, motion: MotionData) -> dict:
 
 
 def run(args, reporter: Reporter) -> int:
-    motion = load_motion(args.motion, args.forces)
+    if not args.com_cutoff > 0:
+        raise InputError("--com-cutoff", f"must be positive, got {args.com_cutoff}")
+    motion = load_motion(args.motion, args.forces, args.com_cutoff)
     if args.omega0 is not None and not args.omega0 > 0:
         raise InputError("--omega0", f"must be positive, got {args.omega0}")
     if not args.com_cutoff > 0:
@@ -315,6 +402,10 @@ def run(args, reporter: Reporter) -> int:
     )
     path = write_results(out, NAME, results)
     gait = analysis.gait
+    reference = analysis.reference_com_comparison
+    if reference is not None:
+        rms = 100 * np.sqrt((reference.rms_m**2).sum())
+        reporter.progress(f"model COM vs file CentreOfMass: RMS {rms:.2f} cm")
     if gait is not None:
         reporter.progress(
             f"gait velocity {gait.gait_velocity_m_s:.3f} m/s, {len(gait.steps)} steps, "

@@ -93,6 +93,8 @@ class MotionData:
         events: gait events; force_plates: plate records in the internal frame.
         angular_momentum_rate_nm: (n, 3) dH_com/dt for the ZMP, or None.
         com_acceleration_m_s2: (n, 3) or None (then differentiated from the COM).
+        reference_com_m: (n, 3) another estimate of the COM (e.g. the file's CentreOfMass
+            next to a model COM) to compare with, or None.
     """
 
     source: str
@@ -110,6 +112,8 @@ class MotionData:
     height_m: float | None = None
     angular_momentum_rate_nm: np.ndarray | None = None
     com_acceleration_m_s2: np.ndarray | None = None
+    reference_com_m: np.ndarray | None = None
+    reference_com_source: str = ""
     notes: tuple[str, ...] = ()
 
 
@@ -260,7 +264,10 @@ def low_pass(values, rate_hz: float, cutoff_hz: float = COM_CUTOFF_HZ) -> np.nda
 
 @dataclass(frozen=True)
 class ComComparison:
-    """Table 5.4: r_com,real - r_com,pelv per axis, mean, std, min, max [m]."""
+    """Table 5.4: r_com,real - r_com,pelv per axis, mean, std, min, max, RMS [m].
+
+    Also used for any two COM estimates: ``com_source`` minus ``pelvis_source``.
+    """
 
     mean_m: np.ndarray
     std_m: np.ndarray
@@ -316,6 +323,7 @@ class GaitAnalysis:
     supporting_side: np.ndarray | None
     footprints_m: tuple[tuple[Side, float, np.ndarray], ...]
     com_comparison: ComComparison | None
+    reference_com_comparison: ComComparison | None
     plate_assignment: dict[str, str]
     com_source: str
     post_impact: PostImpact
@@ -540,6 +548,11 @@ def analyze_motion(
             "needs both a whole-body COM (file CentreOfMass or model) and a pelvis COM"
         )
 
+    reference = None
+    if motion.com_m is not None and motion.reference_com_m is not None:
+        reference = compare_com(
+            motion.com_m, motion.reference_com_m, motion.com_source, motion.reference_com_source
+        )
     return GaitAnalysis(
         source=motion.source,
         time_s=t,
@@ -561,6 +574,7 @@ def analyze_motion(
         supporting_side=support,
         footprints_m=tuple(footprints),
         com_comparison=comparison,
+        reference_com_comparison=reference,
         plate_assignment={k: str(v) for k, v in assignment.items()},
         com_source=motion.com_source,
         post_impact=post_impact,

@@ -34,7 +34,7 @@ def test_analyze_writes_tables_figures_and_results(tmp_path, capsys):
     assert float(deviation[("z", "min")]["value_cm"]) <= float(deviation[("z", "ave")]["value_cm"])
     for stem in ("footprints_capture_point", "orbital_energy", "com_velocity"):
         assert (out / f"{stem}.png").stat().st_size > 10_000
-        assert (out / f"{stem}.svg").read_text().lstrip().startswith("<?xml")
+        assert (out / f"{stem}.svg").read_text(encoding="ascii").lstrip().startswith("<?xml")
     results = json.loads((out / "results.json").read_text())
     assert results["command"] == "analyze"
     assert results["input"]["force_plates"] == {"FP1": "right", "FP2": "left"}
@@ -94,3 +94,10 @@ def test_analyze_of_an_ik_folder_compares_the_model_com_with_the_file(ik_analysi
         for r in rows
     ]
     assert len(distance) > 50 and np.median(distance) < 0.04
+    # the foot placement estimator with the model's inertia and angular momentum lies ahead
+    # of the gCOM, a little short of the capture point (a rigid leg loses energy at contact)
+    for hs in results["heel_strikes"]:
+        gcom = np.array(hs["gcom_m"][:2])
+        to_fpe = np.linalg.norm(np.array(hs["foot_placement_estimator_m"][:2]) - gcom)
+        to_icp = np.linalg.norm(np.array(hs["capture_point_before_m"][:2]) - gcom)
+        assert 0.7 * to_icp < to_fpe < to_icp

@@ -28,6 +28,7 @@ from humoc.stability import (
     weighted_centre_of_mass,
     zero_moment_point,
 )
+from humoc.stability.analysis import analyze_motion, motion_from_model
 from humoc.stability.ground_points import moment_about_origin
 
 RNG = np.random.default_rng(4)
@@ -129,6 +130,14 @@ def test_foot_placement_estimator_reduces_to_the_capture_point_for_slow_point_ma
     assert d < speed / OMEGA
     assert d == pytest.approx(speed / np.sqrt(OMEGA**2 + speed**2 / HEIGHT**2), rel=0.03)
     assert np.isnan(foot_placement_estimator([0.0, 0.0, -0.1], fast)).all()
+    # a body with inertia keeps less energy for the same momentum: a shorter step; forward
+    # angular momentum about the COM asks for a longer one
+    with_inertia = foot_placement_estimator(com, fast, centroidal_inertia_kgm2=12.0, mass_kg=70.0)
+    pitching = foot_placement_estimator(
+        com, fast, centroidal_inertia_kgm2=12.0, angular_momentum_nms=5.0, mass_kg=70.0
+    )
+    assert np.linalg.norm(with_inertia[:2]) < d
+    assert np.linalg.norm(pitching[:2]) > np.linalg.norm(with_inertia[:2])
 
 
 # --- ZMP, CoP and CMP of a multibody motion (§4.3.2-4.3.3) ----------------------------------
@@ -184,6 +193,40 @@ def test_angular_momentum_rate_matches_finite_differences_along_a_motion(gait_mo
     numeric = (momentum(h) - momentum(-h)) / (2 * h)
     exact = np.asarray(centroidal.angular_momentum_rate(q0, qdot, qddot)).ravel()
     np.testing.assert_allclose(numeric, exact, atol=1e-6 * max(1.0, np.abs(exact).max()))
+
+
+def test_centroidal_inertia_at_q0_is_the_parallel_axis_sum(gait_model, centroidal):
+    q = np.zeros(gait_model.nq)
+    q[2] = 0.95
+    segments = segment_com_trajectories(gait_model, q[None, :])
+    com = np.asarray(centroidal.com(q)).ravel()
+    expected = np.zeros((3, 3))
+    for segment in gait_model.tree.segments:  # at q = 0 every frame is parallel to the ground
+        if segment.mass_kg == 0:
+            continue
+        d = segments[segment.name][0] - com
+        expected += np.diag(segment.inertia) + segment.mass_kg * (
+            d @ d * np.eye(3) - np.outer(d, d)
+        )
+    inertia = np.asarray(centroidal.centroidal_inertia(q))
+    np.testing.assert_allclose(inertia, expected, rtol=1e-10, atol=1e-10)
+    # a standing adult: about 11-14 kg m^2 about the lateral axis (body length ~1.75 m)
+    assert 8.0 < inertia[1, 1] < 18.0 and inertia[2, 2] < 0.2 * inertia[1, 1]
+
+
+def test_uniform_translation_has_its_zmp_under_the_com(gait_model):
+    time = np.linspace(0.0, 1.0, 101)
+    q = np.zeros((time.size, gait_model.nq))
+    q[:, 0] = 1.2 * time
+    q[:, 2] = 0.95
+    motion = motion_from_model(gait_model, q, time, cutoff_hz=None)
+    analysis = analyze_motion(motion)
+    np.testing.assert_allclose(analysis.zero_moment_point_m[:, :2], motion.com_m[:, :2], atol=1e-9)
+    np.testing.assert_allclose(analysis.com_velocity_m_s[:, 0], 1.2, rtol=1e-9)
+    omega = np.sqrt(GRAVITY / motion.com_m[:, 2])
+    np.testing.assert_allclose(analysis.capture_point_m[:, 0], motion.com_m[:, 0] + 1.2 / omega)
+    assert "gait_parameters" in analysis.unavailable  # no events given
+    np.testing.assert_allclose(motion.pelvis_com_m[:, 2], 0.95 + gait_model.tree.segments[0].com[2])
 
 
 def test_weighted_segment_coms_give_the_model_com(gait_model):

@@ -93,6 +93,10 @@ class MotionData:
         events: gait events; force_plates: plate records in the internal frame.
         angular_momentum_rate_nm: (n, 3) dH_com/dt for the ZMP, or None.
         com_acceleration_m_s2: (n, 3) or None (then differentiated from the COM).
+        com_velocity_m_s: (n, 3) or None; when given (a model motion, already smooth) the COM
+            is used as it is, else it is low-passed and differentiated.
+        angular_momentum_nms: (n, 3) about the COM; centroidal_inertia_kgm2: (n, 3, 3) about
+            the COM: used by the foot placement estimator when known (else a point mass).
         reference_com_m: (n, 3) another estimate of the COM (e.g. the file's CentreOfMass
             next to a model COM) to compare with, or None.
     """
@@ -112,6 +116,9 @@ class MotionData:
     height_m: float | None = None
     angular_momentum_rate_nm: np.ndarray | None = None
     com_acceleration_m_s2: np.ndarray | None = None
+    com_velocity_m_s: np.ndarray | None = None
+    angular_momentum_nms: np.ndarray | None = None
+    centroidal_inertia_kgm2: np.ndarray | None = None
     reference_com_m: np.ndarray | None = None
     reference_com_source: str = ""
     notes: tuple[str, ...] = ()
@@ -198,8 +205,9 @@ def motion_from_model(
 
     The COM is the model's (eq. 4.1 over its segments), the pelvis COM that of its pelvis
     segment (Table 5.4); heel, toe and footprints are the foot contact points (heel, hallux,
-    meta5); the angular momentum rate about the COM (for the ZMP) comes from
-    :class:`CentroidalFunctions` with qdot and qddot differentiated from q after the low-pass.
+    meta5); the COM velocity and acceleration and the angular momentum rate about the COM (for
+    the ZMP) come from :class:`CentroidalFunctions` with qdot and qddot differentiated (second-
+    order central differences) from q after the low-pass.
     """
     t = np.asarray(time_s, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -229,6 +237,10 @@ def motion_from_model(
         centroidal.angular_momentum_rate.map(n)(smooth.T, qdot.T, qddot.T)
     ).T
     acceleration = np.asarray(centroidal.com_acceleration.map(n)(smooth.T, qdot.T, qddot.T)).T
+    velocity = np.asarray(centroidal.com_velocity.map(n)(smooth.T, qdot.T)).T
+    momentum = np.asarray(centroidal.angular_momentum.map(n)(smooth.T, qdot.T)).T
+    inertia = np.asarray(centroidal.centroidal_inertia.map(n)(smooth.T)).reshape(3, n, 3)
+    inertia = np.transpose(inertia, (1, 0, 2))
     return MotionData(
         source=source,
         time_s=t,
@@ -245,6 +257,9 @@ def motion_from_model(
         height_m=model.subject.height_m,
         angular_momentum_rate_nm=rate_of_momentum,
         com_acceleration_m_s2=acceleration,
+        com_velocity_m_s=velocity,
+        angular_momentum_nms=momentum,
+        centroidal_inertia_kgm2=inertia,
     )
 
 
@@ -363,6 +378,25 @@ class _FootBase:
         return points, sources
 
 
+def _foot_placement(motion: MotionData, com, velocity, k: int, gravity: float):
+    """FPE (4.32) at sample k: with the body's inertia and angular momentum about the axis
+    z x u when the motion has them (a model motion), else for a point mass."""
+    if motion.centroidal_inertia_kgm2 is None or motion.angular_momentum_nms is None:
+        return foot_placement_estimator(com, velocity, gravity)
+    speed = np.hypot(velocity[0], velocity[1])
+    if not speed > 0:
+        return foot_placement_estimator(com, velocity, gravity)
+    axis = np.array([-velocity[1], velocity[0], 0.0]) / speed  # z x u
+    return foot_placement_estimator(
+        com,
+        velocity,
+        gravity,
+        centroidal_inertia_kgm2=float(axis @ motion.centroidal_inertia_kgm2[k] @ axis),
+        angular_momentum_nms=float(motion.angular_momentum_nms[k] @ axis),
+        mass_kg=motion.mass_kg,
+    )
+
+
 def analyze_motion(
     motion: MotionData,
     post_impact: PostImpact = PostImpact.HEEL_STRIKE,
@@ -403,9 +437,12 @@ def analyze_motion(
             unavailable[name] = reason
     else:
         com = np.asarray(motion.com_m, dtype=float)
-        smooth = low_pass(com, rate, com_cutoff_hz) if com_cutoff_hz else com
-        velocity = differentiate(smooth, t)
-        com = smooth
+        if motion.com_velocity_m_s is not None:
+            velocity = np.asarray(motion.com_velocity_m_s, dtype=float)
+        else:
+            if com_cutoff_hz:
+                com = low_pass(com, rate, com_cutoff_hz)
+            velocity = differentiate(com, t)
         gcom = ground_projection(com)
         omega = np.full(t.size, omega0_1_s) if omega0_1_s else eigenfrequency(com[:, 2], gravity)
         icp = capture_point(com, velocity, omega)
@@ -535,7 +572,7 @@ def analyze_motion(
         for step in steps_from_events(events):
             k = int(np.searchsorted(t, step.heel_strike_s)) - 1  # last sample before contact
             if 0 <= k < t.size:
-                fpe[step.heel_strike_s] = foot_placement_estimator(com[k], velocity[k], gravity)
+                fpe[step.heel_strike_s] = _foot_placement(motion, com[k], velocity[k], k, gravity)
         if not steps_from_events(events):
             unavailable["heel_strike_energy"] = "no heel strike follows one of the other foot"
     comparison = None

@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
@@ -105,8 +106,12 @@ def com_velocity_figure(analysis: GaitAnalysis, events) -> Figure:
 
 
 def write_figures(analysis: GaitAnalysis, events, folder: Path) -> list[Path]:
-    """Write footprints (5.15), com_velocity (5.16) and orbital_energy (5.17) as PNG and SVG."""
-    paths = _save(footprints_figure(analysis), folder, "footprints_capture_point")
-    paths += _save(com_velocity_figure(analysis, events), folder, "com_velocity")
-    paths += _save(orbital_energy_figure(analysis), folder, "orbital_energy")
+    """Write footprints (5.15), com_velocity (5.16) and orbital_energy (5.17) as PNG and SVG.
+
+    Tick labels use an ASCII minus so that the SVG files are plain ASCII.
+    """
+    with rc_context({"axes.unicode_minus": False, "svg.hashsalt": "humoc"}):
+        paths = _save(footprints_figure(analysis), folder, "footprints_capture_point")
+        paths += _save(com_velocity_figure(analysis, events), folder, "com_velocity")
+        paths += _save(orbital_energy_figure(analysis), folder, "orbital_energy")
     return paths

@@ -98,6 +98,8 @@ class CentroidalFunctions:
         com_acceleration: (q, qdot, qddot) -> a_com (3,) [m/s^2].
         angular_momentum: (q, qdot) -> H_com, angular momentum about the COM (3,) [N m s].
         angular_momentum_rate: (q, qdot, qddot) -> dH_com/dt (3,) [N m].
+        centroidal_inertia: q -> inertia of the whole body, locked in pose q, about the COM in
+            the ground frame (3 x 3) [kg m^2], from the root rotation block of M(q).
         root_wrench: (q, tau_root) -> (force (3,) [N], moment about the ground origin (3,)
             [N m]): the external wrench whose generalized force on the root DoFs is
             ``tau_root`` (e.g. the root rows of inverse dynamics: the total contact wrench).
@@ -121,6 +123,16 @@ class CentroidalFunctions:
         about_origin = ca.solve(axes, rotational)
         angular = about_origin - ca.cross(com - origin, self.mass_kg * com_velocity)
         rate = ca.jtimes(angular, q, qdot) + ca.jtimes(angular, qdot, qddot)
+        # composite inertia of the locked body: the root rotation block of M is A I_p A^T
+        rows = [i for i, _ in root.rotations]
+        block = functions.mass_matrix(q)[rows, rows]
+        axes_inverse = ca.inv(axes)
+        about_origin_inertia = ca.mtimes([axes_inverse, block, axes_inverse.T])
+        offset = com - origin
+        inertia = about_origin_inertia - self.mass_kg * (
+            ca.dot(offset, offset) * ca.SX.eye(3) - ca.mtimes(offset, offset.T)
+        )
+        self.centroidal_inertia = ca.Function("centroidal_inertia", [q], [inertia])
         self.com = ca.Function("com", [q], [com], ["q"], ["com"])
         self.com_velocity = ca.Function("com_velocity", [q, qdot], [com_velocity])
         self.com_acceleration = ca.Function(

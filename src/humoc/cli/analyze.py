@@ -88,6 +88,12 @@ def add_parser(commands) -> None:
         metavar="HZ",
         help=f"low-pass cut-off for the COM before differentiation (default {COM_CUTOFF_HZ:g})",
     )
+    parser.add_argument(
+        "--mass",
+        type=float,
+        metavar="KG",
+        help="body mass [kg] when the trial does not store it (for impulses and the FPE)",
+    )
     add_common(parser, needs_out=True)
 
 
@@ -377,7 +383,11 @@ def results_of(analysis: GaitAnalysis, motion: MotionData) -> dict:
 def run(args, reporter: Reporter) -> int:
     if not args.com_cutoff > 0:
         raise InputError("--com-cutoff", f"must be positive, got {args.com_cutoff}")
+    if args.mass is not None and not args.mass > 0:
+        raise InputError("--mass", f"must be positive, got {args.mass}")
     motion = load_motion(args.motion, args.forces, args.com_cutoff)
+    if args.mass is not None and motion.mass_kg is None:
+        motion = replace(motion, mass_kg=args.mass)
     if args.omega0 is not None and not args.omega0 > 0:
         raise InputError("--omega0", f"must be positive, got {args.omega0}")
     if not args.com_cutoff > 0:

@@ -11,6 +11,7 @@ import pytest
 
 from humoc.mocap import EventKind, Side, load_trial
 from humoc.stability.analysis import analyze_motion, motion_from_trial
+from humoc.stability.gait import PendulumBase
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
 PIG = DATA / "btk_PiG_Motion-FlatFoot-Full.c3d"
@@ -154,3 +155,26 @@ def test_missing_force_plates_com_events_and_markers_are_reported(trial, analysi
     no_heel = analyze_motion(motion_from_trial(replace(trial, markers=markers)))
     assert "left" in no_heel.unavailable["gait_parameters"]
     assert "footprints_left" in no_heel.unavailable
+
+
+def test_cop_pendulum_bases_use_the_plates_where_they_carry_the_foot(trial):
+    analysis = analyze_motion(
+        motion_from_trial(trial), pendulum_base=PendulumBase.CENTRE_OF_PRESSURE
+    )
+    by_time = {round(hs.heel_strike_s, 2): hs for hs in analysis.heel_strikes}
+    # left heel strike at 3.05 s: the right foot (rear) is on FP1, the left (front) on FP2
+    hs = by_time[3.05]
+    assert hs.base_sources == ("force plate", "force plate")
+    t = trial.markers.time_s
+    for side, base in ((Side.RIGHT, hs.base_before_m), (Side.LEFT, hs.base_after_m)):
+        prefix = "R" if side is Side.RIGHT else "L"
+        heel = [np.interp(3.05, t, trial.markers[prefix + "HEE"][:, i]) for i in range(2)]
+        toe = [np.interp(3.05, t, trial.markers[prefix + "TOE"][:, i]) for i in range(2)]
+        assert heel[0] - 0.05 < base[0] < toe[0] + 0.08, side
+        assert abs(base[1] - 0.5 * (heel[1] + toe[1])) < 0.07, side
+    # the rear foot's CoP is under its forefoot at the heel strike: nearer the toe than the heel
+    rear_heel_x = np.interp(3.05, t, trial.markers["RHEE"][:, 0])
+    rear_toe_x = np.interp(3.05, t, trial.markers["RTOE"][:, 0])
+    assert abs(hs.base_before_m[0] - rear_toe_x) < abs(hs.base_before_m[0] - rear_heel_x)
+    # feet on no plate get the marker estimate
+    assert by_time[2.02].base_sources == ("markers", "markers")

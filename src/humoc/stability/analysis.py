@@ -348,7 +348,10 @@ class GaitAnalysis:
 
 
 class _FootBase:
-    """Pendulum base per foot: its measured CoP where a plate carries it, else from markers."""
+    """Pendulum base per foot: its measured CoP where a plate carries it, else from markers;
+    at the edge of a contact, the nearest known sample within ``NEAREST_S``."""
+
+    NEAREST_S = 0.03
 
     def __init__(self, motion: MotionData, loads: Mapping[Side, FootLoad], intervals):
         self.time = motion.time_s
@@ -375,6 +378,14 @@ class _FootBase:
                 points[ok] = interpolate(self.time, np.nan_to_num(values), at[ok])
                 for k in np.flatnonzero(ok):
                     sources[k] = label
+            # at a contact's first instant (a heel strike) take the nearest known sample
+            known = np.flatnonzero(finite > 0)
+            for k in np.flatnonzero(~ok):
+                if known.size:
+                    nearest = known[np.argmin(np.abs(self.time[known] - at[k]))]
+                    if abs(self.time[nearest] - at[k]) <= self.NEAREST_S:
+                        points[k] = values[nearest]
+                        sources[k] = label
         return points, sources
 
 

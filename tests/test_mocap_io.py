@@ -25,6 +25,7 @@ from humoc.mocap.marker_sets import (
     strip_prefix,
 )
 from humoc.mocap.opensim_files import read_storage, write_storage
+from humoc.mocap.plates import resample_force_plate
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason=f"recordings not found at {DATA}")
@@ -168,6 +169,29 @@ def test_centre_of_pressure_lies_on_its_plate(name):
         tilt = np.abs(free_moment[:, :2]) / (np.abs(free_moment[:, 2:]) + 1e-3)
         assert np.all(tilt < 0.01)  # along the plate normal; RCH plates tilt by ~0.2 deg
         assert 0.5 < np.max(np.abs(free_moment[:, 2])) < 20.0
+
+
+@needs_data
+@pytest.mark.parametrize("name", [PIG_WALK, RAJAGOPAL_WALK])
+def test_plates_resampled_at_the_marker_frames_keep_impulse_and_centre(name):
+    walk = trial(name)
+    for plate in walk.force_plates:
+        at_frames = resample_force_plate(plate, walk.markers.time_s)
+        assert at_frames.force_n.shape == (walk.markers.n_frames, 3)
+        inside = (walk.markers.time_s > plate.time_s[0] + 0.01) & (
+            walk.markers.time_s < plate.time_s[-1] - 0.01
+        )
+        impulse = np.sum(plate.force_n[:, 2]) * (plate.time_s[1] - plate.time_s[0])
+        resampled = np.sum(at_frames.force_n[inside, 2]) / walk.markers.rate_hz
+        assert resampled == pytest.approx(impulse, rel=0.005)
+        # Mid-stance the centre of pressure moves slowly: resampled = raw at that time.
+        stance = np.flatnonzero(at_frames.force_n[:, 2] > 300.0)
+        middle = stance[len(stance) // 2]
+        raw = [
+            np.interp(walk.markers.time_s[middle], plate.time_s, plate.centre_of_pressure_m[:, k])
+            for k in range(2)
+        ]
+        np.testing.assert_allclose(at_frames.centre_of_pressure_m[middle, :2], raw, atol=0.005)
 
 
 @needs_data

@@ -12,6 +12,7 @@ from humoc.mocap.gaps import fill_gaps, low_pass, recorded_mask
 from humoc.mocap.loading import load_trial
 from humoc.mocap.marker_sets import PLUG_IN_GAIT, MarkerMap, MarkerSet, load_marker_map
 from humoc.mocap.opensim_files import Storage, read_storage, write_storage
+from humoc.mocap.plates import resample_force_plate
 from humoc.mocap.trial import (
     EventKind,
     ForcePlateRecord,
@@ -45,5 +46,6 @@ __all__ = [
     "plate_contacts",
     "read_storage",
     "recorded_mask",
+    "resample_force_plate",
     "write_storage",
 ]

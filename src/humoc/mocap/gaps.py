@@ -52,7 +52,9 @@ def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2], strict=True))
 
 
-def fill_gaps(markers: MarkerTrajectories, max_gap_s: float = DEFAULT_MAX_GAP_S):
+def fill_gaps(
+    markers: MarkerTrajectories, max_gap_s: float = DEFAULT_MAX_GAP_S
+) -> MarkerTrajectories:
     """Fill gaps of at most ``max_gap_s`` [s] by cubic spline (module doc).
 
     A gap of ``k`` missing frames lasts ``k / rate_hz`` seconds.

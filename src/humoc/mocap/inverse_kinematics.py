@@ -127,6 +127,7 @@ class MarkerKinematics:
         self._jacobian = np.zeros((n, self.nq))
         self._call = _bind(self.function, [self._q], [self._p, self._jacobian])
         self.compiled = False
+        self._last_target = self._last_sqrt_w = None
         if compile:
             target = ca.SX.sym("target", n)
             sqrt_w = ca.SX.sym("sqrt_w", n)
@@ -169,8 +170,10 @@ class MarkerKinematics:
         ``sum (sqrt_w * (p(q) - target))^2``; the arrays are reused by the next call."""
         self._q[:] = q
         if self.compiled:
-            self._target[:] = target
-            self._sqrt_w[:] = sqrt_w
+            if target is not self._last_target or sqrt_w is not self._last_sqrt_w:
+                self._target[:] = target  # copied once per frame, not per evaluation
+                self._sqrt_w[:] = sqrt_w
+                self._last_target, self._last_sqrt_w = target, sqrt_w
             self._normal()
             return self._cost[0], self._gradient, self._hessian, self._p
         self._call()
@@ -316,6 +319,7 @@ class InverseKinematics:
         self.weights = np.array([weights.get(m.name, 1.0) for m in used], dtype=float)
         self.kinematics = MarkerKinematics(model, self.marker_names, compile=compile)
         self.bounds = ik_position_bounds(model, joint_range)
+        self._lo, self._hi = self.bounds[:, 0].copy(), self.bounds[:, 1].copy()
         self.nq = model.nq
         observed = self.kinematics.sparsity.any(axis=0)
         self.locked = ~observed
@@ -355,28 +359,44 @@ class InverseKinematics:
 
     # --- one frame --------------------------------------------------------------------------
 
-    def _lm(self, q, target, sqrt_w, free_mask, max_iterations, damping, tolerance, prior=None):
+    def _lm(
+        self,
+        q,
+        target,
+        sqrt_w,
+        free_mask,
+        max_iterations,
+        damping,
+        tolerance,
+        prior=None,
+        step_tolerance=1e-7,
+    ):
         """Bounded Levenberg-Marquardt from ``q``; returns (q, p - target, its, damping).
 
         ``prior`` = (q_reference, s2) adds ``sum s2 * (q - q_reference)^2`` to the cost
         (``s2`` a number or one weight per DoF).
         """
-        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
-        kinematics = self.kinematics
+        lo, hi = self._lo, self._hi
+        normal_equations = self.kinematics.normal_equations
+        stride = self.nq + 1  # step between diagonal entries of a flattened nq x nq matrix
+        if prior is not None:
+            reference, prior_weights = prior
 
         def evaluate(point):
-            cost, gradient, hessian, p = kinematics.normal_equations(point, target, sqrt_w)
+            cost, gradient, hessian, p = normal_equations(point, target, sqrt_w)
             gradient, hessian = gradient.copy(), hessian.copy()
             if prior is not None:
-                offset = point - prior[0]
-                cost += (prior[1] * offset) @ offset
-                gradient += prior[1] * offset
-                hessian[np.diag_indices_from(hessian)] += prior[1]
+                offset = point - reference
+                weighted = prior_weights * offset
+                cost += weighted @ offset
+                gradient += weighted
+                hessian.reshape(-1)[::stride] += prior_weights
             return cost, gradient, hessian, p - target
 
         cost, gradient, hessian, raw = evaluate(q)
         iterations = 0
         all_free = free_mask.all()
+        decrease = moved = 0.0
         while iterations < max_iterations:
             iterations += 1
             active = ((q <= lo) & (gradient > 0)) | ((q >= hi) & (gradient < 0))
@@ -386,19 +406,23 @@ class InverseKinematics:
             else:
                 free = ~active & free_mask
                 system_base, rhs = hessian[np.ix_(free, free)], -gradient[free]
-            diagonal = np.diag(system_base).copy()
+            diagonal = system_base.diagonal().copy()
             diagonal += 1e-9 * max(diagonal.max(initial=0.0), 1.0)
+            size = len(diagonal) + 1
             while True:
                 system = system_base.copy()
-                system[np.diag_indices_from(system)] += damping * diagonal
+                system.reshape(-1)[::size] += damping * diagonal
                 step, info = _cholesky_solve(system, rhs)
                 if info != 0:  # not positive definite: damp more
                     damping *= 10.0
                     continue
-                trial = q + step if free is None else q.copy()
-                if free is not None:
+                if free is None:
+                    trial = q + step
+                else:
+                    trial = q.copy()
                     trial[free] += step
-                np.clip(trial, lo, hi, out=trial)
+                np.maximum(trial, lo, out=trial)
+                np.minimum(trial, hi, out=trial)
                 new_cost, new_gradient, new_hessian, new_raw = evaluate(trial)
                 if new_cost <= cost:
                     decrease = cost - new_cost
@@ -415,7 +439,7 @@ class InverseKinematics:
                 damping *= 4.0
                 if damping > 1e8:
                     return q, raw, iterations, 1e-3
-            if decrease <= tolerance * cost or moved < 1e-7:
+            if decrease <= tolerance * cost or moved < step_tolerance:
                 break
         return q, raw, iterations, damping
 
@@ -454,7 +478,8 @@ class InverseKinematics:
         initial_q: np.ndarray | None = None,
         max_iterations: int = 20,
         first_frame_iterations: int = 200,
-        tolerance: float = 1e-6,
+        tolerance: float = 1e-2,
+        step_tolerance: float = 1e-4,
         smoothing_m_per_rad: float = 0.03,
         neutral_weight_m_per_rad: float = 0.005,
         static_weight_m_per_rad: float = 0.0,
@@ -465,7 +490,12 @@ class InverseKinematics:
             initial_q: start of the first frame instead of the pelvis initialisation.
             max_iterations: Levenberg-Marquardt iterations per frame at most.
             first_frame_iterations: the same for the first frame.
-            tolerance: stop when an accepted step lowers the cost by less than this fraction.
+            tolerance: stop when an accepted step lowers the cost by less than this fraction
+                of it. Near the solution each Gauss-Newton step shrinks the remaining excess
+                by a factor of about 100 here, so the 1 % default leaves an excess of about
+                1e-4 of the cost (a change of angles far below the noise's).
+            step_tolerance: or when it changes no coordinate by more than this [rad, m]
+                (1e-4 rad = 0.006 deg: far below what 1 mm of marker noise does).
             smoothing_m_per_rad: s of a term ``s^2 |q_k - q_(k-1)|^2`` added to each frame's
                 cost after the first: a change of 1 rad (or 1 m) from the previous frame costs
                 as much as a marker s metres off. It keeps directions the markers hardly see
@@ -490,6 +520,7 @@ class InverseKinematics:
         started = time.perf_counter()
         q = None if initial_q is None else np.clip(initial_q, self.bounds[:, 0], self.bounds[:, 1])
         first = True
+        previous, previous_solved = None, -2
         # Quadratic priors: toward the neutral pose (joints only), and from the second frame
         # on toward the previous frame; both in one term with a combined reference.
         neutral_weights = np.full(self.nq, neutral_weight_m_per_rad**2)
@@ -522,9 +553,14 @@ class InverseKinematics:
                     observed_later
                 ] / later_weights[observed_later]
                 prior = (reference, later_weights) if later_weights.any() else None
+            start = q
+            if k > 0 and previous_solved == k - 1 and previous is not None:
+                # constant-velocity prediction from the last two frames
+                start = np.minimum(np.maximum(2.0 * q - previous, self._lo), self._hi)
             first = False
+            previous, previous_solved = q, k
             q, raw, iterations[k], damping = self._lm(
-                q, target, sqrt_w, free_mask, budget, damping, tolerance, prior
+                start, target, sqrt_w, free_mask, budget, damping, tolerance, prior, step_tolerance
             )
             q_out[k] = q
             distance = np.linalg.norm(raw.reshape(-1, 3), axis=1)

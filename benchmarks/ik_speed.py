@@ -4,7 +4,7 @@ A synthetic walk (every DoF moving smoothly, the pelvis at 1.2 m/s) seen through
 Plug-in-Gait markers plus 2 mm Gaussian noise, 1000 frames at 100 Hz; and the real
 Plug-in-Gait walk (315 frames, 35 markers) after scaling. ``frames_per_second`` counts the
 frame loop after a warm-up run (model functions built, first frame solved); building and
-compiling are reported apart (``setup_s``).
+compiling are reported apart (``setup_s``); the best of 3 (real walk: 5) runs counts.
 
 Cases: humoc's bounded Levenberg-Marquardt with the SX virtual machine, the same with the
 normal equations compiled to C, and two baselines on the same frames: SciPy's
@@ -76,12 +76,14 @@ def synthetic():
     return model, markers, q
 
 
-def _timed(solver, markers, truth=None, repeats=1):
+def _timed(solver, markers, truth=None, repeats=3):
+    """Best of ``repeats`` runs (the machine is shared: the best is the least disturbed)."""
     solver.solve(window(markers, slice(0, 20)))  # warm-up
-    started = time.perf_counter()
+    loop = np.inf
     for _ in range(repeats):
+        started = time.perf_counter()
         result = solver.solve(markers)
-    loop = (time.perf_counter() - started) / repeats
+        loop = min(loop, time.perf_counter() - started)
     row = {
         "status": "ok",
         "frames": result.n_frames,
@@ -124,7 +126,7 @@ def pig_walk_sx():
     started = time.perf_counter()
     solver = InverseKinematics(model, markers.labels)
     setup = time.perf_counter() - started
-    return {**_timed(solver, markers, repeats=3), "setup_s": setup}
+    return {**_timed(solver, markers, repeats=5), "setup_s": setup}
 
 
 def pig_walk_compiled():
@@ -134,7 +136,7 @@ def pig_walk_compiled():
     setup = time.perf_counter() - started
     if not solver.kinematics.compiled:
         return {"status": "no C compiler", "iterations": -1}
-    return {**_timed(solver, markers, repeats=3), "setup_s": setup}
+    return {**_timed(solver, markers, repeats=5), "setup_s": setup}
 
 
 def baseline_scipy_finite_differences():

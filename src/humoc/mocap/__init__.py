@@ -9,9 +9,18 @@ from humoc.mocap.events import (
     plate_contacts,
 )
 from humoc.mocap.gaps import fill_gaps, low_pass, recorded_mask
+from humoc.mocap.ik_files import InverseKinematicsOutput, load_ik_result, write_ik_folder
+from humoc.mocap.inverse_kinematics import (
+    InverseKinematics,
+    InverseKinematicsResult,
+    ik_position_bounds,
+    inverse_kinematics,
+    lower_body_weights,
+)
 from humoc.mocap.loading import load_trial
 from humoc.mocap.marker_sets import PLUG_IN_GAIT, MarkerMap, MarkerSet, load_marker_map
 from humoc.mocap.opensim_files import Storage, read_storage, write_storage
+from humoc.mocap.scaling import BodyMeasurements, ScalingResult, scale_model
 from humoc.mocap.trial import (
     EventKind,
     ForcePlateRecord,
@@ -24,26 +33,37 @@ from humoc.mocap.trial import (
 
 __all__ = [
     "PLUG_IN_GAIT",
+    "BodyMeasurements",
     "EventComparison",
     "EventKind",
     "ForcePlateRecord",
     "FrameConversion",
     "GaitEvent",
+    "InverseKinematics",
+    "InverseKinematicsOutput",
+    "InverseKinematicsResult",
     "MarkerMap",
     "MarkerSet",
     "MarkerTrajectories",
     "PlateContact",
+    "ScalingResult",
     "Side",
     "Storage",
     "Trial",
     "compare_with_file_events",
     "detect_gait_events",
     "fill_gaps",
+    "ik_position_bounds",
+    "inverse_kinematics",
+    "load_ik_result",
     "load_marker_map",
     "load_trial",
     "low_pass",
+    "lower_body_weights",
     "plate_contacts",
     "read_storage",
     "recorded_mask",
+    "scale_model",
+    "write_ik_folder",
     "write_storage",
 ]

@@ -173,7 +173,7 @@ def test_missing_mass_and_missing_pelvis_markers_are_input_errors(pig_scaling):
     assert "btk_PiG_Motion-FlatFoot-Full.c3d" in str(error.value)
 
 
-def test_cli_writes_the_ik_folder_and_load_ik_result_reads_it_back(tmp_path, capsys):
+def test_cli_writes_the_ik_folder_and_load_ik_result_reads_it_back(tmp_path, capsys, pig_scaling):
     out = tmp_path / "ik"
     code = main(
         [
@@ -226,7 +226,7 @@ def test_cli_writes_the_ik_folder_and_load_ik_result_reads_it_back(tmp_path, cap
     assert np.degrees(knee[0]) == pytest.approx(first[header.index("knee_right_rotY")])
     # the model read back places its markers where the written one did
     q = loaded.result.q[30]
-    original = ModelFunctions(scale_model(load_trial(PIG_STATIC)).model)
+    original = ModelFunctions(pig_scaling.model)  # what the command scaled, built again
     again = ModelFunctions(loaded.model)
     before = np.asarray(original.marker_positions(q))
     assert np.allclose(before, np.asarray(again.marker_positions(q)), atol=1e-9)

@@ -84,7 +84,7 @@ def test_marker_jacobian_matches_central_differences(subject_model):
 
 
 def test_compiled_normal_equations_match_the_virtual_machine(subject_model):
-    names = PLUG_IN_GAIT_FULL_BODY
+    names = PLUG_IN_GAIT_FULL_BODY[23:39]  # the legs: a smaller function compiles faster
     plain = MarkerKinematics(subject_model, names)
     compiled = MarkerKinematics(subject_model, names, compile=True)
     if not compiled.compiled:

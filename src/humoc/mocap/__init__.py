@@ -9,10 +9,19 @@ from humoc.mocap.events import (
     plate_contacts,
 )
 from humoc.mocap.gaps import fill_gaps, low_pass, recorded_mask
+from humoc.mocap.ik_files import InverseKinematicsOutput, load_ik_result, write_ik_folder
+from humoc.mocap.inverse_kinematics import (
+    InverseKinematics,
+    InverseKinematicsResult,
+    ik_position_bounds,
+    inverse_kinematics,
+    lower_body_weights,
+)
 from humoc.mocap.loading import load_trial
 from humoc.mocap.marker_sets import PLUG_IN_GAIT, MarkerMap, MarkerSet, load_marker_map
 from humoc.mocap.opensim_files import Storage, read_storage, write_storage
 from humoc.mocap.plates import resample_force_plate
+from humoc.mocap.scaling import BodyMeasurements, ScalingResult, scale_model
 from humoc.mocap.trial import (
     EventKind,
     ForcePlateRecord,
@@ -25,27 +34,38 @@ from humoc.mocap.trial import (
 
 __all__ = [
     "PLUG_IN_GAIT",
+    "BodyMeasurements",
     "EventComparison",
     "EventKind",
     "ForcePlateRecord",
     "FrameConversion",
     "GaitEvent",
+    "InverseKinematics",
+    "InverseKinematicsOutput",
+    "InverseKinematicsResult",
     "MarkerMap",
     "MarkerSet",
     "MarkerTrajectories",
     "PlateContact",
+    "ScalingResult",
     "Side",
     "Storage",
     "Trial",
     "compare_with_file_events",
     "detect_gait_events",
     "fill_gaps",
+    "ik_position_bounds",
+    "inverse_kinematics",
+    "load_ik_result",
     "load_marker_map",
     "load_trial",
     "low_pass",
+    "lower_body_weights",
     "plate_contacts",
     "read_storage",
     "recorded_mask",
     "resample_force_plate",
+    "scale_model",
+    "write_ik_folder",
     "write_storage",
 ]

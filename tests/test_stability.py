@@ -15,6 +15,7 @@ from humoc.stability import (
     centre_of_pressure,
     centroidal_moment_pivot,
     centroidal_moment_pivot_from_zmp,
+    com_trajectory,
     contains,
     convex_hull,
     eigenfrequency,
@@ -220,6 +221,9 @@ def test_uniform_translation_has_its_zmp_under_the_com(gait_model):
     q[:, 0] = 1.2 * time
     q[:, 2] = 0.95
     motion = motion_from_model(gait_model, q, time, cutoff_hz=None)
+    trajectory = com_trajectory(ModelFunctions(gait_model), q, time)
+    np.testing.assert_allclose(trajectory.position_m, motion.com_m, atol=1e-12)
+    np.testing.assert_allclose(trajectory.velocity_m_s, motion.com_velocity_m_s, atol=1e-9)
     analysis = analyze_motion(motion)
     np.testing.assert_allclose(analysis.zero_moment_point_m[:, :2], motion.com_m[:, :2], atol=1e-9)
     np.testing.assert_allclose(analysis.com_velocity_m_s[:, 0], 1.2, rtol=1e-9)

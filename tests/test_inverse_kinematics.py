@@ -13,6 +13,7 @@ from humoc.mocap import MarkerTrajectories
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
     MarkerKinematics,
+    absent_marker_weights,
     ik_position_bounds,
     inverse_kinematics,
 )
@@ -194,3 +195,22 @@ def test_too_few_pelvis_markers_is_an_input_error(subject_model):
     with pytest.raises(InputError, match="pelvis marker") as error:
         InverseKinematics(subject_model, labels, source="walk.c3d")
     assert "walk.c3d" in str(error.value)
+
+
+def test_markers_never_recorded_lock_their_segments(subject_model):
+    names = PLUG_IN_GAIT_FULL_BODY
+    kinematics = MarkerKinematics(subject_model, names)
+    q = smooth_trajectory(subject_model, 15, ik_position_bounds(subject_model))
+    markers = synthetic_markers(kinematics, q, 0.0, np.random.default_rng(7))
+    positions = markers.positions_m.copy()
+    arm = [
+        k
+        for k, n in enumerate(names)
+        if n[0] == "L" and n[1:] in ("UPA", "ELB", "FRM", "WRA", "WRB", "FIN")
+    ]
+    positions[:, arm] = np.nan  # listed in the file, never recorded
+    markers = dataclasses.replace(markers, positions_m=positions)
+    assert set(absent_marker_weights(markers)) == {names[k] for k in arm}
+    result = inverse_kinematics(subject_model, markers)
+    assert "elbow_left_rotY" in result.locked_dofs
+    assert "elbow_right_rotY" not in result.locked_dofs

@@ -31,6 +31,7 @@ from humoc.mocap import (
 from humoc.mocap.ik_files import write_ik_folder
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
+    absent_marker_weights,
     ik_position_bounds,
     lower_body_weights,
     window,
@@ -100,11 +101,13 @@ def _subject(trial: Trial, args) -> Subject:
 def run(args, reporter: Reporter) -> int:
     out = prepare_output_folder(args.out, args.force)
     trial = load_trial(args.trial, args.marker_map)
+    absent = absent_marker_weights(trial.markers)
+    recorded = [label for label in trial.markers.labels if label not in absent]
     lower = args.body == "lower" or (
         args.body == "auto"
         and any(
             entry not in PLUG_IN_GAIT.lower_body_required
-            for entry in PLUG_IN_GAIT.missing(trial.markers.labels, full_body=True)
+            for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
         )
     )
     scaling = None
@@ -127,7 +130,7 @@ def run(args, reporter: Reporter) -> int:
         model = scaling.model
     else:
         model = build_gait_model(_subject(trial, args))
-    weights = lower_body_weights(model) if lower else None
+    weights = {**absent, **(lower_body_weights(model) if lower else {})}
 
     markers = fill_gaps(trial.markers)
     if args.cutoff > 0:

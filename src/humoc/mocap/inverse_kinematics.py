@@ -64,6 +64,13 @@ def lower_body_weights(model: HumanModel) -> dict[str, float]:
     }
 
 
+def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:
+    """Weight 0 for every label that has no recorded frame (a file may list markers it never
+    recorded): their segments' DoFs then lock instead of idling at the neutral pose."""
+    recorded = np.isfinite(markers.positions_m).all(axis=2).any(axis=0)
+    return {label: 0.0 for label, seen in zip(markers.labels, recorded, strict=True) if not seen}
+
+
 def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
     """Bounds (nq, 2) for inverse kinematics.
 
@@ -610,7 +617,7 @@ def inverse_kinematics(
     solver = InverseKinematics(
         model,
         markers.labels,
-        weights=weights,
+        weights={**absent_marker_weights(markers), **(weights or {})},
         joint_range=joint_range,
         source=source,
         compile=compile,

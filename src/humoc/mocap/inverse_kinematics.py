@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -237,7 +237,6 @@ class InverseKinematicsResult:
     iterations: np.ndarray
     locked_dofs: tuple[str, ...] = ()
     solve_s: float = float("nan")
-    notes: tuple[str, ...] = field(default=())
 
     @property
     def n_frames(self) -> int:

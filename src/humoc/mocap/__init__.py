@@ -20,6 +20,7 @@ from humoc.mocap.inverse_kinematics import (
 from humoc.mocap.loading import load_trial
 from humoc.mocap.marker_sets import PLUG_IN_GAIT, MarkerMap, MarkerSet, load_marker_map
 from humoc.mocap.opensim_files import Storage, read_storage, write_storage
+from humoc.mocap.plates import resample_force_plate
 from humoc.mocap.scaling import BodyMeasurements, ScalingResult, scale_model
 from humoc.mocap.trial import (
     EventKind,
@@ -63,6 +64,7 @@ __all__ = [
     "plate_contacts",
     "read_storage",
     "recorded_mask",
+    "resample_force_plate",
     "scale_model",
     "write_ik_folder",
     "write_storage",

@@ -117,8 +117,8 @@ def test_noise_free_markers_give_back_the_angles_exactly(subject_model):
 
 
 def test_two_millimetre_noise_recovers_the_angles_within_one_degree(subject_model):
-    """2 mm Gaussian noise on every marker: joint-angle RMS error 0.50 deg over all DoFs and
-    frames, at most 0.87 deg for one DoF (the foot's roll), largest single error 2.2 deg."""
+    """2 mm Gaussian noise on every marker: joint-angle RMS error 0.54 deg over all DoFs and
+    frames, at most 0.88 deg for one DoF (the foot's roll), largest single error 2.2 deg."""
     model, cluster = with_clusters(subject_model)
     names = [*PLUG_IN_GAIT_FULL_BODY, *cluster]
     kinematics = MarkerKinematics(model, names)
@@ -137,8 +137,8 @@ def test_two_millimetre_noise_recovers_the_angles_within_one_degree(subject_mode
 def test_plug_in_gait_markers_alone_track_a_smooth_motion(subject_model):
     """Plug-in-Gait's two foot markers on the foot's long axis hardly see its roll (ankle
     rotX): with 2 mm noise that angle scatters by several degrees from frame to frame, which
-    the default smoothing term halves (frame-to-frame change at most 5.4 deg, 9.5 deg
-    without it)."""
+    the default priors (toward the previous frame and the neutral pose) hold to a
+    frame-to-frame change of at most 5.1 deg (13 deg without them)."""
     names = PLUG_IN_GAIT_FULL_BODY
     kinematics = MarkerKinematics(subject_model, names)
     q = smooth_trajectory(subject_model, 100, ik_position_bounds(subject_model))
@@ -147,8 +147,10 @@ def test_plug_in_gait_markers_alone_track_a_smooth_motion(subject_model):
     error_deg = np.degrees(result.q[:, 3:] - q[:, 3:])
     assert np.sqrt(np.mean(error_deg**2)) < 2.0
     assert np.abs(np.diff(result.q[:, 3:], axis=0)).max() < np.radians(6.5)
-    unsmoothed = InverseKinematics(subject_model, names).solve(markers, smoothing_m_per_rad=0)
-    assert np.abs(np.diff(unsmoothed.q[:, 3:], axis=0)).max() > np.radians(8.0)
+    unsmoothed = InverseKinematics(subject_model, names).solve(
+        markers, smoothing_m_per_rad=0, neutral_weight_m_per_rad=0
+    )
+    assert np.abs(np.diff(unsmoothed.q[:, 3:], axis=0)).max() > np.radians(10.0)
 
 
 def test_missing_markers_are_weighted_out_and_bounds_hold(subject_model):

@@ -487,7 +487,7 @@ class InverseKinematics:
         tolerance: float = 1e-2,
         step_tolerance: float = 1e-4,
         smoothing_m_per_rad: float = 0.03,
-        neutral_weight_m_per_rad: float = 0.005,
+        neutral_weight_m_per_rad: float = 0.02,
         static_weight_m_per_rad: float = 0.0,
     ) -> InverseKinematicsResult:
         """Fit every frame of ``markers`` (positions in the internal frame [m]).
@@ -509,9 +509,12 @@ class InverseKinematics:
                 noise, and changes well-observed angles by far less than the noise does.
             neutral_weight_m_per_rad: s of a term ``s^2 |q_joints - q_neutral|^2`` in every
                 frame, pulling the joint angles (not the pelvis pose) toward 0 clipped into
-                the bounds. The default is weak (a 0.1 rad angle costs like a marker 0.5 mm
-                off): it only keeps directions no marker sees (the foot's roll) from drifting
-                to a bound.
+                the bounds. The default is weak (a 0.1 rad angle costs like a marker 2 mm off;
+                a joint seen by markers 0.2-0.4 m from it is pulled by under 0.5 % of its
+                angle): it keeps directions the markers hardly see (the foot's roll with
+                Plug-in-Gait) from drifting to a bound. On the Plug-in-Gait walk it takes the
+                left foot's roll off its bound in 84 % -> 23 % of the frames and changes the
+                mean residual by 0.1 mm.
             static_weight_m_per_rad: the same on the first frame, at least as strong; for a
                 static trial, in which the subject stands in the neutral pose.
         """

@@ -216,3 +216,23 @@ def test_markers_never_recorded_lock_their_segments(subject_model):
     result = inverse_kinematics(subject_model, markers)
     assert "elbow_left_rotY" in result.locked_dofs
     assert "elbow_right_rotY" not in result.locked_dofs
+
+
+def test_first_frame_starts_from_the_pelvis_whatever_the_heading(subject_model):
+    """A subject facing +y (yaw 1.5 rad) far from the origin, its pelvis markers missing in
+    the first frames: the start from the pelvis markers still finds the pose."""
+    names = PLUG_IN_GAIT_FULL_BODY
+    kinematics = MarkerKinematics(subject_model, names)
+    q = smooth_trajectory(subject_model, 30, ik_position_bounds(subject_model))
+    q[:, 5] += 1.5
+    q[:, 0] += 3.0
+    markers = synthetic_markers(kinematics, q, 0.0, np.random.default_rng(8))
+    positions = markers.positions_m.copy()
+    pelvis = [k for k, n in enumerate(names) if n[1:] in ("ASI", "PSI")]
+    positions[:4, pelvis] = np.nan
+    markers = dataclasses.replace(markers, positions_m=positions)
+    result = InverseKinematics(subject_model, names).solve(markers, smoothing_m_per_rad=0)
+    assert np.isfinite(result.q).all()
+    assert np.allclose(result.q[:4], result.q[4])  # frames before the first solvable one
+    assert abs(result.q[10, 5] - q[10, 5]) < np.radians(1.0)
+    assert np.nanmean(result.rms_m[4:]) < 0.002

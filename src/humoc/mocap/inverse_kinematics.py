@@ -245,8 +245,11 @@ class InverseKinematicsResult:
     @property
     def rms_m(self) -> np.ndarray:
         """(n,) root mean square of the present markers' residuals per frame [m]."""
-        with np.errstate(invalid="ignore"):
-            return np.sqrt(np.nanmean(self.residuals_m**2, axis=1))
+        present = np.isfinite(self.residuals_m)
+        total = np.where(present, self.residuals_m, 0.0) ** 2
+        count = present.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(count > 0, np.sqrt(total.sum(axis=1) / count), np.nan)
 
     @property
     def mean_residual_m(self) -> float:

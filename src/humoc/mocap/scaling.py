@@ -22,9 +22,10 @@ Steps (thesis §5.2: a subject-specific model before inverse kinematics):
    with it.
 4. **Marker offsets.** The static pose q and the markers' positions in their segment frames
    are solved for alternately: IK of the static pose with the markers and the estimated
-   joint centres as targets, then each marker moved to its measured position in its segment
-   frame; twice. Markers of the trial that the model lacks can be attached to a segment
-   (``attach``) and are placed the same way.
+   joint centres as targets and a pull of the joint angles toward the neutral pose (the
+   subject stands still, upright), then each marker moved to its measured position in its
+   segment frame; three times. Markers of the trial that the model lacks are attached to the
+   nearest segment (or as ``attach`` says) and placed the same way.
 """
 
 from __future__ import annotations

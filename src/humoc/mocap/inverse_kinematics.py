@@ -317,8 +317,7 @@ class InverseKinematics:
         weights = dict(weights or {})
         tree = model.tree
         label_index = {label: k for k, label in enumerate(labels)}
-        skin = [m for m in tree.markers if m.group != "landmark" or m.name in label_index]
-        used = [m for m in skin if m.name in label_index and weights.get(m.name, 1.0) > 0]
+        used = [m for m in tree.markers if m.name in label_index and weights.get(m.name, 1.0) > 0]
         if check_markers:
             self._check_markers(model, used, source)
         self.model = model
@@ -344,7 +343,9 @@ class InverseKinematics:
     def _check_markers(model: HumanModel, used, source: str | None) -> None:
         on_pelvis = [m.name for m in used if m.segment == _ROOT]
         if len(on_pelvis) < 3:
-            candidates = [m.name for m in model.tree.markers if m.segment == _ROOT]
+            candidates = [
+                m.name for m in model.tree.markers if m.segment == _ROOT and m.group != "landmark"
+            ]
             raise InputError(
                 "markers",
                 f"only {len(on_pelvis)} pelvis marker(s) found ({', '.join(on_pelvis) or 'none'});"

@@ -13,6 +13,7 @@ from humoc.mocap import MarkerTrajectories
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
     MarkerKinematics,
+    absent_marker_weights,
     ik_position_bounds,
     inverse_kinematics,
 )
@@ -116,8 +117,8 @@ def test_noise_free_markers_give_back_the_angles_exactly(subject_model):
 
 
 def test_two_millimetre_noise_recovers_the_angles_within_one_degree(subject_model):
-    """2 mm Gaussian noise on every marker: joint-angle RMS error 0.50 deg over all DoFs and
-    frames, at most 0.87 deg for one DoF (the foot's roll), largest single error 2.2 deg."""
+    """2 mm Gaussian noise on every marker: joint-angle RMS error 0.54 deg over all DoFs and
+    frames, at most 0.88 deg for one DoF (the foot's roll), largest single error 2.2 deg."""
     model, cluster = with_clusters(subject_model)
     names = [*PLUG_IN_GAIT_FULL_BODY, *cluster]
     kinematics = MarkerKinematics(model, names)
@@ -136,8 +137,8 @@ def test_two_millimetre_noise_recovers_the_angles_within_one_degree(subject_mode
 def test_plug_in_gait_markers_alone_track_a_smooth_motion(subject_model):
     """Plug-in-Gait's two foot markers on the foot's long axis hardly see its roll (ankle
     rotX): with 2 mm noise that angle scatters by several degrees from frame to frame, which
-    the default smoothing term halves (frame-to-frame change at most 5.4 deg, 9.5 deg
-    without it)."""
+    the default priors (toward the previous frame and the neutral pose) hold to a
+    frame-to-frame change of at most 5.1 deg (13 deg without them)."""
     names = PLUG_IN_GAIT_FULL_BODY
     kinematics = MarkerKinematics(subject_model, names)
     q = smooth_trajectory(subject_model, 100, ik_position_bounds(subject_model))
@@ -146,8 +147,10 @@ def test_plug_in_gait_markers_alone_track_a_smooth_motion(subject_model):
     error_deg = np.degrees(result.q[:, 3:] - q[:, 3:])
     assert np.sqrt(np.mean(error_deg**2)) < 2.0
     assert np.abs(np.diff(result.q[:, 3:], axis=0)).max() < np.radians(6.5)
-    unsmoothed = InverseKinematics(subject_model, names).solve(markers, smoothing_m_per_rad=0)
-    assert np.abs(np.diff(unsmoothed.q[:, 3:], axis=0)).max() > np.radians(8.0)
+    unsmoothed = InverseKinematics(subject_model, names).solve(
+        markers, smoothing_m_per_rad=0, neutral_weight_m_per_rad=0
+    )
+    assert np.abs(np.diff(unsmoothed.q[:, 3:], axis=0)).max() > np.radians(10.0)
 
 
 def test_missing_markers_are_weighted_out_and_bounds_hold(subject_model):
@@ -194,3 +197,42 @@ def test_too_few_pelvis_markers_is_an_input_error(subject_model):
     with pytest.raises(InputError, match="pelvis marker") as error:
         InverseKinematics(subject_model, labels, source="walk.c3d")
     assert "walk.c3d" in str(error.value)
+
+
+def test_markers_never_recorded_lock_their_segments(subject_model):
+    names = PLUG_IN_GAIT_FULL_BODY
+    kinematics = MarkerKinematics(subject_model, names)
+    q = smooth_trajectory(subject_model, 15, ik_position_bounds(subject_model))
+    markers = synthetic_markers(kinematics, q, 0.0, np.random.default_rng(7))
+    positions = markers.positions_m.copy()
+    arm = [
+        k
+        for k, n in enumerate(names)
+        if n[0] == "L" and n[1:] in ("UPA", "ELB", "FRM", "WRA", "WRB", "FIN")
+    ]
+    positions[:, arm] = np.nan  # listed in the file, never recorded
+    markers = dataclasses.replace(markers, positions_m=positions)
+    assert set(absent_marker_weights(markers)) == {names[k] for k in arm}
+    result = inverse_kinematics(subject_model, markers)
+    assert "elbow_left_rotY" in result.locked_dofs
+    assert "elbow_right_rotY" not in result.locked_dofs
+
+
+def test_first_frame_starts_from_the_pelvis_whatever_the_heading(subject_model):
+    """A subject facing +y (yaw 1.5 rad) far from the origin, its pelvis markers missing in
+    the first frames: the start from the pelvis markers still finds the pose."""
+    names = PLUG_IN_GAIT_FULL_BODY
+    kinematics = MarkerKinematics(subject_model, names)
+    q = smooth_trajectory(subject_model, 30, ik_position_bounds(subject_model))
+    q[:, 5] += 1.5
+    q[:, 0] += 3.0
+    markers = synthetic_markers(kinematics, q, 0.0, np.random.default_rng(8))
+    positions = markers.positions_m.copy()
+    pelvis = [k for k, n in enumerate(names) if n[1:] in ("ASI", "PSI")]
+    positions[:4, pelvis] = np.nan
+    markers = dataclasses.replace(markers, positions_m=positions)
+    result = InverseKinematics(subject_model, names).solve(markers, smoothing_m_per_rad=0)
+    assert np.isfinite(result.q).all()
+    assert np.allclose(result.q[:4], result.q[4])  # frames before the first solvable one
+    assert abs(result.q[10, 5] - q[10, 5]) < np.radians(1.0)
+    assert np.nanmean(result.rms_m[4:]) < 0.002

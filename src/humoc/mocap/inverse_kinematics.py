@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -62,6 +62,13 @@ def lower_body_weights(model: HumanModel) -> dict[str, float]:
         for m in model.tree.markers
         if any(m.segment.startswith(s) for s in UPPER_LIMB_AND_HEAD)
     }
+
+
+def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:
+    """Weight 0 for every label that has no recorded frame (a file may list markers it never
+    recorded): their segments' DoFs then lock instead of idling at the neutral pose."""
+    recorded = np.isfinite(markers.positions_m).all(axis=2).any(axis=0)
+    return {label: 0.0 for label, seen in zip(markers.labels, recorded, strict=True) if not seen}
 
 
 def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
@@ -230,7 +237,6 @@ class InverseKinematicsResult:
     iterations: np.ndarray
     locked_dofs: tuple[str, ...] = ()
     solve_s: float = float("nan")
-    notes: tuple[str, ...] = field(default=())
 
     @property
     def n_frames(self) -> int:
@@ -239,8 +245,11 @@ class InverseKinematicsResult:
     @property
     def rms_m(self) -> np.ndarray:
         """(n,) root mean square of the present markers' residuals per frame [m]."""
-        with np.errstate(invalid="ignore"):
-            return np.sqrt(np.nanmean(self.residuals_m**2, axis=1))
+        present = np.isfinite(self.residuals_m)
+        total = np.where(present, self.residuals_m, 0.0) ** 2
+        count = present.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(count > 0, np.sqrt(total.sum(axis=1) / count), np.nan)
 
     @property
     def mean_residual_m(self) -> float:
@@ -308,8 +317,7 @@ class InverseKinematics:
         weights = dict(weights or {})
         tree = model.tree
         label_index = {label: k for k, label in enumerate(labels)}
-        skin = [m for m in tree.markers if m.group != "landmark" or m.name in label_index]
-        used = [m for m in skin if m.name in label_index and weights.get(m.name, 1.0) > 0]
+        used = [m for m in tree.markers if m.name in label_index and weights.get(m.name, 1.0) > 0]
         if check_markers:
             self._check_markers(model, used, source)
         self.model = model
@@ -335,7 +343,9 @@ class InverseKinematics:
     def _check_markers(model: HumanModel, used, source: str | None) -> None:
         on_pelvis = [m.name for m in used if m.segment == _ROOT]
         if len(on_pelvis) < 3:
-            candidates = [m.name for m in model.tree.markers if m.segment == _ROOT]
+            candidates = [
+                m.name for m in model.tree.markers if m.segment == _ROOT and m.group != "landmark"
+            ]
             raise InputError(
                 "markers",
                 f"only {len(on_pelvis)} pelvis marker(s) found ({', '.join(on_pelvis) or 'none'});"
@@ -481,7 +491,7 @@ class InverseKinematics:
         tolerance: float = 1e-2,
         step_tolerance: float = 1e-4,
         smoothing_m_per_rad: float = 0.03,
-        neutral_weight_m_per_rad: float = 0.005,
+        neutral_weight_m_per_rad: float = 0.02,
         static_weight_m_per_rad: float = 0.0,
     ) -> InverseKinematicsResult:
         """Fit every frame of ``markers`` (positions in the internal frame [m]).
@@ -503,9 +513,12 @@ class InverseKinematics:
                 noise, and changes well-observed angles by far less than the noise does.
             neutral_weight_m_per_rad: s of a term ``s^2 |q_joints - q_neutral|^2`` in every
                 frame, pulling the joint angles (not the pelvis pose) toward 0 clipped into
-                the bounds. The default is weak (a 0.1 rad angle costs like a marker 0.5 mm
-                off): it only keeps directions no marker sees (the foot's roll) from drifting
-                to a bound.
+                the bounds. The default is weak (a 0.1 rad angle costs like a marker 2 mm off;
+                a joint seen by markers 0.2-0.4 m from it is pulled by under 0.5 % of its
+                angle): it keeps directions the markers hardly see (the foot's roll with
+                Plug-in-Gait) from drifting to a bound. On the Plug-in-Gait walk it takes the
+                left foot's roll off its bound in 84 % -> 23 % of the frames and changes the
+                mean residual by 0.1 mm.
             static_weight_m_per_rad: the same on the first frame, at least as strong; for a
                 static trial, in which the subject stands in the neutral pose.
         """
@@ -610,7 +623,7 @@ def inverse_kinematics(
     solver = InverseKinematics(
         model,
         markers.labels,
-        weights=weights,
+        weights={**absent_marker_weights(markers), **(weights or {})},
         joint_range=joint_range,
         source=source,
         compile=compile,

@@ -57,6 +57,7 @@ class Ipopt:
             else "exact",
             "linear_solver": "mumps",
             "mu_strategy": "adaptive",
+            "sb": "yes",  # no banner on stdout
         }
         ipopt.update(self.options)
         return {"ipopt": ipopt, "print_time": False, "expand": self.expand}

@@ -1,0 +1,190 @@
+"""``humoc sts``: optimal sit-to-stand of the planar 8-DoF model (thesis Chapter 6).
+
+One mobility level for one subject, all three levels side by side (``--level all``, Table 6.2,
+Figs. 6.6-6.7), or the assisted rising of the six percentile subjects of Table 6.3
+(``--percentiles``, Table 6.4, Fig. 6.8), whose support trajectories and forces are written as
+requirements files for device design.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from humoc.anthropometry import PERCENTILE_SUBJECTS, preset
+from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common, add_subject, subject_from
+from humoc.cli.output import Reporter, prepare_output_folder, write_results
+from humoc.model import build_sts_model
+from humoc.studies import sit_to_stand_files as files
+from humoc.studies.sit_to_stand import (
+    THESIS_TABLE_6_2,
+    THESIS_TABLE_6_4,
+    MobilityLevel,
+    SitToStand,
+    SitToStandResult,
+    SitToStandSettings,
+    chair_of_height,
+    solve_series,
+)
+
+NAME = "sts"
+LEVELS = [str(level) for level in MobilityLevel]
+
+
+def add_parser(commands) -> None:
+    parser = commands.add_parser(
+        NAME,
+        help="optimal sit-to-stand (thesis ch. 6)",
+        description="Predict sit-to-stand motions by two-phase optimal control (preparation on "
+        "the chair, transfer to upright standing) with the weights of Table 6.1. The subject "
+        "defaults to the 50th-percentile elderly male; --sex/--height/--mass use the elderly "
+        "regression unless --age-group adult is given.",
+        epilog="examples:\n  humoc sts --level unimpaired --out out/sts\n"
+        "  humoc sts --level all --subject elderly-female-p50 --out out/levels\n"
+        "  humoc sts --percentiles --out out/requirements",
+    )
+    parser.add_argument(
+        "--level", choices=[*LEVELS, "all"], default="unimpaired", help="mobility level"
+    )
+    parser.add_argument(
+        "--percentiles",
+        action="store_true",
+        help="the assisted (severely impaired) rising of the six subjects of Table 6.3",
+    )
+    add_subject(parser)
+    parser.add_argument(
+        "--seat-height",
+        type=float,
+        metavar="M",
+        help="seat height [m] (default: thighs horizontal with the knees above the toes)",
+    )
+    parser.add_argument(
+        "--intervals",
+        type=int,
+        nargs=2,
+        metavar=("PREPARATION", "TRANSFER"),
+        default=list(SitToStandSettings().intervals),
+        help="shooting intervals of the two phases (default %(default)s)",
+    )
+    add_common(parser, needs_out=True)
+
+
+def _subject(args):
+    if args.subject is None and args.sex is None and args.height is None and args.mass is None:
+        return preset("elderly-male-p50")
+    if args.subject is None and args.age_group is None:
+        args.age_group = "elderly"
+    return subject_from(args)
+
+
+def _study(model, level, args, settings) -> SitToStand:
+    chair = None
+    if args.seat_height is not None:
+        study = SitToStand(model, level, settings=settings)
+        chair = chair_of_height(study.functions, args.seat_height)
+    return SitToStand(model, level, chair=chair, settings=settings)
+
+
+def _report_case(reporter: Reporter, label: str, result: SitToStandResult) -> None:
+    d = result.phase_durations_s
+    state = "converged" if result.converged else f"NOT CONVERGED ({result.solution.status})"
+    reporter.progress(
+        f"{label}: {state} in {result.solution.iterations} iterations, {result.wall_s:.1f} s; "
+        f"preparation {d['preparation']:.3f} s, transfer {d['transfer']:.3f} s"
+    )
+
+
+def _case_entry(result: SitToStandResult, folder: str) -> dict:
+    entry = result.summary()
+    errors = result.interval_errors()
+    entry["max_interval_error_rad"] = float(max(e.max() for e in errors.values()))
+    entry["folder"] = folder
+    return entry
+
+
+def run(args, reporter: Reporter) -> int:
+    out = prepare_output_folder(args.out, args.force)
+    settings = SitToStandSettings(intervals=tuple(args.intervals))
+    started = time.perf_counter()
+    if args.percentiles:
+        cases = _run_percentiles(args, out, settings, reporter)
+        table = files.durations_rows(cases, THESIS_TABLE_6_4)
+        table_path = files.write_rows(table, out / "durations.csv")
+        results = [r for _, r in cases]
+        files.save_figure(files.support_figure(results, [c for c, _ in cases]), out, "support")
+    else:
+        model = build_sts_model(_subject(args))
+        levels = LEVELS if args.level == "all" else [args.level]
+        cases = []
+        for level in levels:
+            reporter.progress(f"solving {level} ...")
+            result = _study(model, level, args, settings).solve()
+            _report_case(reporter, level, result)
+            cases.append((level, result))
+        table = files.durations_rows(cases, THESIS_TABLE_6_2 if _is_thesis_subject(model) else {})
+        table_path = files.write_rows(table, out / "durations.csv")
+        results = [r for _, r in cases]
+        if len(results) > 1:
+            labels = [c for c, _ in cases]
+            files.save_figure(files.joint_figure(results, "q", labels), out, "joint_angles")
+            files.save_figure(files.joint_figure(results, "tau", labels), out, "joint_torques")
+    entries = []
+    for case, result in cases:
+        folder = out / case
+        files.write_case(result, folder)
+        entries.append(_case_entry(result, case))
+    if args.percentiles:
+        requirements = out / "requirements"
+        requirements.mkdir(exist_ok=True)
+        for case, result in cases:
+            files.write_requirements(result, requirements / f"{case}.json")
+    converged = all(r.converged for _, r in cases)
+    payload = {
+        "converged": converged,
+        "cases": entries,
+        "durations_table": table_path.name,
+        "wall_s": time.perf_counter() - started,
+    }
+    if len(entries) == 1:
+        single = entries[0]
+        payload.update(
+            {
+                key: single[key]
+                for key in (
+                    "phase_durations_s",
+                    "iterations",
+                    "max_constraint_violation",
+                    "peak_torques_nm",
+                    "peak_support_forces_n",
+                    "max_interval_error_rad",
+                )
+            }
+        )
+    else:
+        payload["iterations"] = int(np.sum([e["iterations"] for e in entries]))
+        payload["max_constraint_violation"] = max(e["max_constraint_violation"] for e in entries)
+    path = write_results(out, NAME, payload)
+    reporter.progress(f"wrote {path}")
+    if not converged:
+        reporter.error("some cases did not converge: their files are marked converged=false")
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _is_thesis_subject(model) -> bool:
+    return model.subject.name == "elderly-male-p50"
+
+
+def _run_percentiles(args, out: Path, settings, reporter: Reporter):
+    models = [build_sts_model(preset(name)) for name in PERCENTILE_SUBJECTS]
+    done = []
+
+    def progress(result):
+        done.append(result)
+        _report_case(reporter, PERCENTILE_SUBJECTS[len(done) - 1], result)
+
+    reporter.progress("solving the assisted rising of the six percentile subjects ...")
+    results = solve_series(models, MobilityLevel.SEVERELY_IMPAIRED, settings, progress)
+    return list(zip(PERCENTILE_SUBJECTS, results, strict=True))

@@ -1,0 +1,1 @@
+"""Studies built on the optimal-control engine: sit-to-stand synthesis (thesis Chapter 6)."""

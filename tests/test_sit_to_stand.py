@@ -1,0 +1,206 @@
+"""Optimal sit-to-stand (thesis Chapter 6): constraints, physics and the thesis's findings."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from humoc.anthropometry import preset
+from humoc.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
+from humoc.errors import InputError
+from humoc.model import build_sts_model
+from humoc.studies import sit_to_stand_files as files
+from humoc.studies.sit_to_stand import (
+    BODY_JOINTS,
+    CHAIR_FRICTION,
+    POWER_SMOOTHING_W,
+    SitToStand,
+    chair_of_height,
+    default_chair,
+    sitting_pose_on,
+)
+from humoc.studies.sit_to_stand import _smooth_abs as smooth_abs
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_sts_model(preset("elderly-male-p50"))
+
+
+@pytest.fixture(scope="module")
+def solved(model):
+    return {level: SitToStand(model, level).solve() for level in ("high-dynamic", "unimpaired")}
+
+
+@pytest.fixture(scope="module")
+def assisted(model):
+    return SitToStand(model, "severely-impaired").solve()
+
+
+def body_indices(result):
+    return [result.dof_names.index(f"{j}_rotY") for j in BODY_JOINTS]
+
+
+def test_default_chair_puts_thighs_horizontal_and_knees_above_toes(model):
+    study = SitToStand(model, "unimpaired")
+    f = study.functions
+    pose = sitting_pose_on(f, default_chair(f))
+    assert pose[0] + pose[1] == pytest.approx(-math.pi / 2, abs=1e-9)  # thigh horizontal
+    assert np.sum(pose[:3]) == pytest.approx(0.0, abs=1e-9)  # pelvis upright
+    knee = np.asarray(f.point_position(pose, "support_knee")).ravel()
+    toe = np.asarray(f.point_position(pose, "toe")).ravel()
+    assert knee[0] == pytest.approx(toe[0], abs=1e-9)
+
+
+def test_chair_of_height_round_trips_and_refuses_unreachable_seats(model):
+    f = SitToStand(model, "unimpaired").functions
+    chair = chair_of_height(f, 0.36)
+    pose = sitting_pose_on(f, chair)
+    seat = np.asarray(f.point_position(pose, "chair_contact")).ravel()
+    assert seat[2] == pytest.approx(0.36, abs=1e-9)
+    assert pose[0] + pose[1] == pytest.approx(-math.pi / 2, abs=1e-9)
+    with pytest.raises(InputError, match="seat height"):
+        chair_of_height(f, 0.9)
+
+
+def test_smooth_power_underestimates_the_absolute_value_by_less_than_eps():
+    p = np.linspace(-500.0, 500.0, 2001)
+    smooth = np.array([float(smooth_abs(v)) for v in p])
+    assert np.all(smooth <= np.abs(p) + 1e-12)
+    assert np.all(np.abs(p) - smooth < POWER_SMOOTHING_W)
+    large = np.abs(p) > 4 * POWER_SMOOTHING_W
+    assert np.all((np.abs(p) - smooth)[large] / np.abs(p)[large] < 0.25)
+
+
+@pytest.mark.parametrize("level", ["high-dynamic", "unimpaired"])
+def test_unassisted_rise_starts_seated_and_ends_upright_at_rest(solved, model, level):
+    result = solved[level]
+    assert result.converged and result.solution.max_constraint_violation < 1e-6
+    prep, transfer = result.solution.phases
+    assert np.allclose(prep.q[:, 0], result.study.sitting_pose, atol=1e-8)
+    assert np.allclose(prep.qdot[:, 0], 0.0, atol=1e-8)
+    assert np.allclose(transfer.q[:, -1], 0.0, atol=1e-8)
+    assert np.allclose(transfer.qdot[:, -1], 0.0, atol=1e-8)
+    bounds = np.array([d.torque_bounds[1] for d in model.tree.dofs])
+    assert np.all(np.abs(result.stacked("tau")) <= bounds[:, None] + 1e-6)
+
+
+@pytest.mark.parametrize("level", ["high-dynamic", "unimpaired"])
+def test_chair_force_is_unilateral_within_friction_and_vanishes_at_lift_off(solved, level):
+    chair = solved[level].chair_force_n()
+    assert np.all(chair[1] >= -1e-6)
+    assert np.all(np.abs(chair[0]) <= CHAIR_FRICTION * chair[1] + 1e-6)
+    assert chair[1, -1] == pytest.approx(0.0, abs=1e-6)
+    # seated, the chair carries a good part of the body weight
+    weight = solved[level].study.body_weight_n
+    assert chair[1, 0] > 0.3 * weight
+
+
+@pytest.mark.parametrize("level", ["high-dynamic", "unimpaired"])
+def test_every_interval_resimulates_to_its_next_node(solved, level):
+    """The grid resolves the dynamics: an accurate integrator started at each node with the
+    solution's torques and chair forces reaches the next node within a few milliradians (an
+    exploited discretisation misses by tenths of a radian)."""
+    errors = solved[level].interval_errors()
+    assert max(e.max() for e in errors.values()) < 5e-3
+
+
+def test_high_dynamic_rises_faster_and_uses_the_arms_more(solved):
+    """§6.3: the weaker power weight gives a faster transfer with more arm motion and less
+    knee torque."""
+    fast, calm = solved["high-dynamic"], solved["unimpaired"]
+    assert fast.phase_durations_s["transfer"] < calm.phase_durations_s["transfer"]
+    assert sum(fast.phase_durations_s.values()) < sum(calm.phase_durations_s.values())
+
+    def arm_travel(result):
+        names = result.dof_names
+        arms = [names.index("shoulder_rotY"), names.index("elbow_rotY")]
+        return np.ptp(result.stacked("q")[arms], axis=1).sum()
+
+    assert arm_travel(fast) > arm_travel(calm)
+    assert fast.peak_torques_nm()["knee_rotY"] < calm.peak_torques_nm()["knee_rotY"]
+
+
+def test_assisted_forces_and_arm_posture_hold_at_every_node(assisted):
+    assert assisted.converged
+    weight = assisted.study.body_weight_n
+    forces = assisted.support_forces_n()
+    tol = 1e-5
+    assert np.all(forces["support_mid_trunk"][1] <= 0.5 * weight + tol)
+    assert np.all(forces["support_knee"][0] >= -50 - tol)
+    assert np.all(forces["support_knee"][0] <= tol)
+    assert np.all(np.abs(forces["support_knee"][1]) <= 5 + tol)
+    assert np.all(forces["support_forearm"][1] <= 100 + tol)
+    points = assisted.point_trajectories_m(("shoulder", "elbow", "wrist"))
+    forearm = points["wrist"] - points["elbow"]
+    angle = np.degrees(np.arctan2(forearm[1], forearm[0]))
+    assert np.all((angle > 12 - 1e-3) & (angle < 15 + 1e-3))
+    assert np.all(points["wrist"][1] <= points["shoulder"][1] + 1e-6)
+    # the drag carries weight: the support is used
+    assert np.max(forces["support_mid_trunk"][1]) > 0.25 * weight
+
+
+def test_assisted_rise_has_a_short_preparation_and_ends_upright(assisted, solved):
+    """§6.4.1: the assisted subject builds up little momentum; the preparation is short."""
+    prep = assisted.phase_durations_s["preparation"]
+    assert prep < min(r.phase_durations_s["preparation"] for r in solved.values())
+    transfer = assisted.solution.phase("transfer")
+    body = body_indices(assisted)
+    assert np.allclose(transfer.q[body, -1], 0.0, atol=1e-8)
+    assert np.allclose(transfer.qdot[:, -1], 0.0, atol=1e-8)
+    assert max(e.max() for e in assisted.interval_errors().values()) < 5e-3
+
+
+def test_requirements_file_round_trips_and_rejects_foreign_files(assisted, tmp_path):
+    path = files.write_requirements(assisted, tmp_path / "requirements.json")
+    data = files.read_requirements(path)
+    nodes = sum(len(p["time_s"]) for p in data["phases"])
+    assert nodes == assisted.time_s().size
+    knee = np.array(data["support_points"]["support_knee"]["position_m"])
+    # the knee starts above the toes and ends above the ankle (§6.4.1)
+    assert knee[-1, 0] == pytest.approx(0.0, abs=1e-6)
+    assert knee[0, 0] > 0.15
+    bad = tmp_path / "other.json"
+    bad.write_text(json.dumps({"format": "something", "version": 1}))
+    with pytest.raises(InputError, match="other.json"):
+        files.read_requirements(bad)
+
+
+def test_unassisted_results_have_no_requirements(solved):
+    with pytest.raises(InputError, match="assisted"):
+        files.requirements(solved["unimpaired"])
+
+
+def test_cli_writes_the_case_files_and_results(tmp_path, capsys):
+    out = tmp_path / "sts"
+    code = main(
+        [
+            "sts",
+            "--level",
+            "unimpaired",
+            "--subject",
+            "elderly-female-p50",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert code == EXIT_OK
+    results = json.loads((out / "results.json").read_text())
+    assert results["converged"] is True
+    assert results["max_interval_error_rad"] < 5e-3
+    assert set(results["phase_durations_s"]) == {"preparation", "transfer"}
+    assert results["peak_torques_nm"]["knee_rotY"] > 50
+    for name in ("motion.csv", "sts.mot", "solution.json", "sequence.png", "joint_angles.svg"):
+        assert (out / "unimpaired" / name).is_file()
+    header = (out / "unimpaired" / "motion.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["time_s", "phase", "ankle_deg"]
+
+
+def test_cli_refuses_an_unreachable_seat(tmp_path, capsys):
+    code = main(["sts", "--seat-height", "1.5", "--out", str(tmp_path / "x")])
+    assert code == EXIT_BAD_INPUT
+    assert "seat height" in capsys.readouterr().err

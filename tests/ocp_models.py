@@ -123,3 +123,33 @@ def planar_biped(leg_mass=4.0, hip_mass=20.0) -> ModelFunctions:
         ),
     )
     return ModelFunctions(tree)
+
+
+class MassAsParameter:
+    """:func:`point_mass_1d` whose mass is a model parameter ``p = [m]``: a parametric model
+    (the interface of :func:`humoc.ocp.phase.bind_parameters`) with a closed-form optimum."""
+
+    def __init__(self):
+        self.unit = point_mass_1d(1.0)
+
+    def __getattr__(self, name):
+        return getattr(self.unit, name)
+
+    def inverse_dynamics(self, q, qdot, qddot, p):
+        return p[0] * self.unit.inverse_dynamics(q, qdot, qddot)
+
+    def forward_dynamics(self, q, qdot, tau, p):
+        return tau / p[0]
+
+    def mass_matrix(self, q, p):
+        return p[0] * self.unit.mass_matrix(q)
+
+    def marker_positions(self, q, p):
+        return self.unit.marker_positions(q)
+
+    def centre_of_mass(self, q, p):
+        return self.unit.centre_of_mass(q)
+
+    def axis_rows(self, point_axes):
+        rows = self.unit.axis_rows(point_axes)
+        return lambda q, qdot, p: rows(q, qdot)

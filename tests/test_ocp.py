@@ -28,7 +28,7 @@ from humoc.ocp import (
     guess,
 )
 
-from ocp_models import pendulum, point_mass_1d, point_mass_2d
+from ocp_models import MassAsParameter, pendulum, point_mass_1d, point_mass_2d
 
 FORMULATIONS = ["implicit", "explicit_rk4"]
 CONTROLS = ["piecewise_linear", "piecewise_constant"]
@@ -218,6 +218,60 @@ def test_free_switching_time_matches_the_analytic_switch(mass_1d):
     expected = brentq(lambda t: 3 * t**2 - 2 * t**3 - 0.2, 0.0, 0.5)
     assert solution.durations["first"] == pytest.approx(expected, abs=2e-3)
     assert sum(solution.durations.values()) == pytest.approx(1.0, abs=1e-9)
+
+
+def mass_design_problem():
+    """Move 0 -> 1 in 1 s at rest with a mass m that is a design parameter:
+    min int u^2 + 12 (m - 2)^2 = 12 m^2 + 12 (m - 2)^2, so m = 1 and u = m (6 - 12 t)."""
+    problem = rest_to_rest(MassAsParameter(), 0.0, 1.0, intervals=8)
+    problem.phases[0] = Phase(
+        "move", problem.phases[0].model, intervals=8, duration=1.0, model_parameter="mass"
+    )
+    problem.add_parameter(SharedParameter("mass", 1, initial=1.5, lower=0.1, upper=5.0))
+    problem.add_objective(
+        "target", Mayer(lambda n: (n.parameters["mass"] - 2) ** 2, "move", "start"), 12.0
+    )
+    return problem
+
+
+def test_a_model_parameter_reaches_its_analytic_optimum():
+    solution = mass_design_problem().solve(Ipopt(), formulation="implicit_simpson")
+    assert solution.success
+    assert solution.parameters["mass"][0] == pytest.approx(1.0, abs=1e-7)
+    phase = solution.phase("move")
+    assert np.allclose(phase.tau[0], 6 - 12 * phase.time, atol=1e-6)
+    # the trapezoidal rule overcharges the effort by O(h^2), which pulls m below 1 by O(h^2)
+    trapezoidal = mass_design_problem().solve(Ipopt(), formulation="implicit")
+    h = 1 / 8
+    assert 1 - 2 * h**2 < trapezoidal.parameters["mass"][0] < 1 - 0.5 * h**2
+
+
+@pytest.mark.parametrize("formulation", ["implicit", "implicit_simpson"])
+def test_model_parameter_derivatives_equal_casadis_generic_ones(formulation):
+    from humoc.ocp.hessian import constraint_jacobian, lagrangian_hessian
+
+    transcription = mass_design_problem().transcribe(formulation)
+    nlp = transcription.nlp
+    x, g = nlp["x"], nlp["g"]
+    lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", g.numel())
+    generic_h, _ = ca.hessian(lam_f * nlp["f"] + ca.dot(lam_g, g), x)
+    generic = ca.Function("h", [x, lam_f, lam_g], [ca.triu(generic_h), ca.jacobian(g, x)])
+    rng = np.random.default_rng(3)
+    point = nlp["x0"] + 0.1 * rng.normal(size=nlp["x0"].size)
+    multipliers = rng.normal(size=g.numel())
+    expected_h, expected_j = (np.asarray(ca.densify(m)) for m in generic(point, 0.7, multipliers))
+    got_h = np.asarray(ca.densify(lagrangian_hessian(transcription)(point, [], 0.7, multipliers)))
+    got_j = np.asarray(ca.densify(constraint_jacobian(transcription)(point, [])[1]))
+    assert np.allclose(got_j, expected_j, rtol=1e-10, atol=1e-10)
+    assert np.allclose(got_h, expected_h, rtol=1e-10, atol=1e-10)
+
+
+def test_unknown_model_parameter_is_refused():
+    problem = mass_design_problem()
+    del problem.parameters["mass"]
+    problem.objectives.pop("target")
+    with pytest.raises(InputError, match="no shared parameter named 'mass'"):
+        problem.transcribe()
 
 
 def test_shared_parameter_reaches_its_analytic_value(mass_1d):

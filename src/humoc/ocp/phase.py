@@ -18,6 +18,52 @@ from humoc.errors import InputError
 _AXES = ("x", "y", "z")
 
 
+class _ParameterBoundModel:
+    """A parametric model seen through the parameterless interface, with ``p`` fixed."""
+
+    def __init__(self, model, p):
+        self._model, self._p = model, p
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
+
+    def inverse_dynamics(self, q, qdot, qddot):
+        return self._model.inverse_dynamics(q, qdot, qddot, self._p)
+
+    def forward_dynamics(self, q, qdot, tau):
+        return self._model.forward_dynamics(q, qdot, tau, self._p)
+
+    def mass_matrix(self, q):
+        return self._model.mass_matrix(q, self._p)
+
+    def marker_positions(self, q):
+        return self._model.marker_positions(q, self._p)
+
+    def centre_of_mass(self, q):
+        return self._model.centre_of_mass(q, self._p)
+
+    def point_position(self, q, name):
+        return self.marker_positions(q)[:, self._model.point_index(name)]
+
+    def axis_rows(self, point_axes):
+        rows, p = self._model.axis_rows(point_axes), self._p
+        return lambda q, qdot: rows(q, qdot, p)
+
+
+def bind_parameters(model, p):
+    """``model`` with its parameter argument fixed to ``p`` (a symbol or a value); the model
+    itself when ``p`` is None.
+
+    A parametric model provides what :class:`~humoc.dynamics.ModelFunctions` provides (``nq``,
+    ``dof_names``, ``actuated``, ``tree`` with bounds and mass, ``point_names``,
+    ``point_index``), with one more trailing argument ``p`` to ``inverse_dynamics(q, qdot,
+    qddot, p)``, ``forward_dynamics(q, qdot, tau, p)``, ``mass_matrix(q, p)``,
+    ``marker_positions(q, p)`` (3 x points), ``centre_of_mass(q, p)`` and the functions
+    returned by ``axis_rows(point_axes)``: ``(q, qdot, p) -> (position, jacobian, bias)``.
+    """
+    return model if p is None else _ParameterBoundModel(model, p)
+
+
 class ControlInterpolation(StrEnum):
     PIECEWISE_CONSTANT = "piecewise_constant"
     PIECEWISE_LINEAR = "piecewise_linear"
@@ -93,6 +139,9 @@ class Phase:
         external_forces: forces at named points, optimised as controls.
         controls: continuous piecewise linear (default; second-order accurate in the implicit
             formulation) or piecewise constant.
+        model_parameter: name of a :class:`~humoc.ocp.SharedParameter` that the model's
+            functions take as their last argument (design parameters such as lever lengths);
+            ``None`` for a model without parameters. See :func:`bind_parameters`.
     """
 
     name: str
@@ -102,6 +151,7 @@ class Phase:
     contacts: tuple[Contact, ...] = ()
     external_forces: tuple[ExternalForce, ...] = ()
     controls: ControlInterpolation = ControlInterpolation.PIECEWISE_LINEAR
+    model_parameter: str | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "contacts", tuple(self.contacts))

@@ -53,7 +53,7 @@ import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
-from humoc.ocp.phase import ControlInterpolation, Phase
+from humoc.ocp.phase import ControlInterpolation, Phase, bind_parameters
 from humoc.ocp.solvers import Ipopt, solve_transcription
 from humoc.ocp.terms import Lagrange, LeastSquares, Mayer, NodeConstraint, NodeView, select_nodes
 from humoc.ocp.transitions import Continuous, FreeJump, Impact
@@ -132,6 +132,7 @@ class PhaseVariables:
     contact_forces_mid: ca.MX | None = None
     tau_mid: ca.MX | None = None  # controls at the midpoints (expressions)
     external_mid: ca.MX | None = None
+    model_parameter: ca.MX | None = None  # the shared parameter the model functions take
 
 
 @dataclass
@@ -406,7 +407,11 @@ class Transcription:
         forces from the inverse dynamics at each node: the contact forces balance the
         unactuated rows (least squares, minimum norm), the controls take the rest; all are
         clipped to their bounds. Guesses the user gave are kept."""
-        phase, model = v.phase, v.phase.model
+        phase = v.phase
+        value = None
+        if phase.model_parameter is not None:
+            value = self.block(f"parameter_{phase.model_parameter}").initial.ravel()
+        model = bind_parameters(phase.model, value)
         q = self.block(f"{phase.name}/q").initial
         times = np.linspace(0.0, phase.initial_duration, phase.n_nodes)
         qdot = (
@@ -465,12 +470,27 @@ class Transcription:
             return function.map(count, "thread", self.parallel_threads)
         return function.map(count)
 
+    def _model_parameter(self, phase: Phase):
+        """(SX symbol, MX decision variable) of the phase's model parameter; empty if none."""
+        if phase.model_parameter is None:
+            return ca.SX.sym("p", 0), ca.MX(0, 1)
+        if phase.model_parameter not in self.parameter_symbols:
+            raise InputError(
+                f"phase {phase.name}: model_parameter",
+                f"no shared parameter named {phase.model_parameter!r}",
+                "add it with problem.add_parameter(SharedParameter(...)) first",
+            )
+        symbol = self.parameter_symbols[phase.model_parameter]
+        return ca.SX.sym("p", symbol.numel()), symbol
+
     def _generalized_force(self, phase: Phase):
-        """SX function (q, tau, f_ext) -> S^T tau + J_e^T f_ext."""
-        model = phase.model
+        """SX function (q, tau, f_ext, p) -> S^T tau + J_e^T f_ext."""
+        model = bind_parameters(phase.model, None)
         q = ca.SX.sym("q", model.nq)
         tau = ca.SX.sym("tau", len(model.actuated))
         external = ca.SX.sym("f", len(phase.external_axes))
+        p, _ = self._model_parameter(phase)
+        model = bind_parameters(phase.model, p if phase.model_parameter else None)
         selection = np.zeros((model.nq, len(model.actuated)))
         for column, dof in enumerate(model.actuated):
             selection[dof, column] = 1.0
@@ -478,28 +498,41 @@ class Transcription:
         if phase.external_axes:
             _, jacobian, _ = model.axis_rows(phase.external_axes)(q, ca.SX.zeros(model.nq))
             force = force + ca.mtimes(jacobian.T, external)
-        return ca.Function("generalized_force", [q, tau, external], [force])
+        return ca.Function("generalized_force", [q, tau, external, p], [force])
 
     def _implicit_dynamics(self, v: PhaseVariables) -> None:
-        phase, model = v.phase, v.phase.model
+        phase = v.phase
+        p, parameter = self._model_parameter(phase)
+        model = bind_parameters(phase.model, p if phase.model_parameter else None)
         nq, n, n_intervals = model.nq, phase.n_nodes, phase.intervals
         q, qd, a = (ca.SX.sym(s, nq) for s in ("q", "qd", "a"))
         tau = ca.SX.sym("tau", len(model.actuated))
         lam = ca.SX.sym("lam", len(phase.contact_axes))
         ext = ca.SX.sym("ext", len(phase.external_axes))
-        force = self._generalized_force(phase)(q, tau, ext)
+        force = self._generalized_force(phase)(q, tau, ext, p)
         residual = model.inverse_dynamics(q, qd, a) - force
         outputs = [residual]
         if phase.contact_axes:
             _, jacobian, bias = model.axis_rows(phase.contact_axes)(q, qd)
             residual = residual - ca.mtimes(jacobian.T, lam)
             outputs = [residual, ca.mtimes(jacobian, a) + bias]
-        node = ca.Function("dynamics", [q, qd, a, tau, lam, ext], [ca.vertcat(*outputs)])
+        node = ca.Function("dynamics", [q, qd, a, tau, lam, ext, p], [ca.vertcat(*outputs)])
         v.node_qddot = v.qddot
         v.node_tau = self._node_controls(phase, v.tau)
         v.node_external = self._node_controls(phase, v.external_forces)
+        v.model_parameter = parameter
         values, term = self._apply(
-            node, [v.q, v.qdot, v.qddot, v.node_tau, v.contact_forces, v.node_external], n
+            node,
+            [
+                v.q,
+                v.qdot,
+                v.qddot,
+                v.node_tau,
+                v.contact_forces,
+                v.node_external,
+                ca.repmat(parameter, 1, n),
+            ],
+            n,
         )
         self.add_constraint(f"{phase.name}/dynamics", values, term=term)
 
@@ -576,12 +609,13 @@ class Transcription:
         tau = ca.SX.sym("tau", len(model.actuated))
         lam = ca.SX.sym("lam", len(phase.contact_axes))
         ext = ca.SX.sym("ext", len(phase.external_axes))
+        p = ca.SX.sym("p", v.model_parameter.numel())
         q_mid = q0 + h * qd0 / 2 + h**2 * (7 * a0 + 6 * am - a1) / 96
         qd_mid = qd0 + h * (5 * a0 + 8 * am - a1) / 24
         midpoint = ca.Function(
             "midpoint_dynamics",
-            [q0, qd0, a0, am, a1, h, tau, lam, ext],
-            [node(q_mid, qd_mid, am, tau, lam, ext)],
+            [q0, qd0, a0, am, a1, h, tau, lam, ext, p],
+            [node(q_mid, qd_mid, am, tau, lam, ext, p)],
         )
         tau_mid = 0.5 * (v.tau[:, :-1] + v.tau[:, 1:])
         ext_mid = 0.5 * (v.external_forces[:, :-1] + v.external_forces[:, 1:])
@@ -598,6 +632,7 @@ class Transcription:
                 tau_mid,
                 v.contact_forces_mid,
                 ext_mid,
+                ca.repmat(v.model_parameter, 1, m),
             ],
             m,
         )
@@ -605,6 +640,12 @@ class Transcription:
 
     def _explicit_dynamics(self, v: PhaseVariables) -> None:
         phase, model = v.phase, v.phase.model
+        if phase.model_parameter is not None:
+            raise InputError(
+                f"phase {phase.name}: model_parameter",
+                "the explicit RK4 formulation does not take model parameters",
+                "use Formulation.IMPLICIT or IMPLICIT_SIMPSON",
+            )
         nq, n_intervals = model.nq, phase.intervals
         q, qd = ca.SX.sym("q", nq), ca.SX.sym("qd", nq)
         nu, ne = len(model.actuated), len(phase.external_axes)
@@ -614,7 +655,7 @@ class Transcription:
         generalized = self._generalized_force(phase)
 
         def rhs(qq, vv, uu, ee):
-            return vv, model.forward_dynamics(qq, vv, generalized(qq, uu, ee))
+            return vv, model.forward_dynamics(qq, vv, generalized(qq, uu, ee, ca.SX(0, 1)))
 
         linear = phase.controls is ControlInterpolation.PIECEWISE_LINEAR
         x_q, x_v = q, qd
@@ -662,7 +703,7 @@ class Transcription:
         accel = ca.Function(
             "acceleration",
             [q, qd, tau_all, ext_all],
-            [model.forward_dynamics(q, qd, generalized(q, tau_all, ext_all))],
+            [model.forward_dynamics(q, qd, generalized(q, tau_all, ext_all, ca.SX(0, 1)))],
         )
         v.node_qddot = self.map_over_nodes(accel, phase.n_nodes)(
             v.q, v.qdot, v.node_tau, v.node_external
@@ -704,14 +745,15 @@ class Transcription:
             scale=self._force_scale(phase.model) * 0.1,
         )
         self.impulses[index] = impulse
-        model = phase.model
+        p, parameter = self._model_parameter(phase)
+        model = bind_parameters(phase.model, p if phase.model_parameter else None)
         q, v_minus, v_plus = (ca.SX.sym(s, model.nq) for s in ("q", "v_minus", "v_plus"))
         lam = ca.SX.sym("impulse", len(axes))
         _, jacobian, _ = model.axis_rows(axes)(q, ca.SX.zeros(model.nq))
         e = transition.restitution
         impact = ca.Function(
             "impact_map",
-            [q, v_minus, v_plus, lam],
+            [q, v_minus, v_plus, lam, p],
             [
                 ca.vertcat(
                     ca.mtimes(model.mass_matrix(q), v_plus - v_minus) - ca.mtimes(jacobian.T, lam),
@@ -720,7 +762,7 @@ class Transcription:
             ],
         )
         values, term = self._apply(
-            impact, [before.q[:, -1], before.qdot[:, -1], after.qdot[:, 0], impulse], 1
+            impact, [before.q[:, -1], before.qdot[:, -1], after.qdot[:, 0], impulse, parameter], 1
         )
         self.add_constraint(f"{name}/impact", values, term=term)
 
@@ -740,9 +782,12 @@ class Transcription:
             "external_forces": ca.SX.sym("ext", len(phase.external_axes)),
         }
         parameters = {p: ca.SX.sym(p, s.numel()) for p, s in self.parameter_symbols.items()}
+        bound = model
+        if phase.model_parameter is not None:
+            bound = bind_parameters(model, parameters[phase.model_parameter])
         view = NodeView(
             phase=phase.name,
-            model=model,
+            model=bound,
             parameters=parameters,
             contact_axes=phase.contact_axes,
             external_axes=phase.external_axes,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from humoc.anthropometry import preset
 from humoc.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 from humoc.errors import InputError
+from humoc.mocap import load_ik_result
 from humoc.model import build_sts_model
 from humoc.studies import sit_to_stand_files as files
 from humoc.studies.sit_to_stand import (
@@ -23,6 +25,7 @@ from humoc.studies.sit_to_stand import (
     sitting_pose_on,
 )
 from humoc.studies.sit_to_stand import _smooth_abs as smooth_abs
+from humoc.studies.sit_to_stand_recording import recorded_rises
 
 
 @pytest.fixture(scope="module")
@@ -204,3 +207,56 @@ def test_cli_refuses_an_unreachable_seat(tmp_path, capsys):
     code = main(["sts", "--seat-height", "1.5", "--out", str(tmp_path / "x")])
     assert code == EXIT_BAD_INPUT
     assert "seat height" in capsys.readouterr().err
+
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap" / "sit_to_stand"
+
+
+@pytest.fixture(scope="module")
+def recorded_ik(tmp_path_factory):
+    if not SHARED.is_dir():
+        pytest.skip(f"the sit-to-stand recording is not at {SHARED}")
+    out = tmp_path_factory.mktemp("ik") / "sts"
+    code = main(
+        [
+            "ik",
+            str(SHARED / "nimble_Subject4_STS1.trc"),
+            "--static",
+            str(SHARED / "nimble_Subject4_static1.trc"),
+            "--mass",
+            "62.6",
+            "--height",
+            "1.68",
+            "--range",
+            "anatomical",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert code == EXIT_OK
+    return out
+
+
+def test_recorded_rises_are_found_in_the_real_trial(recorded_ik):
+    """The recording holds five sit-to-stand repetitions of about a second each."""
+    rises = recorded_rises(load_ik_result(recorded_ik).result)
+    assert len(rises) == 5
+    durations = np.array([r.duration_s for r in rises])
+    assert np.all((durations > 0.7) & (durations < 1.6))
+    for rise in rises:
+        assert 70 < rise.start_deg["knee_flexion"] < 120  # seated
+        assert rise.ranges_deg["hip_flexion"] > 60
+
+
+def test_cli_compares_a_prediction_with_the_recording(recorded_ik, tmp_path):
+    out = tmp_path / "compare"
+    code = main(["sts", "--compare", str(recorded_ik), "--out", str(out), "--quiet"])
+    assert code == EXIT_OK
+    results = json.loads((out / "results.json").read_text())
+    rows = {r["quantity"]: r for r in results["recording_comparison"]["rows"]}
+    assert results["recording_comparison"]["rises"] == 5
+    # seated like the subject, the predicted hip and knee ranges are those of a real rise
+    assert abs(rows["hip_flexion_range_deg"]["difference"]) < 20
+    assert abs(rows["knee_flexion_range_deg"]["difference"]) < 20
+    assert (out / "recording_comparison.csv").is_file()

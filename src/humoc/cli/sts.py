@@ -16,6 +16,8 @@ import numpy as np
 from humoc.anthropometry import PERCENTILE_SUBJECTS, preset
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common, add_subject, subject_from
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
+from humoc.dynamics import ModelFunctions
+from humoc.mocap import load_ik_result
 from humoc.model import build_sts_model
 from humoc.studies import sit_to_stand_files as files
 from humoc.studies.sit_to_stand import (
@@ -25,8 +27,14 @@ from humoc.studies.sit_to_stand import (
     SitToStand,
     SitToStandResult,
     SitToStandSettings,
+    chair_for_knee_flexion,
     chair_of_height,
     solve_series,
+)
+from humoc.studies.sit_to_stand_recording import (
+    comparison_rows,
+    recorded_rises,
+    seated_knee_flexion_rad,
 )
 
 NAME = "sts"
@@ -61,6 +69,13 @@ def add_parser(commands) -> None:
         help="seat height [m] (default: thighs horizontal with the knees above the toes)",
     )
     parser.add_argument(
+        "--compare",
+        type=Path,
+        metavar="IK_DIR",
+        help="a humoc ik folder of a recorded sit-to-stand: predict for its subject, seated "
+        "with the recorded knee flexion, and compare durations and joint ranges",
+    )
+    parser.add_argument(
         "--intervals",
         type=int,
         nargs=2,
@@ -79,11 +94,13 @@ def _subject(args):
     return subject_from(args)
 
 
-def _study(model, level, args, settings) -> SitToStand:
+def _study(model, level, args, settings, knee_flexion=None) -> SitToStand:
     chair = None
+    functions = ModelFunctions(model)
     if args.seat_height is not None:
-        study = SitToStand(model, level, settings=settings)
-        chair = chair_of_height(study.functions, args.seat_height)
+        chair = chair_of_height(functions, args.seat_height)
+    elif knee_flexion is not None:
+        chair = chair_for_knee_flexion(functions, knee_flexion)
     return SitToStand(model, level, chair=chair, settings=settings)
 
 
@@ -115,17 +132,33 @@ def run(args, reporter: Reporter) -> int:
         results = [r for _, r in cases]
         files.save_figure(files.support_figure(results, [c for c, _ in cases]), out, "support")
     else:
-        model = build_sts_model(_subject(args))
+        rises, knee_flexion = None, None
+        if args.compare is not None:
+            recording = load_ik_result(args.compare)
+            rises = recorded_rises(recording.result)
+            knee_flexion = seated_knee_flexion_rad(rises)
+            subject = recording.model.subject
+            reporter.progress(
+                f"recording: {len(rises)} rises, seated knee flexion "
+                f"{np.degrees(knee_flexion):.0f} deg"
+            )
+        else:
+            subject = _subject(args)
+        model = build_sts_model(subject)
         levels = LEVELS if args.level == "all" else [args.level]
         cases = []
         for level in levels:
             reporter.progress(f"solving {level} ...")
-            result = _study(model, level, args, settings).solve()
+            result = _study(model, level, args, settings, knee_flexion).solve()
             _report_case(reporter, level, result)
             cases.append((level, result))
         table = files.durations_rows(cases, THESIS_TABLE_6_2 if _is_thesis_subject(model) else {})
         table_path = files.write_rows(table, out / "durations.csv")
         results = [r for _, r in cases]
+        if rises is not None:
+            rows = comparison_rows(results[0], rises)
+            files.write_rows(rows, out / "recording_comparison.csv")
+            comparison = {"rises": len(rises), "rows": rows, "ik_folder": str(args.compare)}
         if len(results) > 1:
             labels = [c for c, _ in cases]
             files.save_figure(files.joint_figure(results, "q", labels), out, "joint_angles")
@@ -147,6 +180,8 @@ def run(args, reporter: Reporter) -> int:
         "durations_table": table_path.name,
         "wall_s": time.perf_counter() - started,
     }
+    if not args.percentiles and rises is not None:
+        payload["recording_comparison"] = comparison
     if len(entries) == 1:
         single = entries[0]
         payload.update(

@@ -255,6 +255,26 @@ def default_chair(model: ModelFunctions) -> Chair:
     return Chair(float(seat[0]), float(seat[2]))
 
 
+def chair_for_knee_flexion(model: ModelFunctions, knee_flexion_rad: float) -> Chair:
+    """The seat on which the thighs are horizontal with the knee flexed by
+    ``knee_flexion_rad`` (the shank then tilts forward by ``knee_flexion - pi/2``).
+
+    Raises:
+        InputError: if that shank tilt leaves the ankle's range.
+    """
+    tilt = knee_flexion_rad - math.pi / 2
+    low, high = model.tree.dofs[0].position_bounds
+    if not low <= tilt <= high:
+        raise InputError(
+            "knee flexion",
+            f"{math.degrees(knee_flexion_rad):.0f} deg needs an ankle angle outside its range",
+            f"give {math.degrees(low + math.pi / 2):.0f} to {math.degrees(high + math.pi / 2):.0f}"
+            " deg",
+        )
+    seat = np.asarray(model.point_position(_thighs_horizontal(model, tilt), "chair_contact"))
+    return Chair(float(seat[0].item()), float(seat[2].item()))
+
+
 def chair_of_height(model: ModelFunctions, seat_z_m: float) -> Chair:
     """The seat at height ``seat_z_m`` [m] with the thighs horizontal on it (the shank tilt
     follows from the height).
@@ -702,6 +722,7 @@ __all__ = [
     "THESIS_TABLE_6_2",
     "THESIS_TABLE_6_4",
     "solve_series",
+    "chair_for_knee_flexion",
     "chair_of_height",
     "default_chair",
     "sitting_pose_on",

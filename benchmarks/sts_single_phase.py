@@ -45,7 +45,7 @@ def sitting_pose() -> np.ndarray:
     return np.array([ankle, knee, hip, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
-def build(least_squares: bool = False) -> OptimalControlProblem:
+def build(least_squares: bool = False, acceleration_limit: float | None = None):
     model = ModelFunctions(build_sts_model(preset("elderly-male-p50")))
     problem = OptimalControlProblem()
     problem.add_phase(Phase("rise", model, intervals=INTERVALS, duration=DURATION_S))
@@ -63,11 +63,13 @@ def build(least_squares: bool = False) -> OptimalControlProblem:
         "standing", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "rise", "end")
     )
     problem.set_initial_guess("rise", "q", guess.linear(start, np.zeros(8)))
+    if acceleration_limit is not None:
+        problem.set_bounds("rise", "qddot", -acceleration_limit, acceleration_limit)
     return problem
 
 
-def _run(formulation, solver, least_squares=False) -> dict:
-    solution = build(least_squares).solve(solver, formulation=formulation)
+def _run(formulation, solver, least_squares=False, acceleration_limit=None) -> dict:
+    solution = build(least_squares, acceleration_limit).solve(solver, formulation=formulation)
     return {
         "status": solution.status,
         "iterations": solution.iterations,
@@ -87,6 +89,22 @@ def explicit_lbfgs():
 
 def implicit_ipopt_exact():
     return _run(Formulation.IMPLICIT, Ipopt(hessian="exact"))
+
+
+def implicit_simpson_ipopt_exact():
+    """Dynamics at the nodes and interval midpoints (fourth order), 50 intervals."""
+    return _run(Formulation.IMPLICIT_SIMPSON, Ipopt(hessian="exact"))
+
+
+def implicit_simpson_bounded_accelerations():
+    """As implicit_simpson_ipopt_exact with the joint accelerations within 150 rad/s^2, the
+    bound the sit-to-stand study uses against node-to-node oscillations."""
+    return _run(Formulation.IMPLICIT_SIMPSON, Ipopt(hessian="exact"), acceleration_limit=150.0)
+
+
+def implicit_bounded_accelerations():
+    """The node-only formulation with the same acceleration bound."""
+    return _run(Formulation.IMPLICIT, Ipopt(hessian="exact"), acceleration_limit=150.0)
 
 
 def implicit_ipopt_lbfgs():
@@ -119,6 +137,9 @@ CASES = [
     "explicit_lbfgs",
     "implicit_ipopt_exact",
     "implicit_ipopt_exact_200_intervals",
+    "implicit_simpson_ipopt_exact",
+    "implicit_simpson_bounded_accelerations",
+    "implicit_bounded_accelerations",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_generic_hessian",
     "implicit_ipopt_gauss_newton",

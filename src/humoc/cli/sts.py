@@ -19,6 +19,7 @@ from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.dynamics import ModelFunctions
 from humoc.mocap import load_ik_result
 from humoc.model import build_sts_model
+from humoc.ocp import Formulation
 from humoc.studies import sit_to_stand_files as files
 from humoc.studies.sit_to_stand import (
     THESIS_TABLE_6_2,
@@ -83,6 +84,13 @@ def add_parser(commands) -> None:
         default=list(SitToStandSettings().intervals),
         help="shooting intervals of the two phases (default %(default)s)",
     )
+    parser.add_argument(
+        "--formulation",
+        choices=[str(Formulation.IMPLICIT_SIMPSON), str(Formulation.IMPLICIT)],
+        default=str(Formulation.IMPLICIT_SIMPSON),
+        help="dynamics at nodes and midpoints (default; accurate) or at nodes only (about three "
+        "times faster, durations less well determined: see docs/sit-to-stand.md)",
+    )
     add_common(parser, needs_out=True)
 
 
@@ -123,7 +131,9 @@ def _case_entry(result: SitToStandResult, folder: str) -> dict:
 
 def run(args, reporter: Reporter) -> int:
     out = prepare_output_folder(args.out, args.force)
-    settings = SitToStandSettings(intervals=tuple(args.intervals))
+    settings = SitToStandSettings(
+        intervals=tuple(args.intervals), formulation=Formulation(args.formulation)
+    )
     started = time.perf_counter()
     if args.percentiles:
         cases = _run_percentiles(args, out, settings, reporter)

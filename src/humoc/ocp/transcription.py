@@ -26,9 +26,9 @@ Two formulations of the dynamics inside the shooting intervals:
     the acceleration is quadratic through the three values, so the state integrates exactly
     with fourth-order accuracy (a Hermite-Simpson-type scheme), and Lagrange terms use
     Simpson's rule with the integrand evaluated at the midpoints too. Controls must be
-    piecewise linear. It costs one more inverse dynamics per interval, and resolves fast modes
-    of a model on grids where ``IMPLICIT`` lets the optimiser exploit node-to-node
-    oscillations (see ``docs/ocp.md``).
+    piecewise linear. It costs one more inverse dynamics per interval. Neither implicit form
+    by itself stops an optimiser from exploiting fast modes that a coarse grid does not
+    resolve; bounding the accelerations does (see ``docs/ocp.md``).
 
 ``Formulation.EXPLICIT_RK4``
     The classical form: forward dynamics inside a fixed-step RK4 integrator (``substeps`` per

@@ -412,3 +412,21 @@ def test_warm_start_from_a_previous_solution():
     assert cold.success and warm.success
     assert warm.iterations < cold.iterations
     assert warm.objective == pytest.approx(cold.objective, rel=1e-8)
+
+
+def test_code_generation_gives_the_same_solution_and_is_cached(tmp_path, monkeypatch):
+    """Node Hessians and Jacobians compiled to C: same iterates, and a second transcription
+    of the same structure loads the libraries instead of compiling them again."""
+    from humoc.ocp import codegen
+
+    monkeypatch.setenv("HUMOC_CACHE", str(tmp_path))
+    reference = mass_design_problem().solve(Ipopt(), formulation="implicit_simpson")
+    before = codegen.compilations
+    first = mass_design_problem().solve(Ipopt(), formulation="implicit_simpson", codegen=True)
+    compiled_now = codegen.compilations - before
+    assert compiled_now > 0 and len(list(tmp_path.glob("*.so"))) == compiled_now
+    second = mass_design_problem().solve(Ipopt(), formulation="implicit_simpson", codegen=True)
+    assert codegen.compilations - before == compiled_now  # nothing compiled the second time
+    for solution in (first, second):
+        assert solution.iterations == reference.iterations
+        assert np.allclose(solution.x, reference.x, atol=1e-10)

@@ -56,7 +56,7 @@ def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, mapper
     a = _linear_map(term, x)
     if a is None:
         return None
-    hessian = mapper(_node_hessian(term.function, gauss_newton), term.count)
+    hessian = mapper(_node_hessian(term.function, gauss_newton), term.count, derivative=True)
     blocks = hessian(*term.args, multipliers)
     size = blocks.shape[0]
     if size == 0:
@@ -140,9 +140,9 @@ def constraint_jacobian(transcription) -> ca.Function:
         if a is None:
             rows.append(ca.jacobian(block.expression, x))
             continue
-        jacobians = transcription.map_over_nodes(_node_jacobian(term.function), term.count)(
-            *term.args
-        )
+        jacobians = transcription.map_over_nodes(
+            _node_jacobian(term.function), term.count, derivative=True
+        )(*term.args)
         n_out = term.function.numel_out(0)
         nz = jacobians.shape[1] // term.count if term.count else 0
         if n_out == 0:

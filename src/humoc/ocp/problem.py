@@ -171,17 +171,21 @@ class OptimalControlProblem:
 
     # --- transcription and solution ---------------------------------------------------------
 
-    def transcribe(self, formulation=None, parallel_threads: int = 1):
+    def transcribe(self, formulation=None, parallel_threads: int = 1, codegen: bool = False):
         """The NLP of this problem (see :class:`humoc.ocp.transcription.Transcription`).
 
-        ``parallel_threads`` evaluates the node functions in that many threads.
+        ``parallel_threads`` evaluates the node functions in that many threads; ``codegen``
+        compiles them to C, cached by their code (:mod:`humoc.ocp.codegen`).
         """
         if not self.phases:
             raise InputError("problem", "has no phase", "add at least one Phase")
         return Transcription(
-            self, formulation or Formulation.IMPLICIT, parallel_threads=parallel_threads
+            self,
+            formulation or Formulation.IMPLICIT,
+            parallel_threads=parallel_threads,
+            codegen=codegen,
         )
 
-    def solve(self, solver=None, formulation=None, parallel_threads: int = 1):
+    def solve(self, solver=None, formulation=None, parallel_threads: int = 1, codegen=False):
         """Transcribe and solve; returns a :class:`humoc.ocp.solution.Solution`."""
-        return self.transcribe(formulation, parallel_threads).solve(solver)
+        return self.transcribe(formulation, parallel_threads, codegen).solve(solver)

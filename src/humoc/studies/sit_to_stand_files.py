@@ -234,7 +234,7 @@ def save_figure(figure: Figure, folder: Path, stem: str) -> list[Path]:
 def sequence_figure(result: SitToStandResult, frames: int = 7) -> Figure:
     """Fig. 6.3/6.5: stick figures at evenly spaced instants, side by side, with the chair
     and, when assisted, the support-force arrows (1 m per 1000 N)."""
-    names = _STICK + _ARM
+    names = (*_STICK, *_ARM, "support_knee")
     trajectories = result.point_trajectories_m(tuple(dict.fromkeys(names)))
     forces = result.support_forces_n()
     support = result.point_trajectories_m()
@@ -246,12 +246,8 @@ def sequence_figure(result: SitToStandResult, frames: int = 7) -> Figure:
     spacing = 0.9
     for column, k in enumerate(picks):
         dx = column * spacing
-        axes.plot(
-            [chair.seat_x_m - 0.25 + dx, chair.seat_x_m + 0.15 + dx],
-            [chair.seat_z_m] * 2,
-            color="0.6",
-            lw=3,
-        )
+        front = trajectories["support_knee"][0, 0] - 0.05  # the seat ends short of the knees
+        axes.plot([chair.seat_x_m - 0.1 + dx, front + dx], [chair.seat_z_m] * 2, color="0.6", lw=3)
         for chain, colour in ((_STICK, "k"), (_ARM, "tab:blue")):
             xs = [trajectories[n][0, k] + dx for n in chain]
             zs = [trajectories[n][1, k] for n in chain]

@@ -13,6 +13,8 @@ the reference interpolated, with velocities, contact forces and torques derived 
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
 
 import casadi as ca
@@ -31,11 +33,16 @@ from humoc.ocp import (
     Phase,
     guess,
 )
+from humoc.ocp.codegen import cache_folder
 
 from harness import report, run_cases
 
 SINGLE_INTERVALS, DOUBLE_INTERVALS = 20, 10
 SINGLE_S, DOUBLE_S = 0.4, 0.2
+
+
+#: A cache of its own, so that the first codegen case starts empty.
+CODEGEN_CACHE = cache_folder() / "stride_three_phase"
 
 
 def standing_pose(model: ModelFunctions, lift: float) -> np.ndarray:
@@ -113,8 +120,8 @@ def build() -> OptimalControlProblem:
     return problem
 
 
-def _run(solver, parallel_threads: int = 1) -> dict:
-    solution = build().solve(solver, parallel_threads=parallel_threads)
+def _run(solver, parallel_threads: int = 1, codegen: bool = False) -> dict:
+    solution = build().solve(solver, parallel_threads=parallel_threads, codegen=codegen)
     return {
         "status": solution.status,
         "iterations": solution.iterations,
@@ -130,6 +137,19 @@ def implicit_ipopt_exact():
 
 def implicit_ipopt_exact_2_threads():
     return _run(Ipopt(hessian="exact"), parallel_threads=2)
+
+
+def implicit_ipopt_exact_codegen_first():
+    """Node Hessians and Jacobians compiled to C, into an empty cache (compile time in
+    setup)."""
+    shutil.rmtree(CODEGEN_CACHE, ignore_errors=True)
+    return implicit_ipopt_exact_codegen_cached()
+
+
+def implicit_ipopt_exact_codegen_cached():
+    """The same with the libraries the previous case left in the cache."""
+    os.environ["HUMOC_CACHE"] = str(CODEGEN_CACHE)
+    return _run(Ipopt(hessian="exact"), codegen=True)
 
 
 def implicit_ipopt_exact_monotone():
@@ -150,6 +170,8 @@ def implicit_ipopt_gauss_newton():
 
 
 CASES = [
+    "implicit_ipopt_exact_codegen_first",
+    "implicit_ipopt_exact_codegen_cached",
     "implicit_ipopt_exact",
     "implicit_ipopt_exact_2_threads",
     "implicit_ipopt_exact_monotone",

@@ -430,3 +430,13 @@ def test_code_generation_gives_the_same_solution_and_is_cached(tmp_path, monkeyp
     for solution in (first, second):
         assert solution.iterations == reference.iterations
         assert np.allclose(solution.x, reference.x, atol=1e-10)
+
+
+def test_solver_progress_reports_every_iterate(mass_1d):
+    seen = []
+    solution = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt(), progress=seen.append)
+    assert [step.iteration for step in seen] == list(range(solution.iterations + 1))
+    assert seen[0].constraint_violation == pytest.approx(1.0)  # the end condition at x0 = 0
+    assert seen[-1].constraint_violation < 1e-8
+    assert seen[-1].objective == pytest.approx(solution.objective, rel=1e-9)
+    assert all(b.elapsed_s >= a.elapsed_s for a, b in zip(seen, seen[1:], strict=False))

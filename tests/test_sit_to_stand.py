@@ -180,18 +180,11 @@ def test_unassisted_results_have_no_requirements(solved):
 def test_cli_writes_the_case_files_and_results(tmp_path, capsys):
     out = tmp_path / "sts"
     code = main(
-        [
-            "sts",
-            "--level",
-            "unimpaired",
-            "--subject",
-            "elderly-female-p50",
-            "--out",
-            str(out),
-            "--quiet",
-        ]
+        ["sts", "--level", "unimpaired", "--subject", "elderly-female-p50", "--out", str(out)]
     )
     assert code == EXIT_OK
+    printed = capsys.readouterr().out
+    assert "iteration    0" in printed and "violation" in printed  # live solver progress
     results = json.loads((out / "results.json").read_text())
     assert results["converged"] is True
     assert results["max_interval_error_rad"] < 5e-3

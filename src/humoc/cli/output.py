@@ -75,6 +75,22 @@ class Reporter:
         if not self.quiet:
             print(message, flush=True)
 
+    def solver_progress(self, every_s: float = 1.0):
+        """A ``progress`` callable for solves: one line per ``every_s`` seconds with the
+        iteration, objective, constraint violation and elapsed time (nothing when quiet)."""
+        last = [-float("inf")]
+
+        def report(step) -> None:
+            if self.quiet or step.elapsed_s - last[0] < every_s:
+                return
+            last[0] = step.elapsed_s
+            self.progress(
+                f"  iteration {step.iteration:4d}  objective {step.objective:10.4g}  "
+                f"violation {step.constraint_violation:8.2e}  {step.elapsed_s:6.1f} s"
+            )
+
+        return report
+
     def result(self, text: str) -> None:
         print(text, flush=True)
 

@@ -159,7 +159,8 @@ def run(args, reporter: Reporter) -> int:
         cases = []
         for level in levels:
             reporter.progress(f"solving {level} ...")
-            result = _study(model, level, args, settings, knee_flexion).solve()
+            study = _study(model, level, args, settings, knee_flexion)
+            result = study.solve(progress=reporter.solver_progress())
             _report_case(reporter, level, result)
             cases.append((level, result))
         table = files.durations_rows(cases, THESIS_TABLE_6_2 if _is_thesis_subject(model) else {})
@@ -231,5 +232,7 @@ def _run_percentiles(args, out: Path, settings, reporter: Reporter):
         _report_case(reporter, PERCENTILE_SUBJECTS[len(done) - 1], result)
 
     reporter.progress("solving the assisted rising of the six percentile subjects ...")
-    results = solve_series(models, MobilityLevel.SEVERELY_IMPAIRED, settings, progress)
+    results = solve_series(
+        models, MobilityLevel.SEVERELY_IMPAIRED, settings, progress, reporter.solver_progress()
+    )
     return list(zip(PERCENTILE_SUBJECTS, results, strict=True))

@@ -186,6 +186,12 @@ class OptimalControlProblem:
             codegen=codegen,
         )
 
-    def solve(self, solver=None, formulation=None, parallel_threads: int = 1, codegen=False):
-        """Transcribe and solve; returns a :class:`humoc.ocp.solution.Solution`."""
-        return self.transcribe(formulation, parallel_threads, codegen).solve(solver)
+    def solve(
+        self, solver=None, formulation=None, parallel_threads: int = 1, codegen=False, progress=None
+    ):
+        """Transcribe and solve; returns a :class:`humoc.ocp.solution.Solution`.
+
+        ``progress`` is called with a :class:`~humoc.ocp.solvers.SolverProgress` (iteration,
+        objective, constraint violation, elapsed time) at every iteration."""
+        transcription = self.transcribe(formulation, parallel_threads, codegen)
+        return transcription.solve(solver, progress=progress)

@@ -121,14 +121,70 @@ def _constraint_violation(nlp: dict, x: np.ndarray, g: np.ndarray) -> float:
     return float(values.max()) if values.size else 0.0
 
 
-def solve_transcription(transcription, solver, initial=None) -> Solution:
+@dataclass(frozen=True)
+class SolverProgress:
+    """One iterate, as a solver reports it: iteration number, objective, largest violation
+    of the constraints ``lbg <= g <= ubg`` and seconds since the solve started."""
+
+    iteration: int
+    objective: float
+    constraint_violation: float
+    elapsed_s: float
+
+
+class _IterationCallback(ca.Callback):
+    """CasADi's ``iteration_callback``: turns each iterate into a :class:`SolverProgress`."""
+
+    def __init__(self, nx: int, lbg: np.ndarray, ubg: np.ndarray, report):
+        ca.Callback.__init__(self)
+        self.nx, self.ng = nx, lbg.size
+        self.lbg, self.ubg, self.report = lbg, ubg, report
+        self.iteration = 0
+        self.started = time.perf_counter()
+        self.construct("humoc_progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        sizes = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng}
+        return ca.Sparsity.dense(sizes[name], 1) if name in sizes else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+        gaps = np.r_[np.maximum(self.lbg - g, 0.0), np.maximum(g - self.ubg, 0.0)]
+        violation = float(np.nan_to_num(gaps, nan=np.inf).max()) if gaps.size else 0.0
+        f = float(np.asarray(arg[ca.nlpsol_out().index("f")]).ravel()[0])
+        self.report(
+            SolverProgress(self.iteration, f, violation, time.perf_counter() - self.started)
+        )
+        self.iteration += 1
+        return [0]
+
+
+def solve_transcription(transcription, solver, initial=None, progress=None) -> Solution:
     """Solve ``transcription`` with ``solver`` (an :class:`Ipopt` or :class:`Sqp`).
 
     ``initial`` is a raw decision vector or a previous :class:`Solution` of the same
-    transcription; a solution also warm-starts IPOPT's multipliers."""
+    transcription; a solution also warm-starts IPOPT's multipliers. ``progress``, if given,
+    is called with a :class:`SolverProgress` at every iteration."""
     started = time.perf_counter()
     nlp = transcription.nlp
     options = solver.nlpsol_options()
+    callback = None
+    if progress is not None:
+        callback = _IterationCallback(nlp["x"].numel(), nlp["lbg"], nlp["ubg"], progress)
+        options["iteration_callback"] = callback
     if solver.hessian == "gauss-newton":
         if not transcription.is_least_squares:
             raise InputError(

@@ -1011,6 +1011,7 @@ class Transcription:
             isinstance(w.term, LeastSquares) for w in self.problem.objectives.values()
         )
 
-    def solve(self, solver=None, initial=None):
-        """Solve with ``solver`` (default :class:`Ipopt`), from ``initial`` x if given."""
-        return solve_transcription(self, solver or Ipopt(), initial)
+    def solve(self, solver=None, initial=None, progress=None):
+        """Solve with ``solver`` (default :class:`Ipopt`), from ``initial`` x if given;
+        ``progress`` receives a :class:`~humoc.ocp.solvers.SolverProgress` per iteration."""
+        return solve_transcription(self, solver or Ipopt(), initial, progress)

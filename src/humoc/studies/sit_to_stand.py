@@ -518,10 +518,13 @@ class SitToStand:
                         phase.name, variable, guess.from_solution(phase, variable)
                     )
 
-    def solve(self, solver: Ipopt | None = None) -> SitToStandResult:
+    def solve(self, solver: Ipopt | None = None, progress=None) -> SitToStandResult:
+        """Solve; ``progress`` receives a :class:`~humoc.ocp.SolverProgress` per iteration."""
         start = time.perf_counter()
         solution = self.problem.solve(
-            solver or self.settings.solver, formulation=self.settings.formulation
+            solver or self.settings.solver,
+            formulation=self.settings.formulation,
+            progress=progress,
         )
         return SitToStandResult(self, solution, time.perf_counter() - start)
 
@@ -639,10 +642,12 @@ def solve_series(
     level: MobilityLevel | str,
     settings: SitToStandSettings | None = None,
     on_result: Callable[[SitToStandResult], None] | None = None,
+    progress: Callable | None = None,
 ) -> list[SitToStandResult]:
     """Solve one level for several subjects (the six percentiles of Table 6.3), each started
     from the previous converged solution (same grid) with its durations; the first from the
-    default guess. ``on_result`` is called after each solve (for progress)."""
+    default guess. ``on_result`` is called after each solve, ``progress`` at each solver
+    iteration."""
     settings = settings or SitToStandSettings()
     results: list[SitToStandResult] = []
     previous = None
@@ -656,10 +661,10 @@ def solve_series(
         study = SitToStand(model, level, settings=case_settings)
         if previous is not None:
             study.start_from(previous)
-        result = study.solve()
+        result = study.solve(progress=progress)
         if not result.converged and previous is not None:
             # a poor neighbour is worse than the default guess
-            result = SitToStand(model, level, settings=settings).solve()
+            result = SitToStand(model, level, settings=settings).solve(progress=progress)
         results.append(result)
         if on_result:
             on_result(result)

@@ -1,0 +1,16 @@
+"""Self-contained HTML reports of humoc result folders (``humoc report``)."""
+
+from humoc.report.animation import stick_figure, with_markers
+from humoc.report.page import PARTS, build_report, find_result_folders, write_report
+from humoc.report.sections import SECTION_BUILDERS, ResultFolder
+
+__all__ = [
+    "PARTS",
+    "SECTION_BUILDERS",
+    "ResultFolder",
+    "build_report",
+    "find_result_folders",
+    "stick_figure",
+    "with_markers",
+    "write_report",
+]

@@ -146,14 +146,14 @@ def test_out_must_not_be_a_file(capsys, tmp_path):
 
 
 def test_quiet_silences_progress_but_not_errors(capsys, tmp_path):
-    code, out, _ = run(capsys, "demo", "--out", str(tmp_path / "d"), "--quiet")
+    code, out, _ = run(capsys, "demo", "--out", str(tmp_path / "d"), "--quiet", "--models-only")
     assert code == EXIT_OK
     assert "wrote" not in out
     assert "== sts2d: 8 DoFs ==" in out  # results are still printed
     results = json.loads((tmp_path / "d" / "results.json").read_text())
     assert [m["kind"] for m in results["models"]] == ["sts2d", "gait3d"]
     assert results["models"][0]["subject"]["name"] == "elderly-male-p50"
-    code, _, err = run(capsys, "demo", "--out", str(tmp_path / "d"), "--quiet")
+    code, _, err = run(capsys, "demo", "--out", str(tmp_path / "d"), "--quiet", "--models-only")
     assert code == EXIT_BAD_INPUT and err
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from humoc.cli.main import main
-from humoc.mocap import read_storage
+from humoc.mocap import load_trial, read_storage
 from humoc.mocap.synthetic import write_synthetic_trial
 from humoc.report import build_report, find_result_folders
 
@@ -235,3 +235,16 @@ def test_page_in_headless_chromium(served, page, tmp_path):
 
     pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert pixels.std() > 10.0  # not a blank page
+
+
+def test_analyze_of_a_trial_file_animates_its_markers(gait_folder, tmp_path):
+    walk = gait_folder / "synthetic" / "walk.c3d"
+    assert main(["analyze", str(walk), "--out", str(tmp_path / "analyze"), "--quiet"]) == 0
+    page = build_report([tmp_path / "analyze"])
+    _assert_self_contained(page)
+    assert "Motion (markers)" in page and "Gait parameters (Table 5.5)" in page
+    (data,) = _blocks(page).values()
+    trial = load_trial(walk)
+    assert data["names"] == list(trial.markers.labels) and data["edges"] == []
+    first = np.array(data["frames"][0], dtype=float)  # null (a gap) -> nan
+    np.testing.assert_allclose(first, trial.markers.positions_m[0].ravel(), atol=1e-4)

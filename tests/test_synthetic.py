@@ -1,5 +1,7 @@
 """The synthetic gait trial: its physics, its C3D round trip and inverse kinematics on it."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -98,3 +100,18 @@ def test_inverse_kinematics_recovers_the_joint_angles(walk, written):
     assert np.sqrt(np.mean(error**2)) < 1.2
     assert error.max() < 8.0
     assert np.abs(result.q[:, :3] - walk.q[:, :3]).max() < 0.005
+
+
+def test_synthetic_command(tmp_path, capsys):
+    from humoc.cli.main import main
+
+    out = tmp_path / "trial"
+    assert main(["synthetic", "--out", str(out), "--duration", "2", "--quiet"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["command"] == "synthetic" and results["frames"] == 200
+    assert results["subject"]["name"] == "adult-male-average"
+    trial = load_trial(out / results["files"]["walk"])
+    assert len(trial.events) == len(results["events"])
+    assert {p.name for p in trial.force_plates} == set(results["force_plates"])
+    assert main(["synthetic", "--out", str(tmp_path / "x"), "--speed", "3"]) == 2
+    assert "--speed" in capsys.readouterr().err

@@ -21,7 +21,7 @@ from humoc.anthropometry import (
     preset,
     segment_table,
 )
-from humoc.cli import analyze, ik, report, sts
+from humoc.cli import analyze, ik, report, sts, synthetic
 from humoc.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -40,9 +40,10 @@ from humoc.model import (
     build_sts_model,
     write_biomod,
 )
+from humoc.report import write_report
 
 # Subcommands kept in their own modules (see humoc.cli.common).
-COMMAND_MODULES: tuple = (ik, analyze, sts, report)
+COMMAND_MODULES: tuple = (synthetic, ik, analyze, sts, report)
 
 EXAMPLES = """examples:
   humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly
@@ -97,10 +98,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = commands.add_parser(
         "demo",
-        help="the main job on built-in subjects",
+        help="the main job on built-in subjects, ending in an HTML report",
         description="Build the elderly 50th-percentile male sit-to-stand model and the 3D gait "
-        "model of the average young adult male, print their segment tables and write their "
-        "bioMod files.",
+        "model of the average young adult male (segment tables, bioMod files); generate a "
+        "synthetic walking trial (DIR/synthetic), run inverse kinematics (DIR/ik) and the "
+        "stability analysis (DIR/analyze) on it, the sit-to-stand of the three mobility "
+        "levels (DIR/sts), and write the report DIR/report.html (about a minute).",
+    )
+    demo.add_argument(
+        "--models-only", action="store_true", help="only the models (a second or two)"
     )
     add_common(demo, needs_out=True)
     for module in COMMAND_MODULES:
@@ -212,9 +218,46 @@ def _run_demo(args, reporter: Reporter) -> int:
         reporter.result(f"\n== {model.kind}: {model.nq} DoFs ==")
         reporter.result(format_segment_table(model.segment_table))
         entries.append(_write_model(model, out, reporter))
-    path = write_results(out, "demo", {"models": entries})
+    steps = {} if args.models_only else _demo_pipeline(out, args, reporter)
+    path = write_results(out, "demo", {"models": entries, "steps": steps})
     reporter.progress(f"wrote {path}")
+    if not args.models_only:
+        report_path = write_report([out], out / "report.html")
+        reporter.result(f"\nreport: {report_path.resolve()}")
+    failed = [name for name, code in steps.items() if code != EXIT_OK]
+    if failed:
+        reporter.error(f"demo steps failed: {', '.join(failed)}")
+        return EXIT_FAILURE
     return EXIT_OK
+
+
+def _demo_pipeline(out: Path, args, reporter: Reporter) -> dict[str, int]:
+    """Synthetic walk -> ik -> analyze, sit-to-stand levels; exit status per step."""
+    common = ["--force"] + (["--quiet"] if args.quiet else [])
+    steps = {
+        "synthetic": ["synthetic", "--out", str(out / "synthetic")],
+        "ik": [
+            "ik",
+            str(out / "synthetic" / "walk.c3d"),
+            "--static",
+            str(out / "synthetic" / "static.c3d"),
+            "--sex",
+            "male",
+            "--out",
+            str(out / "ik"),
+        ],
+        "analyze": ["analyze", str(out / "ik"), "--out", str(out / "analyze")],
+        "sts": ["sts", "--level", "all", "--out", str(out / "sts")],
+    }
+    codes = {}
+    parser = build_parser()
+    for name, argv in steps.items():
+        reporter.result(f"\n== humoc {' '.join(argv)} ==")
+        step_args = parser.parse_args(argv + common)
+        codes[name] = _COMMANDS[step_args.command](step_args, reporter)
+        if codes[name] != EXIT_OK and name in ("synthetic", "ik"):
+            break  # analyze needs both
+    return codes
 
 
 _COMMANDS = {"anthropometry": _run_anthropometry, "model": _run_model, "demo": _run_demo}

@@ -647,10 +647,14 @@ def write_truth(walk: SyntheticWalk, path: str | Path) -> Path:
     return write_storage(path, walk.time_s, columns, True, "humoc synthetic walk (truth)")
 
 
-def write_synthetic_trial(folder: str | Path, subject: Subject | None = None) -> dict[str, Path]:
-    """``walk.c3d``, ``static.c3d`` and ``walk_truth.mot`` in ``folder``; returns the paths."""
+def write_synthetic_trial(
+    folder: str | Path, subject: Subject | None = None, walk: SyntheticWalk | None = None
+) -> dict[str, Path]:
+    """``walk.c3d``, ``static.c3d`` and ``walk_truth.mot`` in ``folder``; returns the paths.
+
+    ``walk`` defaults to :func:`synthetic_walk` of ``subject``."""
     folder = Path(folder)
-    walk = synthetic_walk(subject)
+    walk = walk or synthetic_walk(subject)
     return {
         "walk": write_walk_c3d(walk, folder / "walk.c3d"),
         "static": write_static_c3d(walk.model, folder / "static.c3d"),

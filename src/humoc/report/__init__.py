@@ -1,6 +1,6 @@
 """Self-contained HTML reports of humoc result folders (``humoc report``)."""
 
-from humoc.report.animation import stick_figure, with_markers
+from humoc.report.animation import marker_cloud, stick_figure, with_markers
 from humoc.report.page import PARTS, build_report, find_result_folders, write_report
 from humoc.report.sections import SECTION_BUILDERS, ResultFolder
 
@@ -10,6 +10,7 @@ __all__ = [
     "ResultFolder",
     "build_report",
     "find_result_folders",
+    "marker_cloud",
     "stick_figure",
     "with_markers",
     "write_report",

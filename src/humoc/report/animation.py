@@ -105,3 +105,27 @@ def with_markers(data: dict, labels, time_s: np.ndarray, positions_m: np.ndarray
             "colour": "#e08a00",
         },
     }
+
+
+def marker_cloud(labels, time_s: np.ndarray, positions_m: np.ndarray) -> dict:
+    """Player data of measured markers alone (n_frames, m, 3) [m]: dots, no edges; labels
+    starting with L/R (Plug-in-Gait) coloured as left/right."""
+    time_s = np.asarray(time_s, dtype=float)
+    keep = np.arange(0, time_s.size, max(1, int(np.ceil(time_s.size / MAX_FRAMES))))
+    positions = np.asarray(positions_m, dtype=float)[keep]
+    colours = [
+        _COLOURS["left"]
+        if label[:1] == "L"
+        else _COLOURS["right"]
+        if label[:1] == "R"
+        else _CENTRE_COLOUR
+        for label in labels
+    ]
+    return {
+        "time": time_s[keep].round(4),
+        "names": list(labels),
+        "frames": positions.reshape(keep.size, -1).round(4),
+        "edges": [],
+        "colours": colours,
+        "extra": None,
+    }

@@ -22,7 +22,7 @@ from humoc.errors import InputError
 from humoc.mocap import load_ik_result, load_trial, read_storage
 from humoc.model import build_sts_model
 from humoc.report import html
-from humoc.report.animation import stick_figure, with_markers
+from humoc.report.animation import marker_cloud, stick_figure, with_markers
 
 Section = tuple[str, str, str]
 _SIDE_COLOURS = {"left": "tab:green", "right": "tab:red"}
@@ -360,6 +360,18 @@ def analyze_sections(folder: ResultFolder) -> list[Section]:
         + _figure_or_note(folder.path, "com_velocity", "COM velocity")
     )
     sections.append((folder.anchor + "-figures", "Stability figures", figures))
+    motion = _resolve(info.get("motion"), folder.path)
+    if motion is not None and motion.is_file():  # a trial, not an IK folder: its markers
+        try:
+            trial = load_trial(motion)
+        except InputError as error:
+            player = html.note(f"no animation: {error}")
+        else:
+            data = marker_cloud(
+                trial.markers.labels, trial.markers.time_s, trial.markers.positions_m
+            )
+            player = html.player(folder.anchor + "-motion", data, "The trial's markers.")
+        sections.append((folder.anchor + "-motion", "Motion (markers)", player))
     return sections
 
 

@@ -1,5 +1,5 @@
-"""Motion-capture input: trials in humoc's internal frame, marker sets, gait events and
-inverse kinematics."""
+"""Motion-capture input: trials in humoc's internal frame, marker sets, gait events,
+inverse kinematics, and a synthetic gait trial."""
 
 from humoc.mocap.events import (
     EventComparison,
@@ -22,6 +22,7 @@ from humoc.mocap.marker_sets import PLUG_IN_GAIT, MarkerMap, MarkerSet, load_mar
 from humoc.mocap.opensim_files import Storage, read_storage, write_storage
 from humoc.mocap.plates import resample_force_plate
 from humoc.mocap.scaling import BodyMeasurements, ScalingResult, scale_model
+from humoc.mocap.synthetic import SyntheticWalk, synthetic_walk, write_synthetic_trial
 from humoc.mocap.trial import (
     EventKind,
     ForcePlateRecord,
@@ -50,6 +51,7 @@ __all__ = [
     "ScalingResult",
     "Side",
     "Storage",
+    "SyntheticWalk",
     "Trial",
     "compare_with_file_events",
     "detect_gait_events",
@@ -66,6 +68,8 @@ __all__ = [
     "recorded_mask",
     "resample_force_plate",
     "scale_model",
+    "synthetic_walk",
     "write_ik_folder",
     "write_storage",
+    "write_synthetic_trial",
 ]

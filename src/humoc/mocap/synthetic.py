@@ -267,7 +267,7 @@ def synthetic_walk(
     acceleration = np.gradient(np.gradient(com_smooth, t, axis=0), t, axis=0)
     total_force = model.tree.total_mass_kg * (acceleration + np.array([0.0, 0.0, GRAVITY]))
     points = kin.points(q)
-    plates, corners = _plates(kin, t, phase, points, com_smooth, total_force, anchors)
+    plates = _plates(kin, t, phase, points, com_smooth, total_force, anchors)
     step = int(round(ratio))
     labels = tuple(m.name for m in model.tree.markers if m.group == "plug-in-gait")
     columns = [kin.functions.point_index(label) for label in labels]
@@ -463,7 +463,7 @@ def _plates(kin, t, phase, points, com, total_force, anchors):
         falling = stance & (other < TOE_OFF_PHASE - 0.5)
         w = np.where(falling, 1.0 - _smooth(other / (TOE_OFF_PHASE - 0.5)), w)
         weights[side] = w
-    records, corners_all = [], []
+    records = []
     for number, a in enumerate(chosen):
         side = a["side"]
         heel = points[:, index(f"heel_{side}")]
@@ -497,8 +497,7 @@ def _plates(kin, t, phase, points, com, total_force, anchors):
                 foot=Side(side),
             )
         )
-        corners_all.append(corners)
-    return tuple(records), corners_all
+    return tuple(records)
 
 
 def _add_int(c3d, group: str, name: str, values) -> None:

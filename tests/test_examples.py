@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import subprocess
 import sys
 from pathlib import Path
@@ -25,9 +26,13 @@ def run(name: str) -> str:
 
 
 def test_every_example_names_the_thesis_section_it_reproduces():
-    for path in EXAMPLES.glob("*.py"):
-        docstring = path.read_text().split('"""')[1]
-        assert "Thesis" in docstring or "thesis" in docstring, path.name
+    scripts = sorted(EXAMPLES.glob("ch*.py"))
+    assert len(scripts) >= 3
+    for path in scripts:
+        docstring = ast.get_docstring(ast.parse(path.read_text())) or ""
+        assert (
+            docstring.lower().startswith("thesis") and "§" in docstring or "Chapter" in (docstring)
+        ), f"{path.name}: {docstring[:80]!r}"
 
 
 def test_anthropometry_example():

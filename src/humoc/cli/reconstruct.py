@@ -1,0 +1,225 @@
+"""``humoc reconstruct``: whole-stride dynamic reconstruction of a recorded walk (thesis ch. 5).
+
+Steps: inverse kinematics (``humoc ik`` into DIR/ik, or an existing IK folder with ``--ik``);
+gait events from the trial (plates first); the least-squares optimal control problem of
+:mod:`humoc.studies.gait_reconstruction` for each stride; its solution as OpenSim storages and
+the engine's solution.json; the ground forces against the plates; gait parameters (Table 5.5)
+and residual orbital energies (Table 5.6) of the reconstructed motion; figures; results.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+from pathlib import Path
+
+from humoc.cli import ik as ik_command
+from humoc.cli.analyze import results_of, write_gait_parameters, write_orbital_energy
+from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
+from humoc.cli.output import Reporter, prepare_output_folder, write_results
+from humoc.errors import InputError
+from humoc.mocap import detect_gait_events, fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.studies import gait_reconstruction_files as files
+from humoc.studies.gait_reconstruction import (
+    DEFAULT_TORQUE_LIMIT_NM,
+    SEQUENCES,
+    GaitReconstruction,
+    ReconstructionResult,
+    ReconstructionSettings,
+    grf_validation,
+    stability_analysis,
+    stride_events,
+)
+
+NAME = "reconstruct"
+
+
+def add_parser(commands) -> argparse.ArgumentParser:
+    parser = commands.add_parser(
+        NAME,
+        help="dynamic reconstruction of a recorded stride (thesis ch. 5)",
+        description="Fit the scaled 34-DoF gait model to the inverse kinematics of whole "
+        "strides by least-squares optimal control with rigid flat feet, heel- and toe-strike "
+        "impacts and unilateral contacts (Fig. 5.2). Writes the reconstructed motion "
+        "(reconstruction.mot/.sto, solution.json), the ground forces against the plates "
+        "(grf_validation.csv), gait_parameters.csv, orbital_energy.csv, figures and "
+        "results.json.",
+        epilog="example:\n  humoc reconstruct walk.c3d --static static.c3d --out out/recon",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("trial", type=Path, help="the walk: .c3d, or .trc with --forces")
+    parser.add_argument("--static", type=Path, help="static trial for scaling")
+    parser.add_argument("--ik", type=Path, metavar="DIR", help="use this humoc ik folder")
+    parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: file's)")
+    parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
+    parser.add_argument("--sex", default="female", help="female (default) or male")
+    parser.add_argument("--marker-map", metavar="FILE", help="label renaming (see humoc ik)")
+    parser.add_argument(
+        "--strides", type=int, default=1, metavar="N", help="consecutive strides (default 1)"
+    )
+    parser.add_argument(
+        "--start",
+        type=float,
+        metavar="S",
+        help="first toe off of the stride [s] (default: "
+        "the stride with the most force-plate events)",
+    )
+    parser.add_argument(
+        "--sequence",
+        choices=sorted(SEQUENCES),
+        default="thesis",
+        help="thesis: the 12 stages of Fig. 5.2 (default); flat: flat feet only (6 stages)",
+    )
+    parser.add_argument(
+        "--torque-limit",
+        type=float,
+        default=DEFAULT_TORQUE_LIMIT_NM,
+        metavar="NM",
+        help="joint torque bound [N m] (default %(default)s; Table B.3: 50)",
+    )
+    parser.add_argument(
+        "--marker-weight", type=float, default=0.0, help="extra marker tracking weight [1/m]"
+    )
+    parser.add_argument(
+        "--grf-weight", type=float, default=0.0, help="extra vertical GRF tracking weight [1/BW]"
+    )
+    parser.add_argument("--max-iterations", type=int, default=500, help="IPOPT iterations")
+    parser.add_argument("--threads", type=int, default=1, help="threads for node functions")
+    add_common(parser, needs_out=True)
+    return parser
+
+
+def _ik(args, out: Path, reporter: Reporter):
+    if args.ik is not None:
+        return load_ik_result(args.ik)
+    ik_args = argparse.Namespace(
+        trial=args.trial,
+        static=args.static,
+        mass=args.mass,
+        height=args.height,
+        sex=args.sex,
+        marker_map=args.marker_map,
+        joint_range="gait",
+        body="auto",
+        cutoff=6.0,
+        frames=None,
+        out=out / "ik",
+        force=True,
+    )
+    ik_command.run(ik_args, reporter)
+    return load_ik_result(out / "ik")
+
+
+def _stride_starts(events, args, source) -> list[float | None]:
+    first = stride_events(events, args.start, source)
+    if args.strides < 1:
+        raise InputError("--strides", f"must be at least 1, got {args.strides}")
+    starts = [first["toe_off_A"].time_s]
+    for _ in range(args.strides - 1):
+        previous = stride_events(events, starts[-1], source)
+        following = stride_events(events, previous["toe_off_A_end"].time_s, source)
+        if following["toe_off_A"].time_s <= starts[-1] + 1e-6:
+            raise InputError(
+                "--strides",
+                f"the trial has only {len(starts)} complete stride(s) from {starts[0]:.3f} s",
+                "ask for fewer strides",
+                source,
+            )
+        starts.append(following["toe_off_A"].time_s)
+    return starts
+
+
+def _settings(args) -> ReconstructionSettings:
+    return ReconstructionSettings(
+        sequence=args.sequence,
+        torque_limit_nm=args.torque_limit,
+        marker_weight=args.marker_weight,
+        grf_weight=args.grf_weight,
+        max_iterations=args.max_iterations,
+        parallel_threads=args.threads,
+    )
+
+
+def _write_stride(result: ReconstructionResult, plates, folder: Path) -> dict:
+    folder.mkdir(parents=True, exist_ok=True)
+    files.write_motion(result, folder)
+    result.solution.save(folder / "solution.json")
+    validation = grf_validation(result, plates)
+    files.write_grf_validation(validation, folder / "grf_validation.csv")
+    files.write_joint_errors(result, folder / "joint_errors.csv")
+    files.write_stages(result, folder / "stages.csv")
+    files.save_figure(files.joint_figure(result), folder, "joint_angles")
+    files.save_figure(
+        files.ground_force_figure(result, plates, validation.get("plate_assignment", {})),
+        folder,
+        "ground_forces",
+    )
+    analysis, motion = stability_analysis(result, plates)
+    write_gait_parameters(analysis, folder / "gait_parameters.csv")
+    write_orbital_energy(analysis, folder / "orbital_energy.csv")
+    stability = results_of(analysis, motion)
+    return {
+        **result.summary(),
+        "grf_validation": validation,
+        "gait_parameters": stability["gait_parameters"],
+        "heel_strikes": stability.get("heel_strikes"),
+        "unavailable": stability.get("unavailable"),
+    }
+
+
+def run(args, reporter: Reporter) -> int:
+    out = prepare_output_folder(args.out, args.force)
+    trial = load_trial(args.trial, args.marker_map)
+    ik = _ik(args, out, reporter)
+    events = detect_gait_events(trial)
+    starts = _stride_starts(events, args, trial.source)
+    settings = _settings(args)
+    strides, converged = [], True
+    for index, start in enumerate(starts):
+        started = time.perf_counter()
+        study = GaitReconstruction(
+            ik.model,
+            ik.result.time_s,
+            ik.result.q,
+            events,
+            settings,
+            start_s=start,
+            markers=low_pass(fill_gaps(trial.markers)) if args.marker_weight > 0 else None,
+            plates=trial.force_plates,
+            source=trial.source,
+        )
+        reporter.progress(
+            f"stride {index + 1}: {study.start_s:.3f}-{study.events['toe_off_A_end'].time_s:.3f}"
+            f" s, {len(study.stages)} phases ({settings.sequence}), solving ..."
+        )
+        result = study.solve()
+        folder = out if len(starts) == 1 else out / f"stride_{index + 1}"
+        entry = _write_stride(result, trial.force_plates, folder)
+        entry["wall_s"] = time.perf_counter() - started
+        entry["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        entry["folder"] = str(folder.relative_to(out)) if folder != out else "."
+        strides.append(entry)
+        converged &= result.converged
+        state = "converged" if result.converged else f"NOT CONVERGED ({result.solution.status})"
+        validation = entry["grf_validation"]
+        vertical = (
+            ", ".join(
+                f"{foot} r {r:.3f} RMSE {100 * validation['vertical_rmse_bw'][foot]:.1f}% BW"
+                for foot, r in validation["vertical_r"].items()
+            )
+            if validation.get("available")
+            else f"no GRF validation ({validation.get('reason')})"
+        )
+        reporter.result(
+            f"stride {index + 1}: {state}, {result.solution.iterations} iterations, "
+            f"{entry['wall_s']:.1f} s; joint RMS {entry['joint_rms_deg']:.2f} deg, max defect "
+            f"{entry['max_defect']:.1e}; {vertical}"
+        )
+    results = {"trial": trial.source, "ik": str(args.ik or out / "ik"), **strides[0]}
+    if len(strides) > 1:
+        results["strides"] = strides
+        results["converged"] = converged
+    path = write_results(out, NAME, results)
+    reporter.progress(f"wrote {path}")
+    return EXIT_OK if converged else EXIT_FAILURE

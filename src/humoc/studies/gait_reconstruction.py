@@ -1,0 +1,1156 @@
+"""Whole-stride dynamic reconstruction of recorded gait (thesis Chapter 5, §5.1-5.3).
+
+The subject-specific 34-DoF model (:func:`humoc.model.build_gait_model`, scaled from the
+static trial) is fitted to the inverse kinematics of one stride in the least-squares sense
+(5.1a), subject to the equations of motion of each contact configuration (5.1b), rigid impacts
+(5.1c), the bounds of Appendix B (5.1d) and the point constraints of §5.2.2 (5.1e). The pelvis
+is unactuated: every acceleration of the body comes from the joint torques and the ground.
+
+**Stages (Fig. 5.2).** A stride runs from a toe off of foot A to the next toe off of A, two
+steps later (§1.2). With the stance foot B and feet either flat (heel x y z, hallux y z, Meta5
+z: the thesis's non-redundant set), on the forefoot (hallux x y z, Meta5 y z: the foot can
+only roll about the hallux-Meta5 line) or on the heel (x y z), the twelve stages of
+``STAGES_THESIS`` are::
+
+    1  B flat                 A swings; starts at A's toe off (A's hallux on the ground)
+    2  B forefoot             B's heel off (heel force zero at the end of stage 1)
+    3  impact: A heel strike  (zero duration)
+    4  B forefoot, A heel
+    5  impact: A forefoot     (zero duration)
+    6  B forefoot, A flat     ends at B's toe off (B's forefoot forces zero)
+    7-12 the same with A and B exchanged, ending at A's toe off
+
+An impact is the engine's :class:`~humoc.ocp.Impact` transition (2.27, restitution 0) between
+two phases, so the twelve stages are eight phases and four impacts. ``STAGES_FLAT`` is the
+reduced sequence with flat feet only: B flat; impact A flat; double support; B's toe off; A
+flat; impact B flat; double support; A's toe off (four phases, two impacts).
+
+**Events.** Toe offs and heel strikes come from :func:`humoc.mocap.detect_gait_events` (force
+plates first, kinematics where no plate carries the foot). Heel off and foot flat, which no
+detector gives, are read from the inverse kinematics: heel off is the last time before the
+other foot's heel strike at which the stance heel is within ``CONTACT_HEIGHT_M`` of the ground,
+foot flat the first time after the heel strike at which hallux and Meta5 both are. Every phase
+duration starts at its event interval and is free within ``DURATION_SLACK``.
+
+**Choices the thesis does not state** (each reported in results.json):
+
+* *Contact points fitted to the recording.* The model's contact triangle (heel, hallux and
+  Meta5 at the foot height) does not lie flat on the floor in the inverse kinematics of the
+  Plug-in-Gait walk: in mid stance its hallux is 3-5 cm below the floor while the heel is at
+  it. Holding the triangle flat would then bend the ankle by about 10 degrees against the
+  measured angles. Each contact point is moved along its foot's vertical axis by its median
+  height over the flat-foot part of its stance (10-35 % of the stance), so that the floor is
+  z = 0, the plates' surface.
+* *The reference between frames.* Node times move with the free durations, so the inverse
+  kinematics enters (5.1a) as a smooth function of time: a linear trend plus a cosine series
+  (``REFERENCE_TERMS`` terms) fitted to the frames of the stride, within ``0.2`` degrees RMS of
+  them on the Plug-in-Gait walk.
+* *Weights.* Rotations in radians with weight 1, pelvis translations with
+  ``TRANSLATION_WEIGHT`` per metre (1 cm counts as 0.05 rad, 2.9 degrees), and a small
+  regularisation of the squared torques (``TORQUE_REGULARISATION`` per N m squared) and of the
+  contact forces (per body weight squared), which decides the split of the ground force
+  between the feet in double support (the tracking leaves it free).
+* *Torque bound.* Table B.3's 50 N m is below the peak ankle and hip torques of the recorded
+  walk; the default is ``DEFAULT_TORQUE_LIMIT_NM`` (configurable).
+* *Pelvis translation bounds* follow the recording (its range +-0.3 m) instead of Table B.1's
+  laboratory-fixed ranges.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from humoc.dynamics import ModelFunctions
+from humoc.errors import InputError
+from humoc.mocap import EventKind, GaitEvent, Side
+from humoc.model import HumanModel
+from humoc.ocp import (
+    Contact,
+    Formulation,
+    FreeDuration,
+    Impact,
+    Ipopt,
+    LeastSquares,
+    NodeConstraint,
+    OptimalControlProblem,
+    Phase,
+    Solution,
+    contact_start,
+    guess,
+)
+from humoc.stability.analysis import analyze_motion, motion_from_model
+from humoc.stability.contact import assign_plates, foot_loads
+
+GRAVITY = 9.81
+
+#: How a foot touches the ground: contact point -> constrained axes (non-redundant sets).
+FOOT_CONTACTS: dict[str, tuple[tuple[str, str], ...]] = {
+    "flat": (("heel", "xyz"), ("hallux", "yz"), ("meta5", "z")),
+    "forefoot": (("hallux", "xyz"), ("meta5", "yz")),
+    "heel": (("heel", "xyz"),),
+}
+FOOT_POINTS = ("heel", "hallux", "meta5")
+
+#: Height above the floor [m] within which a contact point counts as on the ground when heel
+#: off and foot flat are read from the inverse kinematics.
+CONTACT_HEIGHT_M = 0.01
+
+#: Phase durations are free within +- max(0.05 s, half the initial duration).
+DURATION_SLACK = (0.05, 0.5)
+MIN_PHASE_S = 0.02
+
+#: How far [s] a solved phase switch may move from its event, by the event's source: force
+#: plates time a contact to a few ms, kinematic events within tens of ms (docs/mocap.md), and
+#: heel off and foot flat come from the IK contact heights.
+EVENT_TOLERANCE_S = {"force_plate": 0.02, "file": 0.03, "kinematics": 0.05, "ik": 0.05}
+
+#: Target node spacing [s] of the shooting grid.
+NODE_SPACING_S = 0.02
+
+REFERENCE_TERMS = 40
+TRANSLATION_WEIGHT = 5.0
+TORQUE_REGULARISATION = 1e-6
+FORCE_REGULARISATION = 1e-3
+ACCELERATION_REGULARISATION = 1e-5
+DEFAULT_TORQUE_LIMIT_NM = 150.0
+
+#: A foot counts as carried by its plate where the plate reads more than this [N].
+LOADED_N = 20.0
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """One stage of a sequence: each foot's contact ('flat', 'forefoot', 'heel' or None) by
+    role ('A' swings first, 'B' stands first), whether an impact begins it, and the events
+    bounding it (names of :func:`stride_events` keys)."""
+
+    name: str
+    support: dict
+    impact: bool
+    start_event: str
+    end_event: str
+
+
+def _stage(name, a, b, impact, start, end) -> StageSpec:
+    return StageSpec(name, {"A": a, "B": b}, impact, start, end)
+
+
+#: Fig. 5.2: twelve stages, eight phases and four impacts (an impact begins a phase).
+STAGES_THESIS: tuple[StageSpec, ...] = (
+    _stage("B_flat", None, "flat", False, "toe_off_A", "heel_off_B"),
+    _stage("B_forefoot", None, "forefoot", False, "heel_off_B", "heel_strike_A"),
+    _stage("B_forefoot_A_heel", "heel", "forefoot", True, "heel_strike_A", "foot_flat_A"),
+    _stage("B_forefoot_A_flat", "flat", "forefoot", True, "foot_flat_A", "toe_off_B"),
+    _stage("A_flat", "flat", None, False, "toe_off_B", "heel_off_A"),
+    _stage("A_forefoot", "forefoot", None, False, "heel_off_A", "heel_strike_B"),
+    _stage("A_forefoot_B_heel", "forefoot", "heel", True, "heel_strike_B", "foot_flat_B"),
+    _stage("A_forefoot_B_flat", "forefoot", "flat", True, "foot_flat_B", "toe_off_A_end"),
+)
+
+#: The reduced sequence: flat feet only, heel-strike impacts onto the flat foot.
+STAGES_FLAT: tuple[StageSpec, ...] = (
+    _stage("B_flat", None, "flat", False, "toe_off_A", "heel_strike_A"),
+    _stage("double_A_front", "flat", "flat", True, "heel_strike_A", "toe_off_B"),
+    _stage("A_flat", "flat", None, False, "toe_off_B", "heel_strike_B"),
+    _stage("double_B_front", "flat", "flat", True, "heel_strike_B", "toe_off_A_end"),
+)
+
+SEQUENCES = {"thesis": STAGES_THESIS, "flat": STAGES_FLAT}
+
+
+# --- events ---------------------------------------------------------------------------------
+
+
+def _other(side: Side) -> Side:
+    return Side.LEFT if side is Side.RIGHT else Side.RIGHT
+
+
+def _find(events, kind, side, after, before=math.inf):
+    hits = [e for e in events if e.kind is kind and e.side is side and after < e.time_s < before]
+    return min(hits, key=lambda e: e.time_s) if hits else None
+
+
+def stride_events(
+    events: Sequence[GaitEvent], start_s: float | None = None, source: str = ""
+) -> dict[str, GaitEvent]:
+    """The five events of a stride from a toe off of foot A to A's next toe off (§1.2).
+
+    Returns ``toe_off_A``, ``heel_strike_A``, ``toe_off_B``, ``heel_strike_B``,
+    ``toe_off_A_end`` and, where recorded, ``heel_strike_B_before`` (B's heel strike that
+    began its stance). With ``start_s`` the stride whose first toe off is nearest that time is
+    taken; otherwise the complete stride with the most force-plate events among these six
+    (the earliest on a tie).
+
+    Raises:
+        InputError: no complete stride (a missing event, or events out of order).
+    """
+    ordered = sorted(events, key=lambda e: e.time_s)
+    toe_offs = [e for e in ordered if e.kind is EventKind.TOE_OFF]
+    if not toe_offs:
+        raise InputError(
+            "events", "no toe off in the trial", "give a trial with a whole stride", source
+        )
+    candidates, problems = [], []
+    for first in toe_offs:
+        a, b = first.side, _other(first.side)
+        hs_a = _find(ordered, EventKind.HEEL_STRIKE, a, first.time_s)
+        to_b = _find(ordered, EventKind.TOE_OFF, b, first.time_s)
+        hs_b = _find(ordered, EventKind.HEEL_STRIKE, b, first.time_s)
+        end = _find(ordered, EventKind.TOE_OFF, a, first.time_s)
+        chain = [first, hs_a, to_b, hs_b, end]
+        if any(e is None for e in chain):
+            problems.append(f"{a} toe off at {first.time_s:.3f} s: no complete stride after it")
+            continue
+        times = [e.time_s for e in chain]
+        if not all(x < y for x, y in zip(times, times[1:], strict=False)):
+            problems.append(
+                f"{a} toe off at {first.time_s:.3f} s: events out of order "
+                "(need toe off A < heel strike A < toe off B < heel strike B < toe off A)"
+            )
+            continue
+        names = ("toe_off_A", "heel_strike_A", "toe_off_B", "heel_strike_B", "toe_off_A_end")
+        found = dict(zip(names, chain, strict=True))
+        before = [
+            e
+            for e in ordered
+            if e.kind is EventKind.HEEL_STRIKE and e.side is b and e.time_s < first.time_s
+        ]
+        if before:
+            found["heel_strike_B_before"] = before[-1]
+        candidates.append(found)
+    if not candidates:
+        raise InputError(
+            "events",
+            "no complete stride from a toe off to the same foot's next toe off: "
+            + "; ".join(problems[:3]),
+            "check the trial's events (heel strikes and toe offs of both feet, in order)",
+            source,
+        )
+    if start_s is not None:
+        return min(candidates, key=lambda c: abs(c["toe_off_A"].time_s - start_s))
+
+    def plate_count(c):  # the stance-bounding events of both feet, the one before included
+        return sum(e.source == "force_plate" for e in c.values())
+
+    best = max(plate_count(c) for c in candidates)
+    return next(c for c in candidates if plate_count(c) == best)
+
+
+# --- model and reference --------------------------------------------------------------------
+
+
+def fit_contact_points(
+    model: HumanModel, q: np.ndarray, time_s: np.ndarray, windows: dict[Side, tuple]
+) -> tuple[HumanModel, dict[str, float]]:
+    """Move every foot contact point along its foot's z axis by its median height over that
+    foot's flat-foot window (a (start, end) time range), so the floor is z = 0.
+
+    Returns the new model and the shift of each point [m] (positive: moved up).
+    """
+    functions = ModelFunctions(model)
+    n = len(time_s)
+    positions = np.asarray(functions.marker_positions.map(n)(q.T)).reshape(3, n, -1)
+    shifts = {}
+    replaced = []
+    for point in model.tree.contact_points:
+        side = next((s for s in Side if point.name.endswith(f"_{s}")), None)
+        window = windows.get(side)
+        if window is None:
+            replaced.append(point)
+            continue
+        inside = (time_s >= window[0]) & (time_s <= window[1])
+        z = positions[2, inside, functions.point_index(point.name)]
+        height = float(np.median(z)) if z.size else 0.0
+        shifts[point.name] = -height
+        x, y, pz = point.position
+        replaced.append(dataclasses.replace(point, position=(x, y, pz - height)))
+    tree = dataclasses.replace(model.tree, contact_points=tuple(replaced))
+    return dataclasses.replace(model, tree=tree), shifts
+
+
+@dataclass(frozen=True)
+class Reference:
+    """q_ik(t) as a linear trend plus a cosine series over [start, end] (SX or numpy)."""
+
+    start_s: float
+    end_s: float
+    offset: np.ndarray
+    slope: np.ndarray
+    coefficients: np.ndarray  # (terms, nq)
+
+    @classmethod
+    def fit(cls, time_s, q, start_s, end_s, terms: int = REFERENCE_TERMS) -> Reference:
+        inside = (time_s >= start_s - 1e-9) & (time_s <= end_s + 1e-9)
+        t, values = time_s[inside], q[inside]
+        span = end_s - start_s
+        slope = (values[-1] - values[0]) / (t[-1] - t[0])
+        offset = values[0] - slope * (t[0] - start_s)
+        detrended = values - offset - np.outer(t - start_s, slope)
+        terms = min(terms, max(2, len(t) // 2))
+        basis = np.cos(np.outer((t - start_s) / span, np.arange(terms)) * np.pi)
+        coefficients = np.linalg.lstsq(basis, detrended, rcond=None)[0]
+        return cls(start_s, end_s, offset, slope, coefficients)
+
+    def __call__(self, t):
+        """Reference at absolute time(s) ``t``: (nq,) numpy, or an SX column for SX ``t``."""
+        s = (t - self.start_s) / (self.end_s - self.start_s)
+        k = np.arange(self.coefficients.shape[0])
+        if isinstance(t, ca.SX | ca.MX):
+            basis = ca.vertcat(*[ca.cos(np.pi * j * s) for j in k])
+            return (
+                ca.DM(self.offset)
+                + ca.DM(self.slope) * (t - self.start_s)
+                + ca.mtimes(ca.DM(self.coefficients).T, basis)
+            )
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        basis = np.cos(np.outer((t - self.start_s) / (self.end_s - self.start_s), k) * np.pi)
+        return self.offset + np.outer(t - self.start_s, self.slope) + basis @ self.coefficients
+
+    def acceleration(self, t):
+        """Second time derivative of the reference (SX column or (n, nq) numpy)."""
+        span = self.end_s - self.start_s
+        s = (t - self.start_s) / span
+        k = np.arange(self.coefficients.shape[0])
+        factor = -((np.pi * k / span) ** 2)
+        if isinstance(t, ca.SX | ca.MX):
+            basis = ca.vertcat(*[f * ca.cos(np.pi * j * s) for j, f in zip(k, factor, strict=True)])
+            return ca.mtimes(ca.DM(self.coefficients).T, basis)
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        basis = np.cos(np.outer((t - self.start_s) / span, k) * np.pi) * factor
+        return basis @ self.coefficients
+
+
+# --- the study ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ReconstructionSettings:
+    """What a reconstruction may be configured with (see the module docstring)."""
+
+    sequence: str = "thesis"
+    torque_limit_nm: float = DEFAULT_TORQUE_LIMIT_NM
+    node_spacing_s: float = NODE_SPACING_S
+    translation_weight: float = TRANSLATION_WEIGHT
+    torque_regularisation: float = TORQUE_REGULARISATION
+    force_regularisation: float = FORCE_REGULARISATION
+    acceleration_regularisation: float = ACCELERATION_REGULARISATION
+    fixed_stride_duration: bool = True
+    marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
+    grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
+    hessian: str = "exact"
+    formulation: str = "implicit"
+    max_iterations: int = 500
+    parallel_threads: int = 1
+    fit_contact_points: bool = True
+    hallux_at_metatarsals: bool = True
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A stage as built: its spec, the contacts by side, the initial times and duration
+    bounds [s], and the number of intervals."""
+
+    spec: StageSpec
+    support: dict  # Side -> 'flat' | 'forefoot' | 'heel' | None
+    start_s: float
+    end_s: float
+    lower_s: float
+    upper_s: float
+    intervals: int
+    forefoot_sets: dict = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def contacts(self) -> tuple[Contact, ...]:
+        out = []
+        for side in (Side.RIGHT, Side.LEFT):
+            kind = self.support.get(side)
+            if kind:
+                sets = dict(FOOT_CONTACTS, **self.forefoot_sets)
+                out += [Contact(f"{p}_{side}", axes) for p, axes in sets[kind]]
+        return tuple(out)
+
+    def free_points(self) -> tuple[str, ...]:
+        """Foot points not in contact (kept above the floor)."""
+        touching = {c.point for c in self.contacts()}
+        return tuple(
+            f"{p}_{s}"
+            for s in (Side.RIGHT, Side.LEFT)
+            for p in FOOT_POINTS
+            if f"{p}_{s}" not in touching
+        )
+
+
+def hallux_at_metatarsals(model: HumanModel) -> HumanModel:
+    """The model with each hallux contact point moved back to the Meta5 point's distance
+    along the foot (the first metatarsal head), keeping its lateral place: the rigid foot then
+    rolls about the metatarsal heads as the recorded foot does, not about the toe tip."""
+    points = {p.name: p for p in model.tree.contact_points}
+    replaced = []
+    for point in model.tree.contact_points:
+        side = point.name.rsplit("_", 1)[-1]
+        if point.name.startswith("hallux_") and f"meta5_{side}" in points:
+            x = points[f"meta5_{side}"].position[0]
+            point = dataclasses.replace(point, position=(x, *point.position[1:]))
+        replaced.append(point)
+    tree = dataclasses.replace(model.tree, contact_points=tuple(replaced))
+    return dataclasses.replace(model, tree=tree)
+
+
+def forefoot_contact_axes(functions: ModelFunctions, side: Side) -> tuple[tuple[str, str], ...]:
+    """The non-redundant forefoot set: hallux x y z and Meta5 z plus the horizontal axis
+    that best stops the foot turning about the hallux (the one most perpendicular to the
+    hallux-Meta5 line at q = 0)."""
+    q = np.zeros(functions.nq)
+    d = (
+        np.asarray(functions.point_position(q, f"meta5_{side}")).ravel()
+        - np.asarray(functions.point_position(q, f"hallux_{side}")).ravel()
+    )
+    axis = "x" if abs(d[1]) > abs(d[0]) else "y"
+    return (("hallux", "xyz"), ("meta5", "".join(sorted(axis + "z"))))
+
+
+def _duration_bounds(d: float) -> tuple[float, float]:
+    slack = max(DURATION_SLACK[0], DURATION_SLACK[1] * d)
+    return max(MIN_PHASE_S, d - slack), d + slack
+
+
+def contact_times(
+    functions: ModelFunctions, q, time_s, events: dict[str, GaitEvent]
+) -> dict[str, float]:
+    """Heel off of each stance foot and foot flat after each heel strike, from the contact
+    point heights of the inverse kinematics (``CONTACT_HEIGHT_M``); fallbacks at 60 % and
+    30 % of the event interval where the heights never say."""
+    a = events["toe_off_A"].side
+    b = _other(a)
+    n = len(time_s)
+    positions = np.asarray(functions.marker_positions.map(n)(q.T)).reshape(3, n, -1)
+
+    def z(point):
+        return positions[2, :, functions.point_index(point)]
+
+    def heel_off(side, start, end):
+        heel = z(f"heel_{side}")
+        down = np.flatnonzero((time_s > start) & (time_s < end) & (heel <= CONTACT_HEIGHT_M))
+        t = time_s[down[-1]] if down.size else start + 0.6 * (end - start)
+        return float(np.clip(t, start + MIN_PHASE_S, end - MIN_PHASE_S))
+
+    def foot_flat(side, start, end):
+        fore = np.maximum(z(f"hallux_{side}"), z(f"meta5_{side}"))
+        flat = np.flatnonzero((time_s > start) & (time_s < end) & (fore <= CONTACT_HEIGHT_M))
+        t = time_s[flat[0]] if flat.size else start + 0.3 * (end - start)
+        return float(np.clip(t, start + MIN_PHASE_S, end - MIN_PHASE_S))
+
+    e = {k: v.time_s for k, v in events.items()}
+    return {
+        "heel_off_B": heel_off(b, e["toe_off_A"], e["heel_strike_A"]),
+        "foot_flat_A": foot_flat(a, e["heel_strike_A"], e["toe_off_B"]),
+        "heel_off_A": heel_off(a, e["toe_off_B"], e["heel_strike_B"]),
+        "foot_flat_B": foot_flat(b, e["heel_strike_B"], e["toe_off_A_end"]),
+    }
+
+
+def flat_foot_windows(events: dict[str, GaitEvent]) -> dict[Side, tuple[float, float]]:
+    """10-35 % of each foot's stance: A's from its heel strike to its toe off ending the
+    stride, B's from the heel strike before the stride (if recorded; else the first quarter
+    of its stance in the stride)."""
+    a = events["toe_off_A"].side
+    b = _other(a)
+    hs_a, end = events["heel_strike_A"].time_s, events["toe_off_A_end"].time_s
+    windows = {a: (hs_a + 0.10 * (end - hs_a), hs_a + 0.35 * (end - hs_a))}
+    to_b = events["toe_off_B"].time_s
+    if "heel_strike_B_before" in events:
+        hs_b = events["heel_strike_B_before"].time_s
+        windows[b] = (hs_b + 0.10 * (to_b - hs_b), hs_b + 0.35 * (to_b - hs_b))
+    else:
+        start = events["toe_off_A"].time_s
+        windows[b] = (start, start + 0.25 * (to_b - start))
+    return windows
+
+
+def build_stages(
+    events: dict[str, GaitEvent],
+    times: dict[str, float],
+    sequence: str = "thesis",
+    node_spacing_s: float = NODE_SPACING_S,
+    forefoot: dict | None = None,
+) -> tuple[Stage, ...]:
+    """The stages of ``sequence`` ('thesis' or 'flat') with their initial times from the
+    stride's events and the contact times of :func:`contact_times`."""
+    if sequence not in SEQUENCES:
+        raise InputError("sequence", f"unknown {sequence!r}", f"use one of {', '.join(SEQUENCES)}")
+    a = events["toe_off_A"].side
+    roles = {"A": a, "B": _other(a)}
+    at = {k: v.time_s for k, v in events.items()} | dict(times)
+    stages = []
+    for spec in SEQUENCES[sequence]:
+        start, end = at[spec.start_event], at[spec.end_event]
+        if not end > start:
+            raise InputError(
+                "events",
+                f"stage {spec.name}: {spec.end_event} ({end:.3f} s) is not after "
+                f"{spec.start_event} ({start:.3f} s)",
+                "check the order of the trial's events",
+            )
+        lower, upper = _duration_bounds(end - start)
+        intervals = max(2, round((end - start) / node_spacing_s))
+        support = {roles[r]: kind for r, kind in spec.support.items()}
+        stages.append(Stage(spec, support, start, end, lower, upper, intervals, forefoot or {}))
+    return tuple(stages)
+
+
+def _axis(name: str) -> int:
+    return "xyz".index(name)
+
+
+class GaitReconstruction:
+    """The least-squares reconstruction problem of one stride (see the module docstring).
+
+    Args:
+        model: the scaled subject model (its torque bound is replaced by the settings').
+        ik_time_s, ik_q: inverse kinematics, (n,) and (n, nq), on the trial's clock.
+        events: the trial's gait events (plates first).
+        settings: :class:`ReconstructionSettings`.
+        start_s: the stride's first toe off (nearest event); default: most plate events.
+        markers: the trial's (filtered) :class:`~humoc.mocap.MarkerTrajectories`, for the
+            optional marker term (``settings.marker_weight`` > 0).
+        plates: the trial's force plates, for the optional vertical-force term
+            (``settings.grf_weight`` > 0) on the stages where a plate carries the foot.
+        source: the trial's file, for error messages.
+    """
+
+    def __init__(
+        self,
+        model: HumanModel,
+        ik_time_s,
+        ik_q,
+        events: Sequence[GaitEvent],
+        settings: ReconstructionSettings | None = None,
+        start_s: float | None = None,
+        markers=None,
+        plates=(),
+        source: str = "",
+    ):
+        self.settings = settings or ReconstructionSettings()
+        self.ik_time_s = np.asarray(ik_time_s, dtype=float)
+        self.ik_q = np.asarray(ik_q, dtype=float)
+        if self.ik_q.shape != (self.ik_time_s.size, model.nq):
+            raise InputError(
+                "inverse kinematics",
+                f"q has shape {self.ik_q.shape}, needs ({self.ik_time_s.size}, {model.nq})",
+                source=source,
+            )
+        self.events = stride_events(events, start_s, source)
+        first, last = self.events["toe_off_A"].time_s, self.events["toe_off_A_end"].time_s
+        if first < self.ik_time_s[0] or last > self.ik_time_s[-1]:
+            raise InputError(
+                "inverse kinematics",
+                f"covers {self.ik_time_s[0]:.3f}-{self.ik_time_s[-1]:.3f} s, the stride "
+                f"{first:.3f}-{last:.3f} s",
+                "run inverse kinematics over the whole stride",
+                source,
+            )
+        self.contact_shifts_m: dict[str, float] = {}
+        if self.settings.hallux_at_metatarsals:
+            model = hallux_at_metatarsals(model)
+        if self.settings.fit_contact_points:
+            model, self.contact_shifts_m = fit_contact_points(
+                model, self.ik_q, self.ik_time_s, flat_foot_windows(self.events)
+            )
+        self.model = _with_torque_limit(model, self.settings.torque_limit_nm)
+        self.functions = ModelFunctions(self.model)
+        self.contact_times_s = contact_times(self.functions, self.ik_q, self.ik_time_s, self.events)
+        self.stages = build_stages(
+            self.events,
+            self.contact_times_s,
+            self.settings.sequence,
+            self.settings.node_spacing_s,
+            {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)},
+        )
+        self.start_s = first
+        self.reference = Reference.fit(self.ik_time_s, self.ik_q, first - 0.05, last + 0.05)
+        self.markers = markers
+        self.plates = tuple(plates)
+        self.source = source
+        self.problem = self._build()
+
+    # --- building -----------------------------------------------------------------------
+
+    def _weights(self) -> np.ndarray:
+        return np.array(
+            [
+                self.settings.translation_weight if d.kind == "translation" else 1.0
+                for d in self.model.tree.dofs
+            ]
+        )
+
+    def _build(self) -> OptimalControlProblem:
+        s = self.settings
+        problem = OptimalControlProblem()
+        previous = None
+        for stage in self.stages:
+            duration = FreeDuration(stage.duration_s, stage.lower_s, stage.upper_s)
+            phase = Phase(stage.name, self.functions, stage.intervals, duration, stage.contacts())
+            problem.add_phase(phase, Impact(0.0) if stage.spec.impact and previous else None)
+            previous = stage
+        weights = ca.DM(self._weights())
+        reference, t0 = self.reference, self.start_s
+        body_weight = GRAVITY * self.model.tree.total_mass_kg
+        torque = math.sqrt(s.torque_regularisation)
+        force = math.sqrt(s.force_regularisation) / body_weight
+        acceleration = math.sqrt(s.acceleration_regularisation)
+        for stage in self.stages:
+            name = stage.name
+            problem.add_objective(
+                f"track/{name}",
+                LeastSquares(lambda n: weights * (n.q - reference(n.t + t0)), name),
+            )
+            problem.add_objective(f"torque/{name}", LeastSquares(lambda n: torque * n.tau, name))
+            problem.add_objective(
+                f"acceleration/{name}",
+                LeastSquares(
+                    lambda n: acceleration * weights * (n.qddot - reference.acceleration(n.t + t0)),
+                    name,
+                ),
+            )
+            if stage.contacts():
+                problem.add_objective(
+                    f"force/{name}", LeastSquares(lambda n: force * n.contact_forces, name)
+                )
+        if s.marker_weight > 0 and self.markers is not None:
+            self._marker_term(problem)
+        if s.grf_weight > 0 and self.plates:
+            self._force_term(problem)
+        self._constraints(problem)
+        self._bounds(problem)
+        self._initial_guess(problem)
+        return problem
+
+    def _marker_term(self, problem: OptimalControlProblem) -> None:
+        """``marker_weight * (p_i(q) - m_i(t))`` for the model markers recorded in at least
+        90 % of the stride's frames (gaps linearly interpolated)."""
+        markers = self.markers
+        clock = markers.first_time_s + np.arange(markers.positions_m.shape[0]) / markers.rate_hz
+        window = (clock >= self.start_s - 0.05) & (
+            clock <= self.events["toe_off_A_end"].time_s + 0.05
+        )
+        names = set(self.functions.point_names)
+        chosen, columns = [], []
+        for j, label in enumerate(markers.labels):
+            values = markers.positions_m[window, j, :]
+            finite = np.isfinite(values).all(axis=1)
+            if label not in names or finite.mean() < 0.9:
+                continue
+            t = clock[window]
+            columns.append(
+                np.column_stack([np.interp(t, t[finite], values[finite, i]) for i in range(3)])
+            )
+            chosen.append(label)
+        if not chosen:
+            return
+        reference = Reference.fit(
+            clock[window],
+            np.hstack(columns),
+            self.start_s - 0.05,
+            self.events["toe_off_A_end"].time_s + 0.05,
+        )
+        indices = [self.functions.point_index(n) for n in chosen]
+        weight, t0 = self.settings.marker_weight, self.start_s
+        self.tracked_markers = tuple(chosen)
+        for stage in self.stages:
+            problem.add_objective(
+                f"markers/{stage.name}",
+                LeastSquares(
+                    lambda n: (
+                        weight
+                        * (
+                            ca.vec(self.functions.marker_positions(n.q)[:, indices])
+                            - reference(n.t + t0)
+                        )
+                    ),
+                    stage.name,
+                ),
+            )
+
+    def _force_term(self, problem: OptimalControlProblem) -> None:
+        """``grf_weight / BW * (sum of the foot's vertical forces - plate's)`` on the stages
+        where the foot is in contact and its plate reads over ``LOADED_N`` throughout."""
+        t = self.ik_time_s
+        assignment = _assign_plates(self.functions, t, self.ik_q, self.plates)
+        loads = foot_loads(self.plates, assignment, t)
+        weight = self.settings.grf_weight / (GRAVITY * self.model.tree.total_mass_kg)
+        t0 = self.start_s
+        for side, load in loads.items():
+            reference = Reference.fit(
+                t,
+                load.force_n[:, 2:3],
+                self.start_s - 0.05,
+                self.events["toe_off_A_end"].time_s + 0.05,
+            )
+            for stage in self.stages:
+                if not stage.support.get(side):
+                    continue
+                inside = (t >= stage.start_s) & (t <= stage.end_s)
+                if not (load.force_n[inside, 2] > LOADED_N).all():
+                    continue
+                points = [c.point for c in stage.contacts() if c.point.endswith(f"_{side}")]
+                problem.add_objective(
+                    f"grf_{side}/{stage.name}",
+                    LeastSquares(
+                        lambda n, p=points, r=reference: (
+                            weight * (sum(n.contact_force(x, "z") for x in p) - r(n.t + t0))
+                        ),
+                        stage.name,
+                    ),
+                )
+
+    def _height(self, point: str):
+        return lambda n: n.point_position(point)[2]
+
+    def _constraints(self, problem: OptimalControlProblem) -> None:
+        stages = self.stages
+        first = problem.phases[0]
+        a = self.events["toe_off_A"].side
+        # stage 1: the stance foot on the floor at rest, A's hallux on the floor
+        problem.add_constraint("start/contacts", contact_start(first))
+        problem.add_constraint(
+            "start/toe_off", NodeConstraint(self._height(f"hallux_{a}"), first.name, "start")
+        )
+        for index, stage in enumerate(stages):
+            free = stage.free_points()
+            if free:
+                heights = [self._height(p) for p in free]
+                problem.add_constraint(
+                    f"{stage.name}/clearance",
+                    NodeConstraint(
+                        lambda n, h=heights: ca.vertcat(*[f(n) for f in h]),
+                        stage.name,
+                        "all" if index else "interior",
+                        lower=0.0,
+                        upper=np.inf,
+                    ),
+                )
+            if index + 1 == len(stages):
+                break
+            after = stages[index + 1]
+            ending = [
+                c for c in stage.contacts() if c.point not in {d.point for d in after.contacts()}
+            ]
+            # contacts that end: their normal force vanishes at the switch (heel off, toe off)
+            if ending:
+                problem.add_constraint(
+                    f"{stage.name}/release",
+                    NodeConstraint(
+                        lambda n, e=ending: ca.vertcat(*[n.contact_force(c.point, "z") for c in e]),
+                        stage.name,
+                        "end",
+                    ),
+                )
+            if after.spec.impact:
+                gained = [
+                    c.point
+                    for c in after.contacts()
+                    if c.point not in {d.point for d in stage.contacts()}
+                ]
+                problem.add_constraint(
+                    f"{after.name}/touch_down",
+                    NodeConstraint(
+                        lambda n, g=gained: ca.vertcat(*[n.point_position(p)[2] for p in g]),
+                        stage.name,
+                        "end",
+                    ),
+                )
+                problem.add_constraint(
+                    f"{after.name}/approach",
+                    NodeConstraint(
+                        lambda n, g=gained: ca.vertcat(*[n.point_velocity(p)[2] for p in g]),
+                        stage.name,
+                        "end",
+                        lower=-np.inf,
+                        upper=0.0,
+                    ),
+                )
+        last = stages[-1]
+        if self.settings.fixed_stride_duration:
+            # the stride is bounded by two recorded toe offs: its duration is the recorded one
+            recorded = self.events["toe_off_A_end"].time_s - self.start_s
+            problem.add_constraint(
+                "end/stride_duration",
+                NodeConstraint(lambda n: n.t, last.name, "end", lower=recorded, upper=recorded),
+            )
+        # every phase switch stays within EVENT_TOLERANCE_S of its event
+        for stage in stages[1:]:
+            event = self.events.get(stage.spec.start_event)
+            source = event.source if event is not None else "ik"
+            tolerance = EVENT_TOLERANCE_S.get(source, EVENT_TOLERANCE_S["kinematics"])
+            at = stage.start_s - self.start_s
+            problem.add_constraint(
+                f"{stage.name}/event_time",
+                NodeConstraint(
+                    lambda n: n.t, stage.name, "start", lower=at - tolerance, upper=at + tolerance
+                ),
+            )
+        ending = [c for c in last.contacts() if c.point.endswith(f"_{a}")]
+        problem.add_constraint(
+            "end/toe_off",
+            NodeConstraint(
+                lambda n: ca.vertcat(*[n.contact_force(c.point, "z") for c in ending]),
+                last.name,
+                "end",
+            ),
+        )
+
+    def _bounds(self, problem: OptimalControlProblem) -> None:
+        dofs = self.model.tree.dofs
+        lower = np.array([d.position_bounds[0] for d in dofs])
+        upper = np.array([d.position_bounds[1] for d in dofs])
+        inside = (self.ik_time_s >= self.start_s - 0.05) & (
+            self.ik_time_s <= self.events["toe_off_A_end"].time_s + 0.05
+        )
+        q = self.ik_q[inside]
+        for i, dof in enumerate(dofs):
+            if dof.kind == "translation":
+                lower[i], upper[i] = q[:, i].min() - 0.3, q[:, i].max() + 0.3
+            else:  # the recording stays inside Table B.1 (IK is bounded by it)
+                lower[i] = min(lower[i], q[:, i].min())
+                upper[i] = max(upper[i], q[:, i].max())
+        self.position_bounds = (lower, upper)
+        for stage in self.stages:
+            problem.set_bounds(stage.name, "q", lower, upper)
+
+    def _initial_guess(self, problem: OptimalControlProblem) -> None:
+        for stage in self.stages:
+            times = np.linspace(stage.start_s, stage.end_s, stage.intervals + 1)
+            problem.set_initial_guess(
+                stage.name, "q", guess.trajectory(times, self.reference(times).T)
+            )
+            problem.derive_initial_guess(stage.name)
+
+    # --- solving ------------------------------------------------------------------------
+
+    def solve(self, solver=None) -> ReconstructionResult:
+        s = self.settings
+        solver = solver or Ipopt(
+            hessian=s.hessian,
+            options={"max_iter": s.max_iterations, "print_level": 0},
+        )
+        started = time.perf_counter()
+        solution = self.problem.solve(
+            solver, Formulation(s.formulation), parallel_threads=s.parallel_threads
+        )
+        return ReconstructionResult(self, solution, time.perf_counter() - started)
+
+
+def _with_torque_limit(model: HumanModel, limit: float) -> HumanModel:
+    if not limit > 0:
+        raise InputError("torque limit", f"must be positive, got {limit!r}")
+    segments = tuple(
+        dataclasses.replace(
+            segment,
+            dofs=tuple(
+                dataclasses.replace(d, torque_bounds=(-limit, limit)) if d.torque_bounds else d
+                for d in segment.dofs
+            ),
+        )
+        for segment in model.tree.segments
+    )
+    return dataclasses.replace(model, tree=dataclasses.replace(model.tree, segments=segments))
+
+
+@dataclass
+class ReconstructionResult:
+    """A solved (or failed) reconstruction with its figures of merit."""
+
+    study: GaitReconstruction
+    solution: Solution
+    wall_s: float
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.solution.success)
+
+    @property
+    def phase_durations_s(self) -> dict[str, float]:
+        return {p.name: float(p.duration) for p in self.solution.phases}
+
+    def stacked(self, variable: str) -> np.ndarray:
+        """(rows, nodes) of ``variable`` over all phases (the shared node between phases is
+        repeated, as at an impact velocities jump)."""
+        return np.hstack([np.asarray(getattr(p, variable)) for p in self.solution.phases])
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Absolute node times [s] on the trial's clock."""
+        return self.study.start_s + np.concatenate([p.time for p in self.solution.phases])
+
+    def joint_errors_deg(self) -> dict[str, float]:
+        """RMS over the nodes of the difference to IK per rotational DoF [deg]."""
+        q = self.stacked("q")
+        reference = self.study.reference(self.time_s).T
+        ik = np.vstack(
+            [np.interp(self.time_s, self.study.ik_time_s, row) for row in self.study.ik_q.T]
+        )
+        del reference
+        out = {}
+        for i, dof in enumerate(self.study.model.tree.dofs):
+            if dof.kind == "rotation":
+                out[dof.name] = float(np.degrees(np.sqrt(np.mean((q[i] - ik[i]) ** 2))))
+        return out
+
+    def joint_rms_deg(self) -> float:
+        """RMS over rotational DoFs and nodes of the difference to IK [deg]."""
+        errors = np.array(list(self.joint_errors_deg().values()))
+        return float(np.sqrt(np.mean(errors**2)))
+
+    def pelvis_torque_max(self) -> float:
+        """Largest pelvis generalized force [N, N m]: zero by construction (no controls),
+        returned from the dynamics residual of the solution as a check."""
+        functions = self.study.functions
+        unactuated = [i for i in range(functions.nq) if i not in set(functions.actuated)]
+        worst = 0.0
+        for phase in self.solution.phases:
+            axes = phase.contact_axes
+            rows = functions.axis_rows(axes) if axes else None
+            for k in range(phase.q.shape[1]):
+                q, qd, a = phase.q[:, k], phase.qdot[:, k], phase.qddot[:, k]
+                force = np.asarray(functions.inverse_dynamics(q, qd, a)).ravel()
+                if rows is not None:
+                    jacobian = np.asarray(rows(q, qd)[1])
+                    force = force - jacobian.T @ phase.contact_forces[:, k]
+                worst = max(worst, float(np.abs(force[unactuated]).max()))
+        return worst
+
+    def foot_forces_n(self) -> dict[Side, np.ndarray]:
+        """Ground force on each foot at the nodes, (nodes, 3) [N] (sum over its points)."""
+        out = {s: [] for s in (Side.RIGHT, Side.LEFT)}
+        for phase in self.solution.phases:
+            n = phase.q.shape[1]
+            for side in out:
+                force = np.zeros((n, 3))
+                for row, (point, axis) in enumerate(phase.contact_axes):
+                    if point.endswith(f"_{side}"):
+                        force[:, _axis(axis)] += phase.contact_forces[row]
+                out[side].append(force)
+        return {s: np.vstack(v) for s, v in out.items()}
+
+    def foot_centre_of_pressure_m(self) -> dict[Side, np.ndarray]:
+        """Each foot's centre of pressure (the vertical-force-weighted mean of its contact
+        points), (nodes, 3) [m]; NaN where its vertical force is under 20 N."""
+        functions = self.study.functions
+        out = {s: [] for s in (Side.RIGHT, Side.LEFT)}
+        for phase in self.solution.phases:
+            n = phase.q.shape[1]
+            points = np.asarray(functions.marker_positions.map(n)(phase.q)).reshape(3, n, -1)
+            for side in out:
+                weighted, total = np.zeros((n, 3)), np.zeros(n)
+                for row, (point, axis) in enumerate(phase.contact_axes):
+                    if point.endswith(f"_{side}") and axis == "z":
+                        fz = phase.contact_forces[row]
+                        weighted += fz[:, None] * points[:, :, functions.point_index(point)].T
+                        total += fz
+                cop = np.full((n, 3), np.nan)
+                loaded = total > 20.0
+                cop[loaded] = weighted[loaded] / total[loaded, None]
+                out[side].append(cop)
+        return {s: np.vstack(v) for s, v in out.items()}
+
+    def reconstructed_events(self) -> tuple[GaitEvent, ...]:
+        """The stride's events at the solved phase boundaries."""
+        starts = {}
+        clock = self.study.start_s
+        for stage, phase in zip(self.study.stages, self.solution.phases, strict=True):
+            starts[stage.spec.start_event] = clock
+            clock += float(phase.duration)
+        starts["toe_off_A_end"] = clock
+        out = []
+        for key, event in self.study.events.items():
+            if key in starts:
+                out.append(GaitEvent(event.kind, event.side, starts[key], "reconstruction"))
+        return tuple(sorted(out, key=lambda e: e.time_s))
+
+    def summary(self) -> dict:
+        """The figures of merit of results.json (README)."""
+        solution = self.solution
+        study = self.study
+        lower, upper = study.position_bounds
+        dofs = study.model.tree.dofs
+        return {
+            "converged": self.converged,
+            "solver_status": solution.status,
+            "iterations": solution.iterations,
+            "solve_s": self.wall_s,
+            "objective": solution.objective,
+            "max_defect": solution.max_constraint_violation,
+            "joint_rms_deg": self.joint_rms_deg(),
+            "joint_rms_by_dof_deg": self.joint_errors_deg(),
+            "pelvis_residual_max": self.pelvis_torque_max(),
+            "min_vertical_contact_force_n": min(
+                float(p.contact_force(pt, "z").min())
+                for p in solution.phases
+                for pt, axis in p.contact_axes
+                if axis == "z"
+            ),
+            "sequence": study.settings.sequence,
+            "stride_s": [study.start_s, study.start_s + sum(self.phase_durations_s.values())],
+            "stride_events": {
+                k: {"time_s": e.time_s, "side": str(e.side), "source": e.source}
+                for k, e in study.events.items()
+            },
+            "contact_times_s": study.contact_times_s,
+            "stages": [
+                {
+                    "name": stage.name,
+                    "contacts": [f"{c.point}:{''.join(c.axes)}" for c in stage.contacts()],
+                    "impact_before": stage.spec.impact,
+                    "initial_duration_s": stage.duration_s,
+                    "duration_bounds_s": [stage.lower_s, stage.upper_s],
+                    "intervals": stage.intervals,
+                }
+                for stage in study.stages
+            ],
+            "phase_durations_s": self.phase_durations_s,
+            "impulses_n_s": {
+                str(k): np.asarray(v).ravel().tolist() for k, v in solution.impulses.items()
+            },
+            "contact_point_shifts_m": study.contact_shifts_m,
+            "bounds": {
+                "torque_limit_nm": study.settings.torque_limit_nm,
+                "velocity_limit": float(max(abs(b) for d in dofs for b in d.velocity_bounds)),
+                "position_rad_or_m": {
+                    d.name: [float(lower[i]), float(upper[i])] for i, d in enumerate(dofs)
+                },
+                "pelvis": "unactuated (no controls on its six DoFs)",
+            },
+            "weights": {
+                "rotation_per_rad": 1.0,
+                "translation_per_m": study.settings.translation_weight,
+                "torque_regularisation_per_nm2": study.settings.torque_regularisation,
+                "force_regularisation_per_bw2": study.settings.force_regularisation,
+            },
+            "nodes": int(sum(s.intervals + 1 for s in study.stages)),
+        }
+
+    def sampled(self, rate_hz: float = 200.0) -> tuple[np.ndarray, np.ndarray]:
+        """The reconstructed q on a uniform clock (linear between nodes), (n,), (n, nq)."""
+        t = self.time_s
+        keep = np.r_[np.diff(t) > 1e-9, True]  # at an impact keep the node after it
+        t, q = t[keep], self.stacked("q")[:, keep]
+        clock = np.arange(t[0], t[-1] + 1e-9, 1.0 / rate_hz)
+        return clock, np.vstack([np.interp(clock, t, row) for row in q]).T
+
+
+# --- validation against the plates and stability measures -----------------------------------
+
+
+def _assign_plates(functions: ModelFunctions, t, q, plates) -> dict[str, Side]:
+    """Plate -> foot, by the IK heel-hallux midpoints (:func:`assign_plates`)."""
+    points = np.asarray(functions.marker_positions.map(t.size)(q.T)).reshape(3, t.size, -1)
+
+    def mid(side):
+        heel = points[:, :, functions.point_index(f"heel_{side}")]
+        toe = points[:, :, functions.point_index(f"hallux_{side}")]
+        return (0.5 * (heel + toe)).T
+
+    return assign_plates(plates, {s: mid(s) for s in (Side.RIGHT, Side.LEFT)}, t)
+
+
+def grf_validation(result: ReconstructionResult, plates) -> dict:
+    """Reconstructed against measured ground force per foot and axis (on the nodes where the
+    foot's plate reads over ``LOADED_N``): correlation, RMSE [N] and [% body weight], the
+    time of the vertical peak, and the centre of pressure RMSE [m].
+
+    Returns ``{"available": False, "reason": ...}`` when the trial has no plates or no plate
+    carries a foot during the stride.
+    """
+    if not plates:
+        return {"available": False, "reason": "the trial has no force plates"}
+    study = result.study
+    assignment = _assign_plates(study.functions, study.ik_time_s, study.ik_q, plates)
+    t = result.time_s
+    loads = foot_loads(plates, assignment, t)
+    model_forces = result.foot_forces_n()
+    model_cop = result.foot_centre_of_pressure_m()
+    body_weight = GRAVITY * result.study.model.tree.total_mass_kg
+    feet = {}
+    for side in (Side.RIGHT, Side.LEFT):
+        load = loads.get(side)
+        if load is None:
+            feet[str(side)] = {"available": False, "reason": "no plate carries this foot"}
+            continue
+        covered = load.force_n[:, 2] > LOADED_N
+        if covered.sum() < 5:
+            feet[str(side)] = {
+                "available": False,
+                "reason": f"the plates carry this foot at {int(covered.sum())} nodes only",
+                "plates": list(load.plates),
+            }
+            continue
+        entry = {
+            "available": True,
+            "plates": list(load.plates),
+            "nodes": int(covered.sum()),
+            "covered_s": [float(t[covered].min()), float(t[covered].max())],
+        }
+        for i, axis in enumerate("xyz"):
+            measured, model = load.force_n[covered, i], model_forces[side][covered, i]
+            rmse = float(np.sqrt(np.mean((model - measured) ** 2)))
+            r = (
+                float(np.corrcoef(model, measured)[0, 1])
+                if np.std(model) > 1e-9 and np.std(measured) > 1e-9
+                else float("nan")
+            )
+            entry[axis] = {"r": r, "rmse_n": rmse, "rmse_bw": rmse / body_weight}
+        vertical_model = model_forces[side][:, 2]
+        vertical_measured = load.force_n[:, 2]
+        entry["z"]["peak_model_s"] = float(t[covered][np.argmax(vertical_model[covered])])
+        entry["z"]["peak_measured_s"] = float(t[covered][np.argmax(vertical_measured[covered])])
+        entry["z"]["peak_model_n"] = float(vertical_model[covered].max())
+        entry["z"]["peak_measured_n"] = float(vertical_measured[covered].max())
+        both = covered & np.isfinite(model_cop[side][:, 0])
+        cop_measured = load.centre_of_pressure_m
+        if both.sum():
+            error = model_cop[side][both, :2] - cop_measured[both, :2]
+            entry["cop_rmse_m"] = {
+                "x": float(np.sqrt(np.mean(error[:, 0] ** 2))),
+                "y": float(np.sqrt(np.mean(error[:, 1] ** 2))),
+            }
+        feet[str(side)] = entry
+    return {
+        "available": any(v.get("available") for v in feet.values()),
+        "body_weight_n": body_weight,
+        "plate_assignment": {k: str(v) for k, v in assignment.items()},
+        "feet": feet,
+        "vertical_r": {k: v["z"]["r"] for k, v in feet.items() if v.get("available")},
+        "vertical_rmse_bw": {k: v["z"]["rmse_bw"] for k, v in feet.items() if v.get("available")},
+    }
+
+
+def stability_analysis(result: ReconstructionResult, plates=()):
+    """Table 5.5 gait parameters and Table 5.6 residual orbital energies
+    (:func:`humoc.stability.analyze_motion`) of the reconstructed motion, sampled at 200 Hz
+    and not filtered (it is already smooth), with the reconstructed events."""
+    clock, q = result.sampled()
+    motion = motion_from_model(
+        result.study.model,
+        q,
+        clock,
+        events=result.reconstructed_events(),
+        force_plates=tuple(plates),
+        source="gait reconstruction",
+        cutoff_hz=None,
+    )
+    return analyze_motion(motion, com_cutoff_hz=None), motion

@@ -1,0 +1,280 @@
+"""Gait reconstruction (thesis ch. 5): stride events, the stage sequence of Fig. 5.2, the contact
+sets, the reference, contact-point fitting, bad inputs and a failed solve through the CLI. The
+full reconstruction of the Plug-in-Gait stride (about 100 s) is run by
+``benchmarks/gait_reconstruction.py``, not here."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from humoc.cli.main import EXIT_BAD_INPUT, EXIT_FAILURE, main
+from humoc.dynamics import ModelFunctions
+from humoc.errors import InputError
+from humoc.mocap import (
+    EventKind,
+    GaitEvent,
+    Side,
+    detect_gait_events,
+    fill_gaps,
+    load_trial,
+    low_pass,
+)
+from humoc.mocap.ik_files import write_ik_folder
+from humoc.mocap.inverse_kinematics import inverse_kinematics
+from humoc.mocap.scaling import scale_model
+from humoc.studies.gait_reconstruction import (
+    FOOT_CONTACTS,
+    GaitReconstruction,
+    ReconstructionSettings,
+    Reference,
+    fit_contact_points,
+    flat_foot_windows,
+    grf_validation,
+    stride_events,
+)
+
+DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap"
+PIG_MOTION = DATA / "gait_fullbody" / "btk_PiG_Motion-FlatFoot-Full.c3d"
+PIG_STATIC = DATA / "gait_fullbody" / "btk_PiG_Calibration-FlatFoot-Full.c3d"
+
+pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"recordings not found at {DATA}")
+
+L, R = Side.LEFT, Side.RIGHT
+HS, TO = EventKind.HEEL_STRIKE, EventKind.TOE_OFF
+
+
+def _event(kind, side, t, source="force_plate"):
+    return GaitEvent(kind, side, t, source)
+
+
+@pytest.fixture(scope="module")
+def pig(tmp_path_factory):
+    """The Plug-in-Gait walk: trial, scaled model, IK (folder too) and detected events."""
+    static = load_trial(PIG_STATIC)
+    scaling = scale_model(static, mass_kg=47.5, height_m=1.505)
+    trial = load_trial(PIG_MOTION)
+    ik = inverse_kinematics(scaling.model, low_pass(fill_gaps(trial.markers)))
+    folder = tmp_path_factory.mktemp("pig_ik")
+    write_ik_folder(folder, ik, scaling.model)
+    return {
+        "trial": trial,
+        "model": scaling.model,
+        "ik": ik,
+        "folder": folder,
+        "events": detect_gait_events(trial),
+    }
+
+
+@pytest.fixture(scope="module")
+def study(pig):
+    return GaitReconstruction(
+        pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"], source=str(PIG_MOTION)
+    )
+
+
+def test_stride_from_left_toe_off_with_most_plate_events(pig):
+    stride = stride_events(pig["events"])
+    # plate events: right heel strike 2.551 (before), left heel strike 3.053, right toe off
+    # 3.144, left toe off 3.659; the left toe off at 2.653 is kinematic
+    assert stride["toe_off_A"].side is L
+    assert stride["toe_off_A"].time_s == pytest.approx(2.653, abs=0.01)
+    assert stride["heel_strike_A"].time_s == pytest.approx(3.053, abs=1e-6)
+    assert stride["toe_off_B"].time_s == pytest.approx(3.144, abs=1e-6)
+    assert stride["toe_off_A_end"].time_s == pytest.approx(3.659, abs=1e-6)
+    assert stride["heel_strike_B_before"].time_s == pytest.approx(2.551, abs=1e-6)
+    # asking for another start picks the stride nearest to it
+    assert stride_events(pig["events"], start_s=2.1)["toe_off_A"].side is R
+
+
+def test_missing_or_out_of_order_events_are_input_errors():
+    complete = [
+        _event(TO, L, 1.0),
+        _event(HS, L, 1.4),
+        _event(TO, R, 1.5),
+        _event(HS, R, 1.9),
+        _event(TO, L, 2.0),
+    ]
+    assert stride_events(complete)["toe_off_A_end"].time_s == 2.0
+    with pytest.raises(InputError, match="no complete stride"):
+        stride_events(complete[:-1], source="walk.c3d")
+    with pytest.raises(InputError, match="no toe off"):
+        stride_events([e for e in complete if e.kind is HS])
+    swapped = [*complete[:2], _event(TO, R, 1.3), *complete[3:]]  # toe off before heel strike
+    with pytest.raises(InputError, match="out of order") as error:
+        stride_events(swapped, source="walk.c3d")
+    assert error.value.source == "walk.c3d"
+
+
+def test_thesis_sequence_of_fig_5_2(study):
+    stages = study.stages
+    assert len(stages) == 8
+    assert sum(s.spec.impact for s in stages) == 4  # 8 phases + 4 impacts = 12 stages
+    right, left = R, L  # A = left swings first, B = right stands
+    expected = [
+        {right: "flat", left: None},
+        {right: "forefoot", left: None},
+        {right: "forefoot", left: "heel"},
+        {right: "forefoot", left: "flat"},
+        {right: None, left: "flat"},
+        {right: None, left: "forefoot"},
+        {right: "heel", left: "forefoot"},
+        {right: "flat", left: "forefoot"},
+    ]
+    assert [dict(s.support) for s in stages] == expected
+    assert [s.spec.impact for s in stages] == [False, False, True, True] * 2
+    # contact rows: flat 6, forefoot 5, heel 3
+    counts = [sum(len(c.axes) for c in s.contacts()) for s in stages]
+    assert counts == [6, 5, 8, 11, 6, 5, 8, 11]
+    # stages tile the stride; initial durations from the events, bounds around them
+    assert stages[0].start_s == pytest.approx(study.events["toe_off_A"].time_s)
+    assert stages[-1].end_s == pytest.approx(study.events["toe_off_A_end"].time_s)
+    for a, b in zip(stages, stages[1:], strict=False):
+        assert a.end_s == pytest.approx(b.start_s)
+    for s in stages:
+        assert s.lower_s <= s.duration_s <= s.upper_s
+    # heel off (right) before the left heel strike, foot flat after it
+    times = study.contact_times_s
+    assert study.events["toe_off_A"].time_s < times["heel_off_B"] < 3.053
+    assert 3.053 < times["foot_flat_A"] < 3.144
+
+
+def test_flat_sequence_and_constraints(pig):
+    flat = GaitReconstruction(
+        pig["model"],
+        pig["ik"].time_s,
+        pig["ik"].q,
+        pig["events"],
+        ReconstructionSettings(sequence="flat"),
+    )
+    assert [s.name for s in flat.stages] == [
+        "B_flat",
+        "double_A_front",
+        "A_flat",
+        "double_B_front",
+    ]
+    assert [s.spec.impact for s in flat.stages] == [False, True, False, True]
+    constraints = flat.problem.constraints
+    # release of the stance foot at toe off, touch-down and approach at heel strikes
+    assert "double_A_front/release" in constraints
+    assert "double_A_front/touch_down" in constraints
+    assert "end/toe_off" in constraints
+    # no torque on the six pelvis DoFs: the model's actuated DoFs exclude them
+    assert not set(range(6)) & set(flat.functions.actuated)
+    with pytest.raises(InputError, match="sequence"):
+        GaitReconstruction(
+            pig["model"],
+            pig["ik"].time_s,
+            pig["ik"].q,
+            pig["events"],
+            ReconstructionSettings(sequence="spiral"),
+        )
+
+
+def test_contact_sets_are_non_redundant(study):
+    """The contact Jacobian of every stage has full row rank at a recorded pose, and the
+    forefoot set stops the foot turning about the hallux (Meta5 x, since the hallux point
+    lies at the first metatarsal head, beside Meta5)."""
+    functions = study.functions
+    q = study.ik_q[study.ik_q.shape[0] // 2]
+    for stage in study.stages:
+        axes = tuple((c.point, a) for c in stage.contacts() for a in c.axes)
+        jacobian = np.asarray(functions.axis_rows(axes)(q, np.zeros_like(q))[1])
+        singular = np.linalg.svd(jacobian, compute_uv=False)
+        assert jacobian.shape[0] == len(axes)
+        assert singular.min() > 1e-3 * singular.max(), stage.name
+    forefoot = dict(study.stages[1].forefoot_sets)["forefoot"]
+    assert forefoot == (("hallux", "xyz"), ("meta5", "xz"))
+    # the unmoved toe-tip hallux needs Meta5 y instead (the thesis's geometry)
+    assert FOOT_CONTACTS["forefoot"] == (("hallux", "xyz"), ("meta5", "yz"))
+
+
+def test_reference_fits_ik_and_evaluates_in_casadi(study):
+    reference = study.reference
+    t = study.ik_time_s
+    inside = (t >= reference.start_s) & (t <= reference.end_s)
+    error = reference(t[inside]) - study.ik_q[inside]
+    rotations = [i for i, d in enumerate(study.model.tree.dofs) if d.kind == "rotation"]
+    assert np.degrees(np.sqrt(np.mean(error[:, rotations] ** 2))) < 0.3
+    symbol = ca.SX.sym("t")
+    function = ca.Function("ref", [symbol], [reference(symbol)])
+    assert np.allclose(np.asarray(function(3.1)).ravel(), reference(3.1).ravel(), atol=1e-12)
+    # a linear trend alone is reproduced exactly
+    times = np.linspace(0.0, 1.0, 51)
+    line = np.column_stack([2.0 * times + 1.0, -times])
+    fitted = Reference.fit(times, line, 0.0, 1.0, terms=6)
+    assert np.allclose(fitted(times), line, atol=1e-10)
+
+
+def test_contact_points_fitted_to_the_floor(pig):
+    windows = flat_foot_windows(stride_events(pig["events"]))
+    model, shifts = fit_contact_points(pig["model"], pig["ik"].q, pig["ik"].time_s, windows)
+    functions = ModelFunctions(model)
+    t = pig["ik"].time_s
+    positions = np.asarray(functions.marker_positions.map(t.size)(pig["ik"].q.T))
+    positions = positions.reshape(3, t.size, -1)
+    for name in shifts:
+        side = R if name.endswith("right") else L
+        inside = (t >= windows[side][0]) & (t <= windows[side][1])
+        z = positions[2, inside, functions.point_index(name)]
+        assert abs(np.median(z)) < 1e-3, name
+    # the unfitted model's hallux lies centimetres below the floor in mid stance
+    assert shifts["hallux_right"] > 0.02
+
+
+def test_failed_solve_is_reported_and_saved(pig, tmp_path):
+    """Two IPOPT iterations: exit status 1, the last iterate and the outputs marked."""
+    out = tmp_path / "recon"
+    status = main(
+        [
+            "reconstruct",
+            str(PIG_MOTION),
+            "--ik",
+            str(pig["folder"]),
+            "--sequence",
+            "flat",
+            "--max-iterations",
+            "2",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert status == EXIT_FAILURE
+    results = json.loads((out / "results.json").read_text())
+    assert results["converged"] is False
+    assert results["solver_status"] == "Maximum_Iterations_Exceeded"
+    assert results["iterations"] == 2
+    solution = json.loads((out / "solution.json").read_text())
+    assert solution["success"] is False and len(solution["phases"]) == 4
+    for name in ("reconstruction.mot", "reconstruction.sto", "grf_validation.csv"):
+        assert (out / name).is_file()
+
+
+def test_bad_inputs_through_the_cli(pig, tmp_path, capsys):
+    status = main(
+        [
+            "reconstruct",
+            str(PIG_MOTION),
+            "--ik",
+            str(pig["folder"]),
+            "--start",
+            "2.6",
+            "--strides",
+            "5",
+            "--out",
+            str(tmp_path / "many"),
+        ]
+    )
+    assert status == EXIT_BAD_INPUT
+    assert "strides" in capsys.readouterr().err
+
+
+def test_validation_without_plates_says_why():
+    # a trial without plates: the validation is skipped, saying why, before any result is read
+    validation = grf_validation(None, ())
+    assert validation == {"available": False, "reason": "the trial has no force plates"}

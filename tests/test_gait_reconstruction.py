@@ -159,10 +159,20 @@ def test_flat_sequence_and_constraints(pig):
     ]
     assert [s.spec.impact for s in flat.stages] == [False, True, False, True]
     constraints = flat.problem.constraints
-    # release of the stance foot at toe off, touch-down and approach at heel strikes
-    assert "double_A_front/release" in constraints
-    assert "double_A_front/touch_down" in constraints
-    assert "end/toe_off" in constraints
+    # at each phase end: released contacts, touch-down and approach of the next impact's
+    # points, and the event window (or, last, the stride duration)
+    transcription = flat.problem.transcribe()
+    sizes = {b.name: b.lower.size for b in transcription.constraint_blocks}
+    flat_points = 3  # heel, hallux, meta5
+    assert sizes["constraint/B_flat/end"] == 2 * flat_points + 1  # A's foot lands flat
+    assert sizes["constraint/double_A_front/end"] == flat_points + 1  # B's toe off
+    assert sizes["constraint/double_B_front/end"] == flat_points + 1  # A's toe off, duration
+    block = next(
+        b for b in transcription.constraint_blocks if b.name == "constraint/double_B_front/end"
+    )
+    recorded = flat.events["toe_off_A_end"].time_s - flat.start_s
+    assert block.lower[-1] == block.upper[-1] == pytest.approx(recorded)
+    assert "start/toe_off" in constraints and "A_flat/clearance" in constraints
     # no torque on the six pelvis DoFs: the model's actuated DoFs exclude them
     assert not set(range(6)) & set(flat.functions.actuated)
     with pytest.raises(InputError, match="sequence"):

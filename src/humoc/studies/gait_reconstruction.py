@@ -118,7 +118,7 @@ REFERENCE_TERMS = 40
 TRANSLATION_WEIGHT = 5.0
 TORQUE_REGULARISATION = 1e-6
 FORCE_REGULARISATION = 1e-3
-ACCELERATION_REGULARISATION = 1e-5
+ACCELERATION_REGULARISATION = 1e-4
 DEFAULT_TORQUE_LIMIT_NM = 150.0
 
 #: A foot counts as carried by its plate where the plate reads more than this [N].
@@ -612,24 +612,21 @@ class GaitReconstruction:
         torque = math.sqrt(s.torque_regularisation)
         force = math.sqrt(s.force_regularisation) / body_weight
         acceleration = math.sqrt(s.acceleration_regularisation)
+        # one stacked least-squares term per phase (each term costs a node Hessian to build):
+        # (5.1a) tracking, then the regularisations of the module docstring
         for stage in self.stages:
-            name = stage.name
-            problem.add_objective(
-                f"track/{name}",
-                LeastSquares(lambda n: weights * (n.q - reference(n.t + t0)), name),
-            )
-            problem.add_objective(f"torque/{name}", LeastSquares(lambda n: torque * n.tau, name))
-            problem.add_objective(
-                f"acceleration/{name}",
-                LeastSquares(
-                    lambda n: acceleration * weights * (n.qddot - reference.acceleration(n.t + t0)),
-                    name,
-                ),
-            )
-            if stage.contacts():
-                problem.add_objective(
-                    f"force/{name}", LeastSquares(lambda n: force * n.contact_forces, name)
-                )
+
+            def residual(n):
+                rows = [
+                    weights * (n.q - reference(n.t + t0)),
+                    acceleration * weights * (n.qddot - reference.acceleration(n.t + t0)),
+                    torque * n.tau,
+                ]
+                if n.contact_forces.numel():
+                    rows.append(force * n.contact_forces)
+                return ca.vertcat(*rows)
+
+            problem.add_objective(f"fit/{stage.name}", LeastSquares(residual, stage.name))
         if s.marker_weight > 0 and self.markers is not None:
             self._marker_term(problem)
         if s.grf_weight > 0 and self.plates:
@@ -743,75 +740,59 @@ class GaitReconstruction:
                         upper=np.inf,
                     ),
                 )
-            if index + 1 == len(stages):
-                break
-            after = stages[index + 1]
-            ending = [
-                c for c in stage.contacts() if c.point not in {d.point for d in after.contacts()}
-            ]
-            # contacts that end: their normal force vanishes at the switch (heel off, toe off)
-            if ending:
-                problem.add_constraint(
-                    f"{stage.name}/release",
-                    NodeConstraint(
-                        lambda n, e=ending: ca.vertcat(*[n.contact_force(c.point, "z") for c in e]),
-                        stage.name,
-                        "end",
-                    ),
-                )
-            if after.spec.impact:
-                gained = [
-                    c.point
-                    for c in after.contacts()
-                    if c.point not in {d.point for d in stage.contacts()}
-                ]
-                problem.add_constraint(
-                    f"{after.name}/touch_down",
-                    NodeConstraint(
-                        lambda n, g=gained: ca.vertcat(*[n.point_position(p)[2] for p in g]),
-                        stage.name,
-                        "end",
-                    ),
-                )
-                problem.add_constraint(
-                    f"{after.name}/approach",
-                    NodeConstraint(
-                        lambda n, g=gained: ca.vertcat(*[n.point_velocity(p)[2] for p in g]),
-                        stage.name,
-                        "end",
-                        lower=-np.inf,
-                        upper=0.0,
-                    ),
-                )
-        last = stages[-1]
-        if self.settings.fixed_stride_duration:
-            # the stride is bounded by two recorded toe offs: its duration is the recorded one
-            recorded = self.events["toe_off_A_end"].time_s - self.start_s
+            rows, lower, upper = self._end_rows(index)
             problem.add_constraint(
-                "end/stride_duration",
-                NodeConstraint(lambda n: n.t, last.name, "end", lower=recorded, upper=recorded),
-            )
-        # every phase switch stays within EVENT_TOLERANCE_S of its event
-        for stage in stages[1:]:
-            event = self.events.get(stage.spec.start_event)
-            source = event.source if event is not None else "ik"
-            tolerance = EVENT_TOLERANCE_S.get(source, EVENT_TOLERANCE_S["kinematics"])
-            at = stage.start_s - self.start_s
-            problem.add_constraint(
-                f"{stage.name}/event_time",
+                f"{stage.name}/end",
                 NodeConstraint(
-                    lambda n: n.t, stage.name, "start", lower=at - tolerance, upper=at + tolerance
+                    lambda n, r=rows: ca.vertcat(*[f(n) for f in r]),
+                    stage.name,
+                    "end",
+                    lower=np.array(lower),
+                    upper=np.array(upper),
                 ),
             )
-        ending = [c for c in last.contacts() if c.point.endswith(f"_{a}")]
-        problem.add_constraint(
-            "end/toe_off",
-            NodeConstraint(
-                lambda n: ca.vertcat(*[n.contact_force(c.point, "z") for c in ending]),
-                last.name,
-                "end",
-            ),
-        )
+
+    def _end_rows(self, index: int):
+        """The point constraints at the last node of stage ``index``, stacked into one term
+        (each term costs a node Hessian to build): the normal force of every contact that ends
+        vanishes (heel off, toe off); a point that gains contact by the next impact is on the
+        floor and approaching it; the switch lies within ``EVENT_TOLERANCE_S`` of its event;
+        the last stage ends at the recorded stride duration."""
+        stages = self.stages
+        stage = stages[index]
+        rows, lower, upper = [], [], []
+
+        def add(function, low, high):
+            rows.append(function)
+            lower.append(low)
+            upper.append(high)
+
+        after = stages[index + 1] if index + 1 < len(stages) else None
+        if after is not None:
+            kept = {d.point for d in after.contacts()}
+        else:  # the stride ends at A's toe off; B stays
+            a = self.events["toe_off_A"].side
+            kept = {c.point for c in stage.contacts() if not c.point.endswith(f"_{a}")}
+        for contact in stage.contacts():
+            if contact.point not in kept:
+                add(lambda n, p=contact.point: n.contact_force(p, "z"), 0.0, 0.0)
+        if after is not None and after.spec.impact:
+            touching = {d.point for d in stage.contacts()}
+            for contact in after.contacts():
+                if contact.point not in touching:
+                    add(lambda n, p=contact.point: n.point_position(p)[2], 0.0, 0.0)
+                    add(lambda n, p=contact.point: n.point_velocity(p)[2], -np.inf, 0.0)
+        if after is not None:
+            event = self.events.get(after.spec.start_event)
+            source = event.source if event is not None else "ik"
+            tolerance = EVENT_TOLERANCE_S.get(source, EVENT_TOLERANCE_S["kinematics"])
+            at = after.start_s - self.start_s
+            add(lambda n: n.t, at - tolerance, at + tolerance)
+        elif self.settings.fixed_stride_duration:
+            # the stride is bounded by two recorded toe offs: its duration is the recorded one
+            recorded = self.events["toe_off_A_end"].time_s - self.start_s
+            add(lambda n: n.t, recorded, recorded)
+        return rows, lower, upper
 
     def _bounds(self, problem: OptimalControlProblem) -> None:
         dofs = self.model.tree.dofs

@@ -8,8 +8,9 @@ is unactuated: every acceleration of the body comes from the joint torques and t
 
 **Stages (Fig. 5.2).** A stride runs from a toe off of foot A to the next toe off of A, two
 steps later (§1.2). With the stance foot B and feet either flat (heel x y z, hallux y z, Meta5
-z: the thesis's non-redundant set), on the forefoot (hallux x y z, Meta5 y z: the foot can
-only roll about the hallux-Meta5 line) or on the heel (x y z), the twelve stages of
+z: the thesis's non-redundant set), on the forefoot (hallux x y z and Meta5 z plus the
+horizontal axis that stops a turn about the hallux, :func:`forefoot_contact_axes`: the foot
+can only roll about the hallux-Meta5 line) or on the heel (x y z), the twelve stages of
 ``STAGES_THESIS`` are::
 
     1  B flat                 A swings; starts at A's toe off (A's hallux on the ground)
@@ -30,26 +31,35 @@ plates first, kinematics where no plate carries the foot). Heel off and foot fla
 detector gives, are read from the inverse kinematics: heel off is the last time before the
 other foot's heel strike at which the stance heel is within ``CONTACT_HEIGHT_M`` of the ground,
 foot flat the first time after the heel strike at which hallux and Meta5 both are. Every phase
-duration starts at its event interval and is free within ``DURATION_SLACK``.
+duration starts at its event interval and is free within ``DURATION_SLACK``; every phase
+switch stays within ``EVENT_TOLERANCE_S`` of its event, and the stride keeps its recorded
+duration (with free durations alone the optimiser shortened the Plug-in-Gait stride by 0.11 s,
+leaving its end untracked).
 
 **Choices the thesis does not state** (each reported in results.json):
 
-* *Contact points fitted to the recording.* The model's contact triangle (heel, hallux and
-  Meta5 at the foot height) does not lie flat on the floor in the inverse kinematics of the
-  Plug-in-Gait walk: in mid stance its hallux is 3-5 cm below the floor while the heel is at
-  it. Holding the triangle flat would then bend the ankle by about 10 degrees against the
-  measured angles. Each contact point is moved along its foot's vertical axis by its median
-  height over the flat-foot part of its stance (10-35 % of the stance), so that the floor is
-  z = 0, the plates' surface.
+* *Contact points at the metatarsal heads and on the floor.* In the inverse kinematics of the
+  Plug-in-Gait walk the model's contact triangle (heel, toe-tip hallux and Meta5 at the foot
+  height) has its hallux 4-6 cm under the floor in mid stance while heel and Meta5 are at it,
+  and in push-off the recorded foot turns about Meta5 while the toe tip sinks further. Held
+  flat and rolled about the toe tip, the rigid foot cost 2-4 degrees RMS against IK and gave
+  vertical forces up to two body weights. So the hallux point is moved back to Meta5's
+  distance along the foot (:func:`hallux_at_metatarsals`, the first metatarsal head), and every
+  contact point along its foot's z axis by its median height over 10-35 % of its stance
+  (:func:`fit_contact_points`), so that the floor is z = 0, the plates' surface.
 * *The reference between frames.* Node times move with the free durations, so the inverse
   kinematics enters (5.1a) as a smooth function of time: a linear trend plus a cosine series
-  (``REFERENCE_TERMS`` terms) fitted to the frames of the stride, within ``0.2`` degrees RMS of
-  them on the Plug-in-Gait walk.
+  (``REFERENCE_TERMS`` terms) fitted to the frames of the stride +-50 ms, within 0.3 degrees
+  RMS of them on the Plug-in-Gait walk (tests).
 * *Weights.* Rotations in radians with weight 1, pelvis translations with
-  ``TRANSLATION_WEIGHT`` per metre (1 cm counts as 0.05 rad, 2.9 degrees), and a small
-  regularisation of the squared torques (``TORQUE_REGULARISATION`` per N m squared) and of the
-  contact forces (per body weight squared), which decides the split of the ground force
-  between the feet in double support (the tracking leaves it free).
+  ``TRANSLATION_WEIGHT`` per metre (1 cm counts as 0.05 rad, 2.9 degrees); a pull of the
+  accelerations toward the reference's (``ACCELERATION_REGULARISATION``, same DoF weights):
+  positions tracked at 20 ms nodes leave accelerations, hence forces, nearly free (1 mm over
+  20 ms is 5 m/s^2), and without it the single-support force oscillated node to node between
+  0.2 and 2 body weights; and small regularisations of the squared torques
+  (``TORQUE_REGULARISATION`` per N m squared) and contact forces (per body weight squared),
+  which decide the split of the ground force between the feet in double support (the tracking
+  leaves it free). All enter one stacked least-squares term per phase.
 * *Torque bound.* Table B.3's 50 N m is below the peak ankle and hip torques of the recorded
   walk; the default is ``DEFAULT_TORQUE_LIMIT_NM`` (configurable).
 * *Pelvis translation bounds* follow the recording (its range +-0.3 m) instead of Table B.1's
@@ -881,11 +891,9 @@ class ReconstructionResult:
     def joint_errors_deg(self) -> dict[str, float]:
         """RMS over the nodes of the difference to IK per rotational DoF [deg]."""
         q = self.stacked("q")
-        reference = self.study.reference(self.time_s).T
         ik = np.vstack(
             [np.interp(self.time_s, self.study.ik_time_s, row) for row in self.study.ik_q.T]
         )
-        del reference
         out = {}
         for i, dof in enumerate(self.study.model.tree.dofs):
             if dof.kind == "rotation":

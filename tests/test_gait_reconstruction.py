@@ -288,3 +288,33 @@ def test_validation_without_plates_says_why():
     # a trial without plates: the validation is skipped, saying why, before any result is read
     validation = grf_validation(None, ())
     assert validation == {"available": False, "reason": "the trial has no force plates"}
+
+
+def test_optional_marker_and_force_terms(pig):
+    trial = pig["trial"]
+    study = GaitReconstruction(
+        pig["model"],
+        pig["ik"].time_s,
+        pig["ik"].q,
+        pig["events"],
+        ReconstructionSettings(marker_weight=1.0, grf_weight=1.0),
+        markers=low_pass(fill_gaps(trial.markers)),
+        plates=trial.force_plates,
+    )
+    names = set(study.problem.objectives)
+    assert {f"markers/{s.name}" for s in study.stages} <= names
+    assert len(study.tracked_markers) >= 30
+    # the right foot's plate (FP1, 2.551-3.144 s) carries its four stances of the stride's
+    # first half, none of its second (the right heel strike at 3.5 s is off the plates)
+    right = sorted(n.split("/")[1] for n in names if n.startswith("grf_right/"))
+    assert right == sorted(s.name for s in study.stages[:4])
+    # the left foot's (FP2, 3.054-3.650 s) every stance stage: each stage's frames lie within
+    left = sorted(n.split("/")[1] for n in names if n.startswith("grf_left/"))
+    assert left == sorted(s.name for s in study.stages[2:])
+    # off by default
+    plain = set(
+        GaitReconstruction(
+            pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"]
+        ).problem.objectives
+    )
+    assert plain == {f"fit/{s.name}" for s in study.stages}

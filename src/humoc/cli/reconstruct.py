@@ -193,7 +193,7 @@ def run(args, reporter: Reporter) -> int:
             f"stride {index + 1}: {study.start_s:.3f}-{study.events['toe_off_A_end'].time_s:.3f}"
             f" s, {len(study.stages)} phases ({settings.sequence}), solving ..."
         )
-        result = study.solve()
+        result = study.solve(progress=reporter.solver_progress(every_s=2.0))
         folder = out if len(starts) == 1 else out / f"stride_{index + 1}"
         entry = _write_stride(result, trial.force_plates, folder)
         entry["wall_s"] = time.perf_counter() - started

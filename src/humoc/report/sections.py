@@ -561,7 +561,48 @@ def synthetic_sections(folder: ResultFolder) -> list[Section]:
     ]
 
 
+def reconstruct_sections(folder: ResultFolder) -> list[Section]:
+    """Solver summary, reconstructed against measured forces, gait parameters and the
+    figures a ``humoc reconstruct`` folder holds."""
+    r = folder.results
+    durations = r.get("phase_durations_s") or {}
+    summary = html.table(
+        ["reconstruction", "value"],
+        [
+            ("converged", r.get("converged")),
+            ("solver status", r.get("solver_status")),
+            ("iterations", r.get("iterations")),
+            ("wall time [s]", r.get("wall_s")),
+            ("peak memory [MB]", r.get("peak_rss_mb")),
+            ("joint-angle RMS vs IK [deg]", r.get("joint_rms_deg")),
+            ("largest constraint violation", r.get("max_defect")),
+            ("stages", len(r.get("stages") or [])),
+            ("stride [s]", r.get("stride_s")),
+        ],
+    )
+    if durations:
+        summary += html.table(["stage", "duration [s]"], list(durations.items()))
+    body = summary
+    validation = folder.path / "grf_validation.csv"
+    grf = r.get("grf_validation") or {}
+    if validation.is_file():
+        header, rows = _read_csv(validation)
+        body += "<h3>Reconstructed against measured ground reaction forces</h3>"
+        body += html.table(header, rows)
+    else:
+        body += html.note(f"no force-plate validation: {grf.get('reason', 'not written')}")
+    body += _figure_or_note(folder.path, "ground_forces", "Ground reaction forces")
+    body += _figure_or_note(folder.path, "joint_angles", "Joint angles against inverse kinematics")
+    gait = folder.path / "gait_parameters.csv"
+    if gait.is_file():
+        header, rows = _read_csv(gait)
+        body += "<h3>Gait parameters of the reconstructed motion (Table 5.5)</h3>"
+        body += html.table(header, rows)
+    return [(folder.anchor, f"Dynamic reconstruction ({folder.path.name})", body)]
+
+
 SECTION_BUILDERS: dict[str, Callable[[ResultFolder], list[Section]]] = {
+    "reconstruct": reconstruct_sections,
     "ik": ik_sections,
     "analyze": analyze_sections,
     "sts": sts_sections,

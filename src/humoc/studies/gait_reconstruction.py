@@ -832,7 +832,8 @@ class GaitReconstruction:
 
     # --- solving ------------------------------------------------------------------------
 
-    def solve(self, solver=None) -> ReconstructionResult:
+    def solve(self, solver=None, progress=None) -> ReconstructionResult:
+        """Solve; ``progress`` receives a :class:`~humoc.ocp.SolverProgress` per iteration."""
         s = self.settings
         solver = solver or Ipopt(
             hessian=s.hessian,
@@ -840,7 +841,10 @@ class GaitReconstruction:
         )
         started = time.perf_counter()
         solution = self.problem.solve(
-            solver, Formulation(s.formulation), parallel_threads=s.parallel_threads
+            solver,
+            Formulation(s.formulation),
+            parallel_threads=s.parallel_threads,
+            progress=progress,
         )
         return ReconstructionResult(self, solution, time.perf_counter() - started)
 

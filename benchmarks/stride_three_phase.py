@@ -152,6 +152,12 @@ def implicit_ipopt_exact_codegen_cached():
     return _run(Ipopt(hessian="exact"), codegen=True)
 
 
+def implicit_ipopt_exact_codegen_cached_2_threads():
+    """Cached compiled node derivatives, evaluated in two threads."""
+    os.environ["HUMOC_CACHE"] = str(CODEGEN_CACHE)
+    return _run(Ipopt(hessian="exact"), parallel_threads=2, codegen=True)
+
+
 def implicit_ipopt_exact_monotone():
     return _run(Ipopt(hessian="exact", options={"mu_strategy": "monotone"}))
 
@@ -172,6 +178,7 @@ def implicit_ipopt_gauss_newton():
 CASES = [
     "implicit_ipopt_exact_codegen_first",
     "implicit_ipopt_exact_codegen_cached",
+    "implicit_ipopt_exact_codegen_cached_2_threads",
     "implicit_ipopt_exact",
     "implicit_ipopt_exact_2_threads",
     "implicit_ipopt_exact_monotone",

@@ -1,0 +1,536 @@
+"""Design optimisation of sit-to-stand assistance devices (thesis §7.1-7.4).
+
+The support trajectories and forces of the six percentile subjects' sit-to-stand solutions
+(requirements files of :mod:`humoc.studies.sit_to_stand_files`) are imposed on a device model
+(:mod:`humoc.model.devices`) whose design parameters ``p`` are one
+:class:`~humoc.ocp.SharedParameter` for all scenarios. The scenarios are stacked in time
+(Fig. 7.2): each has its preparation and transfer phase (durations and node counts of the
+requirements, continuous between them), and the five jumps between scenarios are
+:class:`~humoc.ocp.FreeJump` transitions, where positions, velocities and controls restart
+freely: 12 model stages and 5 transition stages, the 17 stages of (7.3) and (7.5).
+
+At every node:
+
+* the support forces act on the device as the reaction of the forces on the subject
+  (``-f``, eq. 7.2's ``tau_ext``): external forces fixed by equal bounds at every node;
+* the support points coincide with the desired ones (7.4, 7.6). The nurse's knee pad is one
+  lever on one joint, so it follows the knee horizontally (the push, §6.4.1) and is kept within
+  ``KNEE_PAD_HALF_HEIGHT_M`` of the knee's height (the pad is that tall);
+* the devices start and end each scenario at rest (7.3e).
+
+Objectives: the nurse minimises the integrated squared joint torques (7.3a); the rollator
+``alpha u^2 + beta r_act^2`` (7.5a) with its actuator constraints (force at most 550 N,
+``s + 0.170 <= l <= 2 s + 0.170``). The middle joints (AS2, MTS2, Joint 2) are bounded away
+from the stretched and folded configurations (``SINGULARITY_MARGIN_RAD``), where the tracking
+constraint would ask for unbounded velocities, and the branch of each two-lever chain is fixed
+(the middle joint on the upper side of the line from the base joint to the support point).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from humoc.errors import InputError
+from humoc.model.devices import (
+    ACTUATOR_FORCE_MAX_N,
+    ACTUATOR_HOUSING_M,
+    TABLE_7_3_INITIAL,
+    NurseDevice,
+    PlanarDevice,
+    RollatorDevice,
+    per_side,
+)
+from humoc.ocp import (
+    Continuous,
+    ExternalForce,
+    FreeJump,
+    Ipopt,
+    Lagrange,
+    NodeConstraint,
+    OptimalControlProblem,
+    Phase,
+    SharedParameter,
+    Solution,
+    guess,
+)
+
+PARAMETER = "design"
+PHASES = ("preparation", "transfer")
+#: Half the height of the nurse's knee pad [m]: how far the knee may sit above or below it.
+KNEE_PAD_HALF_HEIGHT_M = 0.08
+#: How far a base joint stays in front of its chain's support points [m].
+CLEARANCE_M = 0.05
+#: The shortest lever 5: from in front of the chest to the mid-trunk [m] (an assumption).
+TRUNK_DEPTH_M = 0.20
+#: How far the middle joint of a two-lever chain stays from 0 and pi [rad].
+SINGULARITY_MARGIN_RAD = 0.25
+#: Nurse supports: device point -> (requirements point, tracked axes).
+NURSE_SUPPORTS = {
+    "support_forearm": ("support_forearm", "xz"),
+    "support_mid_trunk": ("support_mid_trunk", "xz"),
+    "support_knee": ("support_knee", "x"),
+}
+#: Rollator: the mid-handle follows the hand's handle point of the requirements.
+ROLLATOR_SUPPORTS = {"handle": ("support_handle", "xz")}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One subject's requirements: phase durations [s], node times per phase [s] (from 0 in
+    the phase), desired support-point positions and forces on the subject (2 x nodes over
+    both phases, the boundary node in both) per requirements point."""
+
+    name: str
+    durations_s: tuple[float, ...]
+    phase_times_s: tuple[np.ndarray, ...]
+    positions_m: dict[str, np.ndarray]
+    forces_n: dict[str, np.ndarray]
+
+    @property
+    def node_counts(self) -> tuple[int, ...]:
+        return tuple(len(t) for t in self.phase_times_s)
+
+    def phase_slice(self, index: int) -> slice:
+        start = sum(self.node_counts[:index])
+        return slice(start, start + self.node_counts[index])
+
+
+def scenario_from_requirements(data: dict, name: str, source: str = "") -> Scenario:
+    """A :class:`Scenario` from a read requirements file (``read_requirements``)."""
+    phases = data["phases"]
+    if [p["name"] for p in phases] != list(PHASES):
+        raise InputError(
+            "phases",
+            f"are {[p['name'] for p in phases]}, expected {list(PHASES)}",
+            source=source,
+        )
+    times = []
+    for p in phases:
+        t = np.asarray(p["time_s"], dtype=float)
+        t = t - t[0]
+        if len(t) < 2 or np.ptp(np.diff(t)) > 1e-9 * max(1.0, t[-1]):
+            raise InputError(f"phases.{p['name']}.time_s", "is no uniform grid", source=source)
+        times.append(t)
+    points = data["support_points"]
+    return Scenario(
+        name,
+        tuple(float(p["duration_s"]) for p in phases),
+        tuple(times),
+        {k: np.asarray(v["position_m"], dtype=float).T for k, v in points.items()},
+        {k: np.asarray(v["force_n"], dtype=float).T for k, v in points.items()},
+    )
+
+
+def _identifier(name: str) -> str:
+    """``name`` as a CasADi function-name part (letters, digits, single underscores)."""
+    return "_".join(filter(None, "".join(c if c.isalnum() else "_" for c in name).split("_")))
+
+
+def _selector(t, times, values):
+    """``values[:, k]`` at the node whose time is ``t`` (a symbol fixed to node times)."""
+    h = times[1] - times[0]
+    out = 0
+    for k, tk in enumerate(times):
+        out = out + ca.DM(values[:, k]) * ca.if_else(ca.fabs(t - tk) < h / 2, 1, 0)
+    return out
+
+
+def two_lever_angles(base, l1, l2, target, sign=1.0):
+    """Closed-form inverse kinematics of a two-lever chain: absolute angle of lever 1 and
+    relative angle of lever 2 [rad] putting the tip at ``target`` (2 x N); ``sign`` picks the
+    branch (+1: the middle joint on the left of the line base -> target)."""
+    d = np.asarray(target, float) - np.asarray(base, float).reshape(2, 1)
+    distance2 = np.sum(d**2, axis=0)
+    cosine = (distance2 - l1**2 - l2**2) / (2 * l1 * l2)
+    if np.any(np.abs(cosine) > 1):
+        raise InputError(
+            "design", f"levers of {l1:.3f} and {l2:.3f} m cannot reach every support point"
+        )
+    relative = sign * np.arccos(cosine)
+    first = np.arctan2(d[1], d[0]) - np.arctan2(l2 * np.sin(relative), l1 + l2 * np.cos(relative))
+    return np.unwrap(first), relative
+
+
+# --- the device problems -------------------------------------------------------------------
+
+
+class DeviceDesign:
+    """The stacked multi-scenario problem of §7.1.2 / §7.3.2 for one device.
+
+    ``problem`` is the :class:`~humoc.ocp.OptimalControlProblem` (add terms by name before
+    :meth:`solve`). ``fixed_design=True`` bounds ``p`` to its initial value (the initial
+    design's effort on the same trajectories).
+    """
+
+    device: PlanarDevice
+    supports: dict[str, tuple[str, str]]
+
+    def __init__(
+        self,
+        scenarios: Sequence[Scenario],
+        initial_design: Sequence[float] | None = None,
+        *,
+        fixed_design: bool = False,
+        solver: Ipopt | None = None,
+    ):
+        if not scenarios:
+            raise InputError("scenarios", "none given", "give at least one requirements file")
+        self.scenarios = tuple(scenarios)
+        names = [s.name for s in self.scenarios]
+        if len(set(names)) != len(names):
+            raise InputError("scenarios", f"names repeat: {names}")
+        self.initial_design = np.asarray(
+            self.device.nominal_parameters if initial_design is None else initial_design, float
+        )
+        self.fixed_design = fixed_design
+        self.solver = solver or Ipopt(tolerance=1e-8, max_iterations=1000)
+        self.problem = self._build()
+
+    # --- building ------------------------------------------------------------------------
+
+    def parameter_bounds(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+    def _initial_q(self, scenario: Scenario) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def _phase_name(self, scenario: Scenario, index: int) -> str:
+        return f"{_identifier(scenario.name)}/{PHASES[index]}"
+
+    def _build(self) -> OptimalControlProblem:
+        problem = OptimalControlProblem()
+        low, high = self.parameter_bounds()
+        p0 = self.initial_design
+        if self.fixed_design:
+            low, high = p0, p0
+        elif np.any(p0 < low) or np.any(p0 > high):
+            raise InputError("initial design", "lies outside the parameter bounds")
+        problem.add_parameter(SharedParameter(PARAMETER, len(p0), p0, low, high))
+        external = tuple(ExternalForce(point, "xz") for point in self.supports)
+        start = 0.0
+        for i, scenario in enumerate(self.scenarios):
+            for j in range(len(PHASES)):
+                name = self._phase_name(scenario, j)
+                phase = Phase(
+                    name,
+                    self.device,
+                    scenario.node_counts[j] - 1,
+                    scenario.durations_s[j],
+                    external_forces=external,
+                    model_parameter=PARAMETER,
+                )
+                transition = None if i == 0 and j == 0 else (FreeJump() if j == 0 else Continuous())
+                if transition is None:
+                    problem.add_phase(phase)
+                else:
+                    problem.add_phase(phase, transition)
+                self._fix_forces(problem, scenario, j, name)
+                self._track(problem, scenario, j, name, start)
+                start += scenario.durations_s[j]
+            first, last = self._phase_name(scenario, 0), self._phase_name(scenario, 1)
+            problem.add_constraint(
+                f"{_identifier(scenario.name)}/start_at_rest",
+                NodeConstraint(lambda n: n.qdot, first, "start"),
+            )
+            problem.add_constraint(
+                f"{_identifier(scenario.name)}/end_at_rest",
+                NodeConstraint(lambda n: n.qdot, last, "end"),
+            )
+            self._initial_guess(problem, scenario)
+        self._objectives(problem)
+        self._device_constraints(problem)
+        return problem
+
+    def _fix_forces(self, problem, scenario: Scenario, index: int, name: str) -> None:
+        nodes = scenario.phase_slice(index)
+        reaction = -np.vstack([scenario.forces_n[self.supports[p][0]] for p in self.supports])
+        for k, column in enumerate(reaction[:, nodes].T):
+            problem.set_bounds(name, "external_forces", column, column, nodes=k)
+
+    def _track(self, problem, scenario: Scenario, index: int, name: str, start: float) -> None:
+        nodes = scenario.phase_slice(index)
+        times = scenario.phase_times_s[index] + start
+        for point, (source, axes) in self.supports.items():
+            rows = ["xz".index(a) for a in axes]
+            desired = scenario.positions_m[source][rows][:, nodes]
+            model_rows = [{"x": 0, "z": 2}[a] for a in axes]
+
+            def residual(n, point=point, desired=desired, model_rows=model_rows):
+                return n.point_position(point)[model_rows] - _selector(n.t, times, desired)
+
+            # the transfer's first node is the preparation's last (continuity): not twice
+            selection = "all" if index == 0 else list(range(1, len(times)))
+            problem.add_constraint(
+                f"{name}/track_{point}", NodeConstraint(residual, name, selection)
+            )
+
+    def _initial_guess(self, problem, scenario: Scenario) -> None:
+        q = self._initial_q(scenario)
+        for j in range(len(PHASES)):
+            name = self._phase_name(scenario, j)
+            nodes = scenario.phase_slice(j)
+            times = scenario.phase_times_s[j]
+            qj = q[:, nodes]
+            qdot = np.gradient(qj, times, axis=1)
+            problem.set_initial_guess(name, "q", guess.trajectory(times, qj))
+            problem.set_initial_guess(name, "qdot", guess.trajectory(times, qdot))
+            problem.set_initial_guess(
+                name, "qddot", guess.trajectory(times, np.gradient(qdot, times, axis=1))
+            )
+            reaction = -np.vstack([scenario.forces_n[self.supports[p][0]] for p in self.supports])
+            problem.set_initial_guess(
+                name, "external_forces", guess.trajectory(times, reaction[:, nodes])
+            )
+            problem.set_initial_guess(
+                name, "tau", self._torque_guess(qj, qdot, times, reaction, nodes)
+            )
+
+    def _torque_guess(self, q, qdot, times, reaction, nodes):
+        qddot = np.gradient(qdot, times, axis=1)
+        p = self.initial_design
+        axes = tuple((point, a) for point in self.supports for a in "xz")
+        rows = self.device.axis_rows(axes)
+        tau = np.zeros_like(q)
+        for k in range(q.shape[1]):
+            _, jac, _ = rows(q[:, k], qdot[:, k], p)
+            generalized = np.asarray(
+                self.device.inverse_dynamics(q[:, k], qdot[:, k], qddot[:, k], p)
+            )
+            tau[:, k] = generalized.ravel() - np.asarray(jac).T @ reaction[:, nodes][:, k]
+        return guess.trajectory(times, tau)
+
+    def _objectives(self, problem) -> None:
+        problem.add_objective("torque", Lagrange(lambda n: ca.sumsqr(n.tau)), 1.0)
+
+    def _device_constraints(self, problem) -> None:
+        pass
+
+    # --- solving -------------------------------------------------------------------------
+
+    def solve(self, solver: Ipopt | None = None) -> DesignResult:
+        started = time.perf_counter()
+        solution = self.problem.solve(solver or self.solver)
+        return DesignResult(self, solution, time.perf_counter() - started)
+
+
+class NurseDesign(DeviceDesign):
+    """The nurse-type device for the severely impaired scenarios (§7.1-7.2, (7.3))."""
+
+    supports = NURSE_SUPPORTS
+
+    def __init__(self, scenarios, initial_design=None, **options):
+        self.device = NurseDevice()
+        if initial_design is None:
+            initial_design = initial_nurse_design(scenarios)
+        super().__init__(scenarios, initial_design, **options)
+
+    def parameter_bounds(self):
+        """Levers 0.05-1 m, lever 5 at least ``TRUNK_DEPTH_M`` (it reaches from in front of
+        the chest to the mid-trunk); base joints within 1.6 m of the floor and at least
+        ``CLEARANCE_M`` in front of every support point of their chain (the device stands in
+        front of the subject), KS1 also in front of the knee."""
+
+        def front(point):
+            return max(s.positions_m[point][0].max() for s in self.scenarios) + CLEARANCE_M
+
+        low = np.array([0.05] * 6 + [front("support_forearm"), 0.0])
+        low = np.r_[low, front("support_mid_trunk") + TRUNK_DEPTH_M, 0.0]
+        low = np.r_[low, front("support_knee"), 0.0]
+        low[4] = TRUNK_DEPTH_M
+        high = np.array([1.0] * 6 + [1.5, 1.6] * 3)
+        return low, high
+
+    def _initial_q(self, scenario):
+        return nurse_angles(self.initial_design, scenario)
+
+    def _build(self):
+        problem = super()._build()
+        margin = SINGULARITY_MARGIN_RAD
+        # the middle joints bend clockwise (the branch of nurse_angles)
+        low = np.array([-math.inf, margin - math.pi, -math.inf, margin - math.pi, -math.pi])
+        high = np.array([math.inf, -margin, math.inf, -margin, 0.0])
+        for phase in problem.phases:
+            problem.set_bounds(phase.name, "q", low, high)
+        return problem
+
+    def _device_constraints(self, problem):
+        for scenario in self.scenarios:
+            for j in range(len(PHASES)):
+                name = self._phase_name(scenario, j)
+                nodes = scenario.phase_slice(j)
+                knee_z = scenario.positions_m["support_knee"][1:2, nodes]
+                times = scenario.phase_times_s[j] + self._phase_start(name)
+
+                def pad(n, knee_z=knee_z, times=times):
+                    return n.point_position("support_knee")[2] - _selector(n.t, times, knee_z)
+
+                problem.add_constraint(
+                    f"{name}/knee_on_pad",
+                    NodeConstraint(
+                        pad, name, "all", -KNEE_PAD_HALF_HEIGHT_M, KNEE_PAD_HALF_HEIGHT_M
+                    ),
+                )
+
+    def _phase_start(self, name: str) -> float:
+        start = 0.0
+        for scenario in self.scenarios:
+            for j in range(len(PHASES)):
+                if self._phase_name(scenario, j) == name:
+                    return start
+                start += scenario.durations_s[j]
+        raise KeyError(name)
+
+
+def initial_nurse_design(scenarios: Sequence[Scenario]) -> np.ndarray:
+    """A design that reaches every support point of ``scenarios`` (the thesis gives no initial
+    nurse design): each chain's base joint 0.25 m in front of its support points' farthest x
+    at the height of their middle, equal levers stretched to 85% at the farthest point; lever
+    5 0.30 m; KS1 0.10 m in front of the knee, at the height and with the lever 6 of the
+    circle about it that best fits the knee paths (least squares), the pad hanging back."""
+    design = []
+
+    def cloud(point):
+        return np.hstack([s.positions_m[point] for s in scenarios])
+
+    def chain(points):
+        base = np.array([points[0].max() + 0.25, 0.5 * (points[1].min() + points[1].max())])
+        reach = np.sqrt(np.sum((points - base[:, None]) ** 2, axis=0)).max()
+        return base, reach / (2 * 0.85)
+
+    arm_base, arm_lever = chain(cloud("support_forearm"))
+    l5 = 0.30  # more than TRUNK_DEPTH_M
+    trunk = cloud("support_mid_trunk") + np.array([[l5], [0.0]])
+    trunk_base, trunk_lever = chain(trunk)
+    # KS1 in front of (CLEARANCE_M + 0.05 m) and above the knee, lever 6 hanging back to it:
+    # the circle (x - xc)^2 + (z - zc)^2 = l6^2 with xc given, fitted to every knee path,
+    # linear least squares in (zc, l6^2 - zc^2)
+    knee = cloud("support_knee")
+    xc = knee[0].max() + CLEARANCE_M + 0.05
+    system = np.column_stack([2 * knee[1], np.ones(knee.shape[1])])
+    rhs = (knee[0] - xc) ** 2 + knee[1] ** 2
+    (zc, k), *_ = np.linalg.lstsq(system, rhs, rcond=None)
+    knee_base = np.array([xc, zc])
+    l6 = float(math.sqrt(k + zc**2))
+    design = [arm_lever, arm_lever, trunk_lever, trunk_lever, l5, l6]
+    design += [*arm_base, *trunk_base, *knee_base]
+    return np.asarray(design, float)
+
+
+def nurse_angles(p, scenario: Scenario) -> np.ndarray:
+    """Joint angles (5 x nodes) that put the nurse device's supports on the scenario's
+    support points (closed-form inverse kinematics; the knee horizontally)."""
+    p = np.asarray(p, float)
+    l1, l2, l3, l4, l5, l6 = p[:6]
+    # the base joints lie in front (+x) of the supports: the middle joint above the line
+    # from base to support is the right-hand side of that line, sign -1
+    arm = two_lever_angles(p[6:8], l1, l2, scenario.positions_m["support_forearm"], -1.0)
+    mts3 = scenario.positions_m["support_mid_trunk"] + np.array([[l5], [0.0]])
+    trunk = two_lever_angles(p[8:10], l3, l4, mts3, -1.0)
+    dx = scenario.positions_m["support_knee"][0] - p[10]
+    if np.any(np.abs(dx) > l6):
+        raise InputError("design", "lever 6 cannot reach the knee")
+    knee = -np.arccos(dx / l6)  # the pad below and behind KS1
+    return np.vstack([arm[0], arm[1], trunk[0], trunk[1], knee])
+
+
+# --- results -------------------------------------------------------------------------------
+
+
+@dataclass
+class DesignResult:
+    """A solved device design: parameters, tracking errors, torques and efforts."""
+
+    design: DeviceDesign
+    solution: Solution
+    wall_s: float
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.solution.success)
+
+    @property
+    def parameters(self) -> np.ndarray:
+        return np.asarray(self.solution.parameters[PARAMETER], float).ravel()
+
+    def parameters_dict(self) -> dict[str, float]:
+        return self.design.device.parameters_dict(self.parameters)
+
+    def phases(self, scenario: Scenario):
+        return [self.solution.phase(self.design._phase_name(scenario, j)) for j in range(2)]
+
+    def stacked(self, scenario: Scenario, variable: str) -> np.ndarray:
+        return np.hstack([np.asarray(getattr(ph, variable)) for ph in self.phases(scenario)])
+
+    def time_s(self, scenario: Scenario) -> np.ndarray:
+        first, second = self.phases(scenario)
+        return np.r_[
+            np.asarray(first.time) - first.time[0], np.asarray(second.time) - first.time[0]
+        ]
+
+    def tracking_errors_m(self) -> dict[str, dict[str, float]]:
+        """Largest distance between each device support point and its desired position, per
+        scenario, over the tracked axes [m]."""
+        device, p = self.design.device, self.parameters
+        errors = {}
+        for scenario in self.design.scenarios:
+            q = self.stacked(scenario, "q")
+            errors[scenario.name] = {}
+            for point, (source, axes) in self.design.supports.items():
+                i = device.point_index(point)
+                worst = 0.0
+                for k in range(q.shape[1]):
+                    positions = np.asarray(device.marker_positions(q[:, k], p))
+                    actual = positions[[{"x": 0, "z": 2}[a] for a in axes], i]
+                    desired = scenario.positions_m[source][["xz".index(a) for a in axes], k]
+                    worst = max(worst, float(np.linalg.norm(actual - desired)))
+                errors[scenario.name][point] = worst
+        return errors
+
+    @property
+    def max_tracking_error_m(self) -> float:
+        return max(max(v.values()) for v in self.tracking_errors_m().values())
+
+    @property
+    def squared_torque_integral(self) -> float:
+        """The integral of the squared joint torques over all scenarios (7.3a) [N^2 m^2 s]."""
+        return float(self.solution.objective_terms.get("torque", self.solution.objective))
+
+    def per_side_torques_nm(self, scenario: Scenario) -> np.ndarray:
+        return per_side(self.stacked(scenario, "tau"))
+
+    def summary(self) -> dict:
+        return {
+            "converged": self.converged,
+            "status": self.solution.status,
+            "iterations": self.solution.iterations,
+            "wall_s": self.wall_s,
+            "parameters": self.parameters_dict(),
+            "objective": self.solution.objective,
+            "objective_terms": dict(self.solution.objective_terms),
+            "max_tracking_error_m": self.max_tracking_error_m,
+            "tracking_errors_m": self.tracking_errors_m(),
+            "scenarios": [s.name for s in self.design.scenarios],
+        }
+
+
+__all__ = [
+    "ACTUATOR_FORCE_MAX_N",
+    "ACTUATOR_HOUSING_M",
+    "TABLE_7_3_INITIAL",
+    "DesignResult",
+    "DeviceDesign",
+    "NurseDesign",
+    "RollatorDevice",
+    "Scenario",
+    "initial_nurse_design",
+    "nurse_angles",
+    "scenario_from_requirements",
+    "two_lever_angles",
+]

@@ -391,8 +391,9 @@ def initial_nurse_design(scenarios: Sequence[Scenario]) -> np.ndarray:
     """A design that reaches every support point of ``scenarios`` (the thesis gives no initial
     nurse design): each chain's base joint 0.25 m in front of its support points' farthest x
     at the height of their middle, equal levers stretched to 85% at the farthest point; lever
-    5 0.30 m; KS1 0.10 m in front of the knee, at the height and with the lever 6 of the
-    circle about it that best fits the knee paths (least squares), the pad hanging back."""
+    5 0.30 m; KS1 0.10 m in front of the knee, the pad hanging back from it on lever 6
+    through the middle of the knee paths, at the pivot height (1 cm grid) that keeps the pad
+    closest to the knee heights."""
     design = []
 
     def cloud(point):
@@ -407,16 +408,21 @@ def initial_nurse_design(scenarios: Sequence[Scenario]) -> np.ndarray:
     l5 = 0.30  # more than TRUNK_DEPTH_M
     trunk = cloud("support_mid_trunk") + np.array([[l5], [0.0]])
     trunk_base, trunk_lever = chain(trunk)
-    # KS1 in front of (CLEARANCE_M + 0.05 m) and above the knee, lever 6 hanging back to it:
-    # the circle (x - xc)^2 + (z - zc)^2 = l6^2 with xc given, fitted to every knee path,
-    # linear least squares in (zc, l6^2 - zc^2)
+    # KS1 in front of (CLEARANCE_M + 0.05 m) and above the knee, lever 6 hanging back to it
+    # through the middle of the knee paths; the pivot height with the smallest largest
+    # vertical offset between pad and knee (a grid of 1 cm)
     knee = cloud("support_knee")
     xc = knee[0].max() + CLEARANCE_M + 0.05
-    system = np.column_stack([2 * knee[1], np.ones(knee.shape[1])])
-    rhs = (knee[0] - xc) ** 2 + knee[1] ** 2
-    (zc, k), *_ = np.linalg.lstsq(system, rhs, rcond=None)
-    knee_base = np.array([xc, zc])
-    l6 = float(math.sqrt(k + zc**2))
+    middle = 0.5 * (knee.min(axis=1) + knee.max(axis=1))
+    best = None
+    for zc in np.arange(middle[1] + 0.10, 2.0, 0.01):
+        lever = math.hypot(xc - middle[0], zc - middle[1])
+        pad = zc - np.sqrt(np.maximum(lever**2 - (knee[0] - xc) ** 2, 0.0))
+        worst = np.abs(pad - knee[1]).max()
+        if best is None or worst < best[0]:
+            best = (worst, zc, lever)
+    knee_base = np.array([xc, best[1]])
+    l6 = float(best[2])
     design = [arm_lever, arm_lever, trunk_lever, trunk_lever, l5, l6]
     design += [*arm_base, *trunk_base, *knee_base]
     return np.asarray(design, float)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from device_requirements import synthetic_requirements
+from humoc.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 from humoc.errors import InputError
 from humoc.studies.device_design import (
     KNEE_PAD_HALF_HEIGHT_M,
@@ -111,3 +112,36 @@ def test_requirements_with_other_phases_are_refused(tmp_path):
     with pytest.raises(InputError, match="names repeat"):
         scenario = scenario_from_requirements(synthetic_requirements(), "same")
         NurseDesign([scenario, scenario])
+
+
+def test_cli_writes_table_motions_and_figures(tmp_path, capsys):
+    folder = tmp_path / "requirements"
+    folder.mkdir()
+    for name, scale in (("small", 0.95), ("tall", 1.05)):
+        (folder / f"{name}.json").write_text(json.dumps(synthetic_requirements(scale)))
+    # a file of another level is ignored
+    other = synthetic_requirements(handle=True)
+    (folder / "handle.json").write_text(json.dumps(other))
+    out = tmp_path / "nurse"
+    code = main(["design", "nurse", "--requirements", str(folder), "--out", str(out), "--quiet"])
+    assert code == EXIT_OK
+    results = json.loads((out / "results.json").read_text())
+    assert results["converged"] is True
+    assert results["optimised"]["scenarios"] == ["small", "tall"]
+    assert results["max_tracking_error_m"] < 1e-6
+    assert 0 < results["squared_torque_ratio"] < 1
+    rows = (out / "parameters.csv").read_text().splitlines()
+    assert rows[0].startswith("symbol,description,unit,initial,optimised")
+    assert len(rows) == 1 + 12
+    header = (out / "motion_small.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["time_s", "phase", "AS1_deg"] and "MTS3_deg" in header
+    table = np.genfromtxt(out / "motion_small.csv", delimiter=",", names=True, dtype=None)
+    assert len(table) == 11 + 16
+    for name in ("design.png", "joints.svg"):
+        assert (out / name).is_file()
+
+
+def test_cli_refuses_a_folder_without_requirements(tmp_path, capsys):
+    code = main(["design", "nurse", "--requirements", str(tmp_path), "--out", str(tmp_path / "o")])
+    assert code == EXIT_BAD_INPUT
+    assert "requirements" in capsys.readouterr().err

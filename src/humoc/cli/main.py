@@ -21,7 +21,7 @@ from humoc.anthropometry import (
     preset,
     segment_table,
 )
-from humoc.cli import analyze, ik, sts
+from humoc.cli import analyze, design, ik, sts
 from humoc.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -42,7 +42,7 @@ from humoc.model import (
 )
 
 # Subcommands kept in their own modules (see humoc.cli.common).
-COMMAND_MODULES: tuple = (ik, analyze, sts)
+COMMAND_MODULES: tuple = (ik, analyze, sts, design)
 
 EXAMPLES = """examples:
   humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly

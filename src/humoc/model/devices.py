@@ -124,6 +124,8 @@ class PlanarDevice:
     dof_names: tuple[str, ...] = ()
     parameter_names: tuple[str, ...] = ()
     point_names: tuple[str, ...] = ()
+    #: Point chains to draw as levers (and actuators), base first.
+    drawing_chains: tuple[tuple[str, ...], ...] = ()
     position_bounds: tuple[float, float] = (-2 * math.pi, 2 * math.pi)
     velocity_bounds: tuple[float, float] = (-10.0, 10.0)
     torque_bounds: tuple[float, float] = (-1000.0, 1000.0)
@@ -216,6 +218,14 @@ class PlanarDevice:
         bias = ca.mtimes(ca.jacobian(ca.mtimes(jacobian, qd), q), qd)
         return ca.Function("axis_rows", [q, qd, p], [position, jacobian, bias])
 
+    def joint_angles(self, q) -> dict[str, np.ndarray]:
+        """Every joint angle [rad] by name, the dependent one (7.1) included; ``q`` is
+        (nq,) or (nq, nodes)."""
+        q = np.asarray(q, dtype=float)
+        angles = dict(zip(self.dof_names, q, strict=True))
+        angles[self.dependent_joint] = -np.sum(q[list(self.horizontal_chain)], axis=0)
+        return angles
+
     def parameters_dict(self, p) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.parameter_names, np.ravel(p), strict=True)}
 
@@ -227,6 +237,14 @@ class NurseDevice(PlanarDevice):
     """The nurse-type device of §7.1.1 (see the module docstring)."""
 
     dof_names = ("AS1", "AS2", "MTS1", "MTS2", "KS1")
+    #: MTS3 keeps lever 5 horizontal: minus the sum of MTS1 and MTS2 (7.1).
+    dependent_joint = "MTS3"
+    horizontal_chain = (2, 3)
+    drawing_chains = (
+        ("AS1", "AS2", "support_forearm"),
+        ("MTS1", "MTS2", "MTS3", "support_mid_trunk"),
+        ("KS1", "support_knee"),
+    )
     parameter_names = (
         "l1",
         "l2",
@@ -255,12 +273,6 @@ class NurseDevice(PlanarDevice):
 
     def __init__(self, nominal_parameters=None):
         super().__init__(NURSE_EXAMPLE_DESIGN if nominal_parameters is None else nominal_parameters)
-
-    @staticmethod
-    def mts3_angle(q):
-        """The dependent MTS3 angle that keeps lever 5 horizontal (7.1) [rad]."""
-        q = np.asarray(q)
-        return -(q[2] + q[3])
 
     def _geometry(self, q, p):
         l1, l2, l3, l4, l5, l6 = (p[i] for i in range(6))
@@ -302,6 +314,9 @@ class RollatorDevice(PlanarDevice):
     """The rollator-type device of §7.3.1 (see the module docstring)."""
 
     dof_names = ("joint1", "joint2")
+    dependent_joint = "joint3"
+    horizontal_chain = (0, 1)
+    drawing_chains = (("joint1", "joint2", "joint3", "handle"), ("A", "B"), ("C", "D"))
     parameter_names = (
         "joint1_x",
         "joint1_z",

@@ -323,6 +323,7 @@ class NurseDesign(DeviceDesign):
     """The nurse-type device for the severely impaired scenarios (§7.1-7.2, (7.3))."""
 
     supports = NURSE_SUPPORTS
+    level = "severely-impaired"
 
     def __init__(self, scenarios, initial_design=None, **options):
         self.device = NurseDevice()
@@ -445,6 +446,10 @@ def nurse_angles(p, scenario: Scenario) -> np.ndarray:
     return np.vstack([arm[0], arm[1], trunk[0], trunk[1], knee])
 
 
+#: The device design problems by command name.
+DEVICES: dict[str, type[DeviceDesign]] = {"nurse": NurseDesign}
+
+
 # --- results -------------------------------------------------------------------------------
 
 
@@ -508,6 +513,25 @@ class DesignResult:
         """The integral of the squared joint torques over all scenarios (7.3a) [N^2 m^2 s]."""
         return float(self.solution.objective_terms.get("torque", self.solution.objective))
 
+    def actuator_motion(self, scenario: Scenario) -> dict[str, np.ndarray]:
+        """Linear actuators (rollator, §7.4): ``force_n`` (merged sides, torque / lever arm),
+        ``velocity_m_s`` (lever arm times joint velocity), ``length_m`` and ``lever_arm_m``,
+        each actuators x nodes; empty for a device driven by rotary joints."""
+        device, p = self.design.device, self.parameters
+        q, qdot = self.stacked(scenario, "q"), self.stacked(scenario, "qdot")
+        if not hasattr(device, "lever_arms"):
+            empty = np.zeros((0, q.shape[1]))
+            return {"force_n": empty, "velocity_m_s": empty, "length_m": empty}
+        arms = np.column_stack([np.asarray(device.lever_arms(c, p)).ravel() for c in q.T])
+        lengths = np.column_stack([np.asarray(device.actuator_lengths(c, p)).ravel() for c in q.T])
+        tau = self.stacked(scenario, "tau")
+        return {
+            "force_n": tau / arms,
+            "velocity_m_s": arms * qdot,
+            "length_m": lengths,
+            "lever_arm_m": arms,
+        }
+
     def per_side_torques_nm(self, scenario: Scenario) -> np.ndarray:
         return per_side(self.stacked(scenario, "tau"))
 
@@ -527,6 +551,7 @@ class DesignResult:
 
 
 __all__ = [
+    "DEVICES",
     "ACTUATOR_FORCE_MAX_N",
     "ACTUATOR_HOUSING_M",
     "TABLE_7_3_INITIAL",

@@ -39,11 +39,9 @@ def synthetic_requirements(
     if handle:
         level = "moderately-impaired"
         points = {
-            "support_handle": np.vstack(
-                [scale * (0.35 + 0.12 * progress), scale * (0.62 + 0.30 * progress)]
-            )
+            "wrist": np.vstack([scale * (0.35 + 0.12 * progress), scale * (0.62 + 0.30 * progress)])
         }
-        forces = {"support_handle": np.vstack([-30 * bump, 0.25 * weight * bump + 20])}
+        forces = {"wrist": np.vstack([-30 * bump, 0.25 * weight * bump + 20])}
     return {
         "format": "humoc-sts-requirements",
         "version": 1,

@@ -84,10 +84,18 @@ def run(args, reporter: Reporter) -> int:
         f"{initial.wall_s:.1f} s"
     )
     files.write_design(optimised, initial, out)
-    ratio = optimised.squared_torque_integral / initial.squared_torque_integral
+    # Table 7.3's prototype cannot reach every handle position (§7.3.1): then the initial
+    # design has no motion to compare with, and its reach deficit is reported instead
+    deficit = optimised.design.reach_deficit_m()
+    ratio = (
+        optimised.squared_torque_integral / initial.squared_torque_integral
+        if initial.converged
+        else None
+    )
     payload = {
         "device": args.device,
-        "converged": optimised.converged and initial.converged,
+        "converged": optimised.converged and (initial.converged or deficit > 0),
+        "initial_reach_deficit_m": deficit,
         "wall_s": time.perf_counter() - started,
         "optimised": optimised.summary(),
         "initial": initial.summary(),
@@ -99,9 +107,14 @@ def run(args, reporter: Reporter) -> int:
     }
     payload.update(optimised.extras)
     path = write_results(out, NAME, payload)
+    comparison = (
+        f"squared torque optimised / initial = {ratio:.3f}"
+        if ratio is not None
+        else f"the initial design falls {deficit:.3f} m short of the support paths"
+    )
     reporter.result(
-        f"{args.device}: squared torque optimised / initial = {ratio:.3f}, largest tracking "
-        f"deviation {optimised.max_tracking_error_m:.1e} m"
+        f"{args.device}: {comparison}, largest tracking deviation "
+        f"{optimised.max_tracking_error_m:.1e} m"
     )
     reporter.progress(f"wrote {path}")
     if not payload["converged"]:

@@ -51,7 +51,8 @@ def add_parser(commands) -> None:
     parser.add_argument(
         "--percentiles",
         action="store_true",
-        help="the assisted (severely impaired) rising of the six subjects of Table 6.3",
+        help="the assisted rising of the six subjects of Table 6.3: severely impaired, or "
+        "moderately impaired (a handle, §7.3) with --level moderately-impaired",
     )
     add_subject(parser)
     parser.add_argument(
@@ -185,6 +186,11 @@ def _run_percentiles(args, out: Path, settings, reporter: Reporter):
         done.append(result)
         _report_case(reporter, PERCENTILE_SUBJECTS[len(done) - 1], result)
 
-    reporter.progress("solving the assisted rising of the six percentile subjects ...")
-    results = solve_series(models, MobilityLevel.SEVERELY_IMPAIRED, settings, progress)
+    level = (
+        MobilityLevel.MODERATELY_IMPAIRED
+        if args.level == str(MobilityLevel.MODERATELY_IMPAIRED)
+        else MobilityLevel.SEVERELY_IMPAIRED
+    )
+    reporter.progress(f"solving the assisted ({level}) rising of the six percentile subjects ...")
+    results = solve_series(models, level, settings, progress)
     return list(zip(PERCENTILE_SUBJECTS, results, strict=True))

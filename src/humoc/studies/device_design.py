@@ -77,7 +77,7 @@ NURSE_SUPPORTS = {
     "support_knee": ("support_knee", "x"),
 }
 #: Rollator: the mid-handle follows the hand's handle point of the requirements.
-ROLLATOR_SUPPORTS = {"handle": ("support_handle", "xz")}
+ROLLATOR_SUPPORTS = {"handle": ("wrist", "xz")}
 
 
 @dataclass(frozen=True)
@@ -141,13 +141,15 @@ def _selector(t, times, values):
     return out
 
 
-def two_lever_angles(base, l1, l2, target, sign=1.0):
+def two_lever_angles(base, l1, l2, target, sign=1.0, clip=False):
     """Closed-form inverse kinematics of a two-lever chain: absolute angle of lever 1 and
     relative angle of lever 2 [rad] putting the tip at ``target`` (2 x N); ``sign`` picks the
     branch (+1: the middle joint on the left of the line base -> target)."""
     d = np.asarray(target, float) - np.asarray(base, float).reshape(2, 1)
     distance2 = np.sum(d**2, axis=0)
     cosine = (distance2 - l1**2 - l2**2) / (2 * l1 * l2)
+    if clip:
+        cosine = np.clip(cosine, -1.0, 1.0)
     if np.any(np.abs(cosine) > 1):
         raise InputError(
             "design", f"levers of {l1:.3f} and {l2:.3f} m cannot reach every support point"
@@ -199,6 +201,10 @@ class DeviceDesign:
 
     def _initial_q(self, scenario: Scenario) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
+
+    def reach_deficit_m(self) -> float:
+        """How far the initial design falls short of the support paths [m] (0: it reaches)."""
+        return 0.0
 
     def _phase_name(self, scenario: Scenario, index: int) -> str:
         return f"{_identifier(scenario.name)}/{PHASES[index]}"
@@ -446,8 +452,111 @@ def nurse_angles(p, scenario: Scenario) -> np.ndarray:
     return np.vstack([arm[0], arm[1], trunk[0], trunk[1], knee])
 
 
+#: Weights of (7.5a): squared joint torques [1/(N m)^2] and squared lever arms [N^2], chosen
+#: so that a 5 cm lever arm costs as much as a 220 N m torque (the thesis gives no values).
+ROLLATOR_ALPHA = 1.0
+ROLLATOR_BETA = 2.0e7
+#: The shortest lever arm an actuator may have about its joint [m].
+LEVER_ARM_MIN_M = 0.01
+
+
+class RollatorDesign(DeviceDesign):
+    """The rollator-type device for the moderately impaired scenarios (§7.3-7.4, (7.5)):
+    the mid-handle follows the hands (the sit-to-stand's ``wrist`` point), the handle force
+    acts on it, Table 7.3's initial values are the initial design. Per node: actuator lengths
+    ``s + 0.170 <= l <= 2 s + 0.170`` and per-side forces ``|f| <= 550 N`` with lever arms of
+    the sign they have in the initial design and at least ``LEVER_ARM_MIN_M``."""
+
+    supports = ROLLATOR_SUPPORTS
+    level = "moderately-impaired"
+
+    def __init__(self, scenarios, initial_design=None, **options):
+        self.device = RollatorDevice()
+        if initial_design is None:
+            initial_design = TABLE_7_3_INITIAL
+        super().__init__(scenarios, initial_design, **options)
+
+    def parameter_bounds(self):
+        """Joint 1 within 1 m ahead of the ankle and 1.2 m of the floor, segments 0.1-0.8 m,
+        A on the STS frame below 0.6 m, B-D within 0.4 m of their joints, strokes 5-30 cm."""
+        low = [0.0, 0.0, 0.1, 0.1, -0.1, 0.0, -0.4, -0.4, -0.4, -0.4, -0.4, -0.4, 0.05, 0.05]
+        high = [1.0, 1.2, 0.8, 0.8, 0.6, 0.6, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.30, 0.30]
+        return np.array(low), np.array(high)
+
+    def _initial_q(self, scenario):
+        return rollator_angles(self.initial_design, scenario, clip=True)
+
+    def _build(self):
+        problem = super()._build()
+        margin = SINGULARITY_MARGIN_RAD
+        for phase in problem.phases:
+            problem.set_bounds(phase.name, "q", [-math.inf, margin - math.pi], [math.inf, -margin])
+        return problem
+
+    def reach_deficit_m(self) -> float:
+        """How far the initial design's levers fall short of the farthest Joint 3 position
+        (0 when every node is within reach) [m]."""
+        p = self.initial_design
+        worst = 0.0
+        for scenario in self.scenarios:
+            joint3 = scenario.positions_m["wrist"] + np.array([[RollatorDevice.HANDLE_HALF_M], [0]])
+            d = np.sqrt(np.sum((joint3 - p[0:2, None]) ** 2, axis=0))
+            worst = max(
+                worst, float(np.max(d - (p[2] + p[3]))), float(np.max(abs(p[2] - p[3]) - d))
+            )
+        return max(worst, 0.0)
+
+    def _objectives(self, problem):
+        device = self.device
+        problem.add_objective("torque", Lagrange(lambda n: ca.sumsqr(n.tau)), ROLLATOR_ALPHA)
+
+        def arms(n):
+            return ca.sumsqr(device.lever_arms(n.q, n.parameters[PARAMETER]))
+
+        problem.add_objective("lever_arm", Lagrange(arms), ROLLATOR_BETA)
+
+    def _device_constraints(self, problem):
+        device, p0 = self.device, self.initial_design
+        q0 = self._initial_q(self.scenarios[0])[:, 0]
+        signs = np.sign(np.asarray(device.lever_arms(q0, p0)).ravel())
+        signs[signs == 0] = 1.0
+        self.lever_arm_signs = signs
+        limit = 2.0 * ACTUATOR_FORCE_MAX_N  # merged left and right actuators
+
+        def actuators(n):
+            p = n.parameters[PARAMETER]
+            arms = device.lever_arms(n.q, p) * signs
+            lengths = device.actuator_lengths(n.q, p)
+            strokes = p[12:14]
+            tau = n.tau * signs
+            return ca.vertcat(
+                arms - LEVER_ARM_MIN_M,
+                lengths - strokes - ACTUATOR_HOUSING_M,
+                2 * strokes + ACTUATOR_HOUSING_M - lengths,
+                limit * arms - tau,
+                limit * arms + tau,
+            )
+
+        for phase in problem.phases:
+            problem.add_constraint(
+                f"{phase.name}/actuators",
+                NodeConstraint(actuators, phase.name, "all", lower=0.0, upper=np.inf),
+            )
+
+
+def rollator_angles(p, scenario: Scenario, clip: bool = False) -> np.ndarray:
+    """Joint 1 and 2 angles (2 x nodes) that put the mid-handle on the hands (closed-form; the
+    middle joint in front of the line Joint 1 -> Joint 3). ``clip``: stretch or fold the
+    levers where the handle is out of reach (an initial guess)."""
+    p = np.asarray(p, float)
+    joint3 = scenario.positions_m["wrist"] + np.array([[RollatorDevice.HANDLE_HALF_M], [0.0]])
+    first, relative = two_lever_angles(p[0:2], p[2], p[3], joint3, -1.0, clip=clip)
+    margin = SINGULARITY_MARGIN_RAD
+    return np.vstack([first, np.clip(relative, margin - math.pi, -margin)])
+
+
 #: The device design problems by command name.
-DEVICES: dict[str, type[DeviceDesign]] = {"nurse": NurseDesign}
+DEVICES: dict[str, type[DeviceDesign]] = {"nurse": NurseDesign, "rollator": RollatorDesign}
 
 
 # --- results -------------------------------------------------------------------------------
@@ -558,7 +667,9 @@ __all__ = [
     "DesignResult",
     "DeviceDesign",
     "NurseDesign",
+    "RollatorDesign",
     "RollatorDevice",
+    "rollator_angles",
     "Scenario",
     "initial_nurse_design",
     "nurse_angles",

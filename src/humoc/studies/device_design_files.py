@@ -78,7 +78,9 @@ def parameter_rows(optimised: DesignResult, initial: DesignResult) -> list[dict]
     for i, name in enumerate(device.parameter_names):
         row = {
             "symbol": name,
-            "description": DESCRIPTIONS.get(name, name.replace("_", " ")),
+            "description": f"segment {name[1]} length"
+            if rollator and name in ("l1", "l2")
+            else DESCRIPTIONS.get(name, name.replace("_", " ")),
             "unit": "m",
             "initial": float(initial.parameters[i]),
             "optimised": float(optimised.parameters[i]),
@@ -176,7 +178,8 @@ def _draw(axes, result: DesignResult, title: str) -> None:
             path = scenario.positions_m[source]
             axes.plot(path[0], path[1], color="0.7", lw=0.8)
     scenario = result.design.scenarios[len(result.design.scenarios) // 2]
-    q = result.stacked(scenario, "q")
+    # an initial design that cannot follow the paths is drawn stretched towards them
+    q = result.stacked(scenario, "q") if result.converged else result.design._initial_q(scenario)
     for k, colour in zip((0, q.shape[1] // 2, q.shape[1] - 1), colours, strict=True):
         points = np.asarray(device.marker_positions(q[:, k], p))
         for chain in device.drawing_chains:

@@ -126,6 +126,7 @@ class MobilityLevel(StrEnum):
     HIGH_DYNAMIC = "high-dynamic"
     UNIMPAIRED = "unimpaired"
     SEVERELY_IMPAIRED = "severely-impaired"
+    MODERATELY_IMPAIRED = "moderately-impaired"
 
 
 @dataclass(frozen=True)
@@ -146,6 +147,11 @@ TABLE_6_1: dict[MobilityLevel, CostWeights] = {
     MobilityLevel.UNIMPAIRED: CostWeights(0.4, 10.0, 15.0),
     MobilityLevel.SEVERELY_IMPAIRED: CostWeights(0.4, 15.0, 15.0, 0.05),
 }
+
+
+#: Weights of the moderately impaired level (§7.3, computed in [103]; not in Table 6.1): the
+#: severely impaired weights, the external-force weight applying to the handle force.
+MODERATELY_IMPAIRED_WEIGHTS = CostWeights(0.4, 15.0, 15.0, 0.05)
 
 
 @dataclass(frozen=True)
@@ -169,8 +175,10 @@ class NurseAssistance:
     forearm_angle_deg: tuple[float, float] = (12.0, 15.0)
     upper_arm_forward_min_m: float = 0.01
 
+    points: tuple[str, ...] = SUPPORT_POINTS
+
     def forces(self) -> tuple[ExternalForce, ...]:
-        return tuple(ExternalForce(point, "xz") for point in SUPPORT_POINTS)
+        return tuple(ExternalForce(point, "xz") for point in self.points)
 
     def force_bounds(self, body_weight_n: float) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of (drag x, drag z, knee x, knee z, forearm x, forearm z)."""
@@ -195,6 +203,32 @@ class NurseAssistance:
             ]
         )
         return lower, upper
+
+
+@dataclass(frozen=True)
+class HandleAssistance:
+    """The support of moderately impaired subjects (§7.3): the hands (the ``wrist`` point)
+    grasp a handle with stretched arms (elbow angle 0) and the handle force on the subject
+    points along the arm, from the hand to the shoulder (the most effective transfer through
+    stretched arms). Its vertical part is at most ``vertical_max_bw`` body weights (an
+    assumption of this level: a reduced amount of assistance), its horizontal part at most
+    ``horizontal_max_bw``. The handle stands in front of the feet, as a rollator does: the
+    hands stay ``ahead_of_toes_m`` in front of the toes."""
+
+    vertical_max_bw: float = 0.3
+    horizontal_max_bw: float = 0.3
+    ahead_of_toes_m: float = 0.05
+    points: tuple[str, ...] = ("wrist",)
+
+    def forces(self) -> tuple[ExternalForce, ...]:
+        return (ExternalForce("wrist", "xz"),)
+
+    def force_bounds(self, body_weight_n: float) -> tuple[np.ndarray, np.ndarray]:
+        horizontal = self.horizontal_max_bw * body_weight_n
+        return (
+            np.array([-horizontal, 0.0]),
+            np.array([horizontal, self.vertical_max_bw * body_weight_n]),
+        )
 
 
 @dataclass(frozen=True)
@@ -308,14 +342,18 @@ class SitToStand:
         *,
         chair: Chair | None = None,
         weights: CostWeights | None = None,
-        assistance: NurseAssistance | None = None,
+        assistance: NurseAssistance | HandleAssistance | None = None,
         settings: SitToStandSettings | None = None,
     ):
         self.model = model
         self.level = MobilityLevel(level)
         self.functions = ModelFunctions(model)
         self.chair = chair or default_chair(self.functions)
-        self.weights = weights or TABLE_6_1[self.level]
+        if self.level is MobilityLevel.MODERATELY_IMPAIRED:
+            self.weights = weights or MODERATELY_IMPAIRED_WEIGHTS
+            assistance = assistance or HandleAssistance()
+        else:
+            self.weights = weights or TABLE_6_1[self.level]
         if assistance is None and self.level is MobilityLevel.SEVERELY_IMPAIRED:
             assistance = NurseAssistance()
         self.assistance = assistance
@@ -430,6 +468,9 @@ class SitToStand:
 
     def _assistance(self, problem: OptimalControlProblem) -> None:
         a = self.assistance
+        if isinstance(a, HandleAssistance):
+            self._handle(problem)
+            return
         low, high = a.force_bounds(self.body_weight_n)
         low_tan, high_tan = (math.tan(math.radians(x)) for x in a.forearm_angle_deg)
         for phase in (PREPARATION, TRANSFER):
@@ -452,10 +493,49 @@ class SitToStand:
                 NodeConstraint(posture, phase, "all", lower=0.0, upper=np.inf),
             )
 
+    def _handle(self, problem: OptimalControlProblem) -> None:
+        """Stretched arms and a handle force along them (:class:`HandleAssistance`)."""
+        low, high = self.assistance.force_bounds(self.body_weight_n)
+        elbow = self.functions.dof_names.index("elbow_rotY")
+        toe_x = _marker_at_zero(self.functions, "toe")[0] + self.assistance.ahead_of_toes_m
+        for phase in (PREPARATION, TRANSFER):
+            problem.set_bounds(phase, "external_forces", low, high)
+
+            def along_arm(n):
+                arm = _planar_direction(n, "wrist", "shoulder")
+                force = n.external_forces
+                return ca.vertcat(n.q[elbow], force[0] * arm[2] - force[1] * arm[0])
+
+            def pushes(n):
+                arm = _planar_direction(n, "wrist", "shoulder")
+                return n.external_forces[0] * arm[0] + n.external_forces[1] * arm[2]
+
+            problem.add_constraint(f"{phase}/stretched_arm", NodeConstraint(along_arm, phase))
+            problem.add_constraint(
+                f"{phase}/handle_in_front",
+                NodeConstraint(
+                    lambda n: n.point_position("wrist")[0] - toe_x,
+                    phase,
+                    "all",
+                    lower=0.0,
+                    upper=np.inf,
+                ),
+            )
+            problem.add_constraint(
+                f"{phase}/handle_pushes",
+                NodeConstraint(pushes, phase, "all", lower=0.0, upper=np.inf),
+            )
+
     def _initial_guess(self, problem: OptimalControlProblem) -> None:
         sit = self.sitting_pose
         stand = np.zeros(self.functions.nq)
-        if self.assistance:
+        if isinstance(self.assistance, HandleAssistance):
+            sit, stand = sit.copy(), stand.copy()
+            shoulder = self.functions.dof_names.index("shoulder_rotY")
+            # the stretched arms reach forward to the handle
+            sit[shoulder] = -1.2 - float(np.sum(sit[:5]))
+            stand[shoulder] = -0.9
+        elif self.assistance:
             arms = self._arms_on_support(stand)
             sit, stand = sit.copy(), stand.copy()
             sit[-2:] = self._arms_on_support(sit)[-2:]
@@ -559,7 +639,7 @@ class SitToStandResult:
         axes = self.solution.phases[0].external_axes
         return {
             point: forces[[axes.index((point, "x")), axes.index((point, "z"))], :]
-            for point in SUPPORT_POINTS
+            for point in self.study.assistance.points
         }
 
     def peak_support_forces_n(self) -> dict[str, dict[str, float]]:
@@ -693,6 +773,7 @@ __all__ = [
     "TABLE_6_1",
     "Chair",
     "CostWeights",
+    "HandleAssistance",
     "MobilityLevel",
     "NurseAssistance",
     "SitToStand",

@@ -41,7 +41,6 @@ from humoc.errors import InputError
 from humoc.mocap import write_storage
 from humoc.studies.sit_to_stand import (
     PREPARATION,
-    SUPPORT_POINTS,
     SitToStandResult,
 )
 
@@ -113,7 +112,7 @@ def requirements(result: SitToStandResult) -> dict:
             "only an assisted sit-to-stand has support forces",
             "use level severely-impaired",
         )
-    points = result.point_trajectories_m()
+    points = result.point_trajectories_m(result.study.assistance.points)
     forces = result.support_forces_n()
     return {
         "format": REQUIREMENTS_FORMAT,
@@ -130,7 +129,7 @@ def requirements(result: SitToStandResult) -> dict:
                 "position_m": points[point].T.tolist(),
                 "force_n": forces[point].T.tolist(),
             }
-            for point in SUPPORT_POINTS
+            for point in result.study.assistance.points
         },
         "joint_angles_rad": {
             name: row.tolist()
@@ -305,16 +304,17 @@ def support_figure(results: Sequence[SitToStandResult], labels=None) -> Figure:
     """Fig. 6.8: support forces over time (top) and the paths of their application points
     (bottom) for each assisted result."""
     labels = labels or [r.study.model.subject.name or str(i) for i, r in enumerate(results)]
-    figure = Figure(figsize=(12, 6))
-    grid = figure.subplots(2, len(SUPPORT_POINTS))
+    support = results[0].study.assistance.points
+    figure = Figure(figsize=(4 * len(support), 6))
+    grid = figure.subplots(2, len(support), squeeze=False)
     for result, label in zip(results, labels, strict=True):
         time = result.time_s() - result.time_s()[0]
-        forces, points = result.support_forces_n(), result.point_trajectories_m()
-        for column, point in enumerate(SUPPORT_POINTS):
+        forces, points = result.support_forces_n(), result.point_trajectories_m(support)
+        for column, point in enumerate(support):
             grid[0, column].plot(time, forces[point][0], label=f"{label} x")
             grid[0, column].plot(time, forces[point][1], "--", label=f"{label} z")
             grid[1, column].plot(points[point][0], points[point][1], label=label)
-    for column, point in enumerate(SUPPORT_POINTS):
+    for column, point in enumerate(support):
         grid[0, column].set_title(point.removeprefix("support_"), fontsize=9)
         grid[0, column].set_xlabel("time [s]")
         grid[0, column].set_ylabel("force [N]")

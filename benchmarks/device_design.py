@@ -1,0 +1,91 @@
+"""Benchmark: the 17-stage device design problems of thesis §7.1-7.4 (six scenarios).
+
+Each case stacks the six percentile subjects' requirements (Fig. 7.2) and solves with one
+shared design: ``nurse`` from the initial design, ``nurse_initial`` with the initial design
+fixed (the effort it needs on the same trajectories); likewise ``rollator`` and
+``rollator_initial`` (Table 7.3's initial values). Target: under 60 s a problem.
+
+The requirements come from a folder (``HUMOC_REQUIREMENTS``, default
+/tmp/humoc-bench-requirements/<level>); a missing folder is filled first by solving the six
+sit-to-stand problems (not timed).
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/device_design.py [case ...]
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from humoc.anthropometry import PERCENTILE_SUBJECTS, preset
+from humoc.model import build_sts_model
+from humoc.studies import sit_to_stand_files as files
+from humoc.studies.device_design import DEVICES, scenario_from_requirements
+from humoc.studies.sit_to_stand import SitToStandSettings, solve_series
+
+from harness import SOLVE_COLUMNS, report, run_cases
+
+ROOT = Path(os.environ.get("HUMOC_REQUIREMENTS", "/tmp/humoc-bench-requirements"))
+
+
+def requirements_folder(level: str) -> Path:
+    folder = ROOT / level
+    if len(list(folder.glob("*.json"))) < len(PERCENTILE_SUBJECTS):
+        folder.mkdir(parents=True, exist_ok=True)
+        models = [build_sts_model(preset(name)) for name in PERCENTILE_SUBJECTS]
+        results = solve_series(models, level, SitToStandSettings())
+        for name, result in zip(PERCENTILE_SUBJECTS, results, strict=True):
+            files.write_requirements(result, folder / f"{name}.json")
+    return folder
+
+
+def _scenarios(level: str):
+    folder = requirements_folder(level)
+    return [
+        scenario_from_requirements(files.read_requirements(path), path.stem, str(path))
+        for path in sorted(folder.glob("*.json"))
+    ]
+
+
+def _case(device: str, fixed: bool) -> dict:
+    design_class = DEVICES[device]
+    result = design_class(_scenarios(design_class.level), fixed_design=fixed).solve()
+    s = result.solution
+    return {
+        "status": s.status,
+        "iterations": s.iterations,
+        "solve_s": result.wall_s,
+        "objective": s.objective,
+        "max_constraint_violation": s.max_constraint_violation,
+        "max_tracking_error_m": result.max_tracking_error_m,
+        "squared_torque": result.squared_torque_integral,
+        "stages": 3 * len(result.design.scenarios) - 1,
+        "parameters": result.parameters_dict(),
+    }
+
+
+def nurse() -> dict:
+    return _case("nurse", False)
+
+
+def nurse_initial() -> dict:
+    return _case("nurse", True)
+
+
+def rollator() -> dict:
+    return _case("rollator", False)
+
+
+def rollator_initial() -> dict:
+    return _case("rollator", True)
+
+
+CASES = ["nurse", "nurse_initial", "rollator", "rollator_initial"]
+
+if __name__ == "__main__":
+    chosen = sys.argv[1:] or [c for c in CASES if c.split("_")[0] in DEVICES]
+    for case in chosen:  # requirements first, outside the timed cases
+        requirements_folder(DEVICES[case.split("_")[0]].level)
+    rows = run_cases("device_design", chosen)
+    report("device_design", rows, [*SOLVE_COLUMNS, "max_tracking_error_m", "stages"])

@@ -2,8 +2,10 @@
 
 Each case stacks the six percentile subjects' requirements (Fig. 7.2) and solves with one
 shared design: ``nurse`` from the initial design, ``nurse_initial`` with the initial design
-fixed (the effort it needs on the same trajectories); likewise ``rollator`` and
-``rollator_initial`` (Table 7.3's initial values). Target: under 60 s a problem.
+fixed (the effort it needs on the same trajectories), ``nurse_reversed`` with the scenarios in
+reverse order (the same design expected); likewise ``rollator`` and ``rollator_initial``
+(Table 7.3's initial values, which cannot reach every handle position). Target: under 60 s a
+problem.
 
 The requirements come from a folder (``HUMOC_REQUIREMENTS``, default
 /tmp/humoc-bench-requirements/<level>); a missing folder is filled first by solving the six
@@ -48,9 +50,12 @@ def _scenarios(level: str):
     ]
 
 
-def _case(device: str, fixed: bool) -> dict:
+def _case(device: str, fixed: bool, reverse: bool = False) -> dict:
     design_class = DEVICES[device]
-    result = design_class(_scenarios(design_class.level), fixed_design=fixed).solve()
+    scenarios = _scenarios(design_class.level)
+    if reverse:
+        scenarios = scenarios[::-1]
+    result = design_class(scenarios, fixed_design=fixed).solve()
     s = result.solution
     return {
         "status": s.status,
@@ -73,6 +78,11 @@ def nurse_initial() -> dict:
     return _case("nurse", True)
 
 
+def nurse_reversed() -> dict:
+    """The six scenarios listed in reverse order: the design must not change."""
+    return _case("nurse", False, reverse=True)
+
+
 def rollator() -> dict:
     return _case("rollator", False)
 
@@ -81,7 +91,7 @@ def rollator_initial() -> dict:
     return _case("rollator", True)
 
 
-CASES = ["nurse", "nurse_initial", "rollator", "rollator_initial"]
+CASES = ["nurse", "nurse_initial", "nurse_reversed", "rollator", "rollator_initial"]
 
 if __name__ == "__main__":
     chosen = sys.argv[1:] or [c for c in CASES if c.split("_")[0] in DEVICES]

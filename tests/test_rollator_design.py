@@ -10,13 +10,20 @@ from device_requirements import synthetic_requirements
 from humoc.anthropometry import preset
 from humoc.model import build_sts_model
 from humoc.model.devices import ACTUATOR_FORCE_MAX_N, ACTUATOR_HOUSING_M, TABLE_7_3_INITIAL
+from humoc.ocp import Ipopt
+from humoc.studies import sit_to_stand_files as files
 from humoc.studies.device_design import (
     LEVER_ARM_MIN_M,
     RollatorDesign,
     rollator_angles,
     scenario_from_requirements,
 )
-from humoc.studies.sit_to_stand import HandleAssistance, MobilityLevel, SitToStand
+from humoc.studies.sit_to_stand import (
+    HandleAssistance,
+    MobilityLevel,
+    SitToStand,
+    SitToStandSettings,
+)
 
 
 @pytest.fixture(scope="module")
@@ -78,3 +85,19 @@ def test_moderately_impaired_level_grasps_a_handle_with_stretched_arms():
         assert study.problem.phase(phase).external_axes == (("wrist", "x"), ("wrist", "z"))
     low, high = study.assistance.force_bounds(study.body_weight_n)
     assert low[1] == 0 and high[1] == pytest.approx(0.3 * study.body_weight_n)
+
+
+def test_moderately_impaired_case_files_hold_the_handle_requirements(tmp_path):
+    """Files of a (briefly solved) handle-assisted rising: the requirements name the wrist."""
+    study = SitToStand(
+        build_sts_model(preset("elderly-male-p50")),
+        "moderately-impaired",
+        settings=SitToStandSettings(intervals=(6, 8)),
+    )
+    result = study.solve(Ipopt(max_iterations=3))
+    files.write_case(result, tmp_path)
+    data = files.read_requirements(tmp_path / "requirements.json")
+    assert data["level"] == "moderately-impaired"
+    assert list(data["support_points"]) == ["wrist"]
+    scenario = scenario_from_requirements(data, "x")
+    assert scenario.positions_m["wrist"].shape == (2, 7 + 9)

@@ -13,10 +13,12 @@ Per case, in its folder:
   assisted) as PNG and SVG.
 
 Requirements for device design (``requirements.json``, format ``humoc-sts-requirements``
-version 1), one per assisted subject::
+version 1), one per assisted subject (support points ``support_mid_trunk``, ``support_knee``
+and ``support_forearm`` for level severely-impaired, the hands' ``wrist`` for
+moderately-impaired)::
 
     {"format": "humoc-sts-requirements", "version": 1,
-     "subject": {...}, "level": "severely-impaired",
+     "subject": {...}, "level": "severely-impaired" | "moderately-impaired",
      "phases": [{"name", "duration_s", "time_s": [...]}, ...],
      "support_points": {"<point>": {"position_m": [[x, z], ...], "force_n": [[fx, fz], ...]}},
      "joint_angles_rad": {"<dof>": [...]}, "chair": {"seat_x_m", "seat_z_m"}}
@@ -236,7 +238,7 @@ def sequence_figure(result: SitToStandResult, frames: int = 7) -> Figure:
     names = _STICK + _ARM
     trajectories = result.point_trajectories_m(tuple(dict.fromkeys(names)))
     forces = result.support_forces_n()
-    support = result.point_trajectories_m()
+    support = result.point_trajectories_m(tuple(forces))
     time = result.time_s()
     picks = np.unique(np.linspace(0, time.size - 1, frames).round().astype(int))
     figure = Figure(figsize=(2.0 * len(picks), 3.4))

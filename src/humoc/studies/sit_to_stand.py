@@ -710,9 +710,10 @@ def solve_series(
         case_settings = settings
         if previous is not None:
             durations = previous.phase_durations_s
-            case_settings = dataclasses.replace(
-                settings, initial_durations_s=(durations[PREPARATION], durations[TRANSFER])
-            )
+            low, high = settings.duration_bounds_s
+            # IPOPT may end a hair outside a bound; the next start must lie within them
+            start = tuple(min(max(durations[p], low), high) for p in (PREPARATION, TRANSFER))
+            case_settings = dataclasses.replace(settings, initial_durations_s=start)
         study = SitToStand(model, level, settings=case_settings)
         if previous is not None:
             study.start_from(previous)

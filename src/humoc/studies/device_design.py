@@ -453,9 +453,10 @@ def nurse_angles(p, scenario: Scenario) -> np.ndarray:
 
 
 #: Weights of (7.5a): squared joint torques [1/(N m)^2] and squared lever arms [N^2], chosen
-#: so that a 5 cm lever arm costs as much as a 220 N m torque (the thesis gives no values).
+#: so that a 5 cm lever arm costs as much as a 16 N m torque, the size of the merged joint
+#: torques (the thesis gives no values).
 ROLLATOR_ALPHA = 1.0
-ROLLATOR_BETA = 2.0e7
+ROLLATOR_BETA = 1.0e5
 #: The shortest lever arm an actuator may have about its joint [m].
 LEVER_ARM_MIN_M = 0.01
 
@@ -478,9 +479,11 @@ class RollatorDesign(DeviceDesign):
 
     def parameter_bounds(self):
         """Joint 1 within 1 m ahead of the ankle and 1.2 m of the floor, segments 0.1-0.8 m,
-        A on the STS frame below 0.6 m, B-D within 0.4 m of their joints, strokes 5-30 cm."""
-        low = [0.0, 0.0, 0.1, 0.1, -0.1, 0.0, -0.4, -0.4, -0.4, -0.4, -0.4, -0.4, 0.05, 0.05]
-        high = [1.0, 1.2, 0.8, 0.8, 0.6, 0.6, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.30, 0.30]
+        A on the STS frame 5-50 cm above the floor and 0-60 cm ahead of the ankle, B-D within
+        25 cm of their joints along and across the segment, strokes 5-25 cm (the size of a
+        rollator's frame and of Table 7.3's actuators)."""
+        low = [0.0, 0.0, 0.1, 0.1, 0.0, 0.05, -0.25, -0.25, -0.25, -0.25, -0.25, -0.25, 0.05, 0.05]
+        high = [1.0, 1.2, 0.8, 0.8, 0.6, 0.5, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25]
         return np.array(low), np.array(high)
 
     def _initial_q(self, scenario):

@@ -29,7 +29,7 @@ def test_every_example_names_the_thesis_section_it_reproduces():
     scripts = sorted(EXAMPLES.glob("ch*.py"))
     assert len(scripts) >= 3
     for path in scripts:
-        docstring = ast.get_docstring(ast.parse(path.read_text())) or ""
+        docstring = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
         assert (
             docstring.lower().startswith("thesis") and "§" in docstring or "Chapter" in (docstring)
         ), f"{path.name}: {docstring[:80]!r}"

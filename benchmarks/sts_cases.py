@@ -2,10 +2,11 @@
 
 Each mobility level for the 50th-percentile elderly male (Table 6.2), and the assisted set of
 the six percentile subjects (Table 6.4) solved one after the other, each started from its
-neighbour's solution. Beside them, in the same run, the baseline the study replaced: the
-node-only ``IMPLICIT`` formulation on the same grid without the acceleration bound, whose
-cheaper iterations buy a solution that re-simulation shows to be exploited (its interval
-errors are reported). Targets: under 3 s per case, under 20 s for the six subjects.
+neighbour's solution. Beside them, in the same run: the same grid without the acceleration
+bound (the baseline the study replaced, whose solution re-simulation shows to be exploited:
+see its interval errors), and the fourth-order ``IMPLICIT_SIMPSON`` formulation as a check of
+the default. ``wall_s`` includes the re-simulation of every interval (about 0.5 s).
+Targets: under 3 s per case, under 20 s for the six subjects.
 
     .venv/bin/python benchmarks/sts_cases.py [case ...]
 """
@@ -56,11 +57,15 @@ def severely_impaired():
     return _level("severely-impaired")
 
 
-def unimpaired_node_only_baseline():
-    """``IMPLICIT`` (dynamics at the nodes only), no acceleration bound, same grid."""
-    settings = dataclasses.replace(
-        SitToStandSettings(), formulation=Formulation.IMPLICIT, acceleration_limit_rad_s2=1e6
-    )
+def unimpaired_unbounded_baseline():
+    """The default without the acceleration bound."""
+    settings = dataclasses.replace(SitToStandSettings(), acceleration_limit_rad_s2=1e6)
+    return _level("unimpaired", settings)
+
+
+def unimpaired_simpson():
+    """Dynamics also at the interval midpoints (fourth order)."""
+    settings = dataclasses.replace(SitToStandSettings(), formulation=Formulation.IMPLICIT_SIMPSON)
     return _level("unimpaired", settings)
 
 
@@ -83,7 +88,8 @@ CASES = [
     "high_dynamic",
     "unimpaired",
     "severely_impaired",
-    "unimpaired_node_only_baseline",
+    "unimpaired_unbounded_baseline",
+    "unimpaired_simpson",
     "six_percentiles_assisted",
 ]
 

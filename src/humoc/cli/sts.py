@@ -87,10 +87,10 @@ def add_parser(commands) -> None:
     )
     parser.add_argument(
         "--formulation",
-        choices=[str(Formulation.IMPLICIT_SIMPSON), str(Formulation.IMPLICIT)],
-        default=str(Formulation.IMPLICIT_SIMPSON),
-        help="dynamics at nodes and midpoints (default; accurate) or at nodes only (about three "
-        "times faster, durations less well determined: see docs/sit-to-stand.md)",
+        choices=[str(Formulation.IMPLICIT), str(Formulation.IMPLICIT_SIMPSON)],
+        default=str(Formulation.IMPLICIT),
+        help="dynamics at the nodes (default) or also at interval midpoints (fourth order, "
+        "about three times slower; a check of the default: see docs/sit-to-stand.md)",
     )
     add_common(parser, needs_out=True)
 

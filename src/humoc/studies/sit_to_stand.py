@@ -28,14 +28,18 @@ Three choices that the thesis does not state, each needed for a well-posed probl
 
 * ``DURATION_COST`` per second of motion: standing upright at rest costs nothing in (6.2a),
   so without it the transfer duration is undetermined (any amount of standing still can be
-  appended) and a free duration stretches the grid.
-* The grid: the light pelvis between hip and lumbo-sacral joint gives the model fast modes
-  (unstable passive modes up to about 28 1/s at standing). With intervals longer than about
-  40 ms the optimiser finds node-to-node oscillations of pelvis and trunk that the
-  discretisation does not charge for: re-simulating them interval by interval with an accurate
-  integrator misses the next node by tenths of a radian. The defaults (``IMPLICIT_SIMPSON``,
-  30 and 40 intervals, durations at most 1.2 s) keep intervals at or below 40 and 30 ms, and
-  :meth:`SitToStandResult.interval_errors` re-simulates every interval to prove it.
+  appended) and a free duration stretches the grid. At 100 per second the objective was still
+  so flat in the transfer's length that the node-only formulation ran it to its bound; at 300
+  both formulations agree within 0.1 s.
+* The grid and the accelerations: the light pelvis between hip and lumbo-sacral joint gives
+  the model fast modes (unstable passive modes up to about 28 1/s at standing). On intervals
+  of 30-80 ms the optimiser finds node-to-node oscillations of pelvis and trunk that the
+  discretisation does not charge for: re-simulating them interval by interval with an
+  accurate integrator misses the next node by tenths of a radian. Dynamics at the midpoints
+  too (``IMPLICIT_SIMPSON``) did not prevent it; bounding every joint acceleration at
+  150 rad/s^2 did. The defaults (``IMPLICIT`` with that bound, 30 and 40 intervals, durations
+  at most 1.2 s) give interval errors of a few milliradians, which
+  :meth:`SitToStandResult.interval_errors` checks by re-simulating every interval.
 * Chair friction: a seat cannot hold the thighs horizontally without limit; the horizontal
   chair force is kept within ``CHAIR_FRICTION`` times the vertical one.
 
@@ -93,7 +97,7 @@ CHAIR_FRICTION = 0.8
 #: Cost per second of motion (not in the thesis). Standing upright at rest costs nothing in
 #: (6.2a), so without it the transfer could end in any length of standing still, and the rise
 #: would be squeezed into the first intervals of a stretched grid.
-DURATION_COST = 100.0
+DURATION_COST = 300.0
 
 #: The joints of the leg-trunk-head chain (the arms are the shoulder and elbow).
 BODY_JOINTS = ("ankle", "knee", "hip", "lumbo_sacral", "xiphoid", "cervicale")
@@ -240,9 +244,9 @@ class SitToStandSettings:
     initial_durations_s: tuple[float, float] = (0.25, 0.8)
     duration_bounds_s: tuple[float, float] = (0.1, 1.2)
     acceleration_limit_rad_s2: float = 150.0
-    """Bound on every joint acceleration (see ``ACCELERATION_LIMIT`` in the module docstring)."""
+    """Bound on every joint acceleration [rad/s^2] (see the module docstring)."""
     solver: Ipopt = field(default_factory=lambda: Ipopt(tolerance=1e-6, max_iterations=500))
-    formulation: Formulation = Formulation.IMPLICIT_SIMPSON
+    formulation: Formulation = Formulation.IMPLICIT
 
 
 def sitting_pose_on(model: ModelFunctions, chair: Chair) -> np.ndarray:

@@ -380,25 +380,38 @@ def results_of(analysis: GaitAnalysis, motion: MotionData) -> dict:
     }
 
 
-def run(args, reporter: Reporter) -> int:
-    if not args.com_cutoff > 0:
-        raise InputError("--com-cutoff", f"must be positive, got {args.com_cutoff}")
-    if args.mass is not None and not args.mass > 0:
-        raise InputError("--mass", f"must be positive, got {args.mass}")
-    motion = load_motion(args.motion, args.forces, args.com_cutoff)
-    if args.mass is not None and motion.mass_kg is None:
-        motion = replace(motion, mass_kg=args.mass)
-    if args.omega0 is not None and not args.omega0 > 0:
-        raise InputError("--omega0", f"must be positive, got {args.omega0}")
-    if not args.com_cutoff > 0:
-        raise InputError("--com-cutoff", f"must be positive, got {args.com_cutoff}")
-    out = prepare_output_folder(args.out, args.force)
+def analysis_folder(
+    motion: MotionData,
+    out: Path,
+    *,
+    mass_kg: float | None = None,
+    post_impact: PostImpact = PostImpact.HEEL_STRIKE,
+    pendulum_base: PendulumBase = PendulumBase.HEEL_STRIKE_LOCATION,
+    omega0_1_s: float | None = None,
+    com_cutoff_hz: float = COM_CUTOFF_HZ,
+    reporter: Reporter | None = None,
+) -> dict:
+    """Analyse one motion (:func:`load_motion`) and write its tables, figures and
+    ``results.json`` (last) into ``out``, an existing folder. ``mass_kg`` is used when the
+    motion stores none. Returns the results (without the header keys of ``results.json``).
+
+    Raises:
+        InputError: non-positive options.
+    """
+    reporter = reporter or Reporter(echo=False)
+    for flag, value in (("--com-cutoff", com_cutoff_hz), ("--mass", mass_kg)):
+        if value is not None and not value > 0:
+            raise InputError(flag, f"must be positive, got {value}")
+    if omega0_1_s is not None and not omega0_1_s > 0:
+        raise InputError("--omega0", f"must be positive, got {omega0_1_s}")
+    if mass_kg is not None and motion.mass_kg is None:
+        motion = replace(motion, mass_kg=mass_kg)
     analysis = analyze_motion(
         motion,
-        post_impact=PostImpact(args.post_impact),
-        pendulum_base=PendulumBase(args.pendulum_base),
-        omega0_1_s=args.omega0,
-        com_cutoff_hz=args.com_cutoff,
+        post_impact=PostImpact(post_impact),
+        pendulum_base=PendulumBase(pendulum_base),
+        omega0_1_s=omega0_1_s,
+        com_cutoff_hz=com_cutoff_hz,
     )
     write_gait_parameters(analysis, out / "gait_parameters.csv")
     write_orbital_energy(analysis, out / "orbital_energy.csv")
@@ -429,4 +442,27 @@ def run(args, reporter: Reporter) -> int:
     for note in analysis.notes:
         reporter.progress(f"note: {note}")
     reporter.progress(f"wrote {path}")
+    return results
+
+
+def run(args, reporter: Reporter) -> int:
+    if not args.com_cutoff > 0:
+        raise InputError("--com-cutoff", f"must be positive, got {args.com_cutoff}")
+    if args.mass is not None and not args.mass > 0:
+        raise InputError("--mass", f"must be positive, got {args.mass}")
+    if args.omega0 is not None and not args.omega0 > 0:
+        raise InputError("--omega0", f"must be positive, got {args.omega0}")
+    # the motion is read before the folder is made, so that bad input leaves no folder
+    motion = load_motion(args.motion, args.forces, args.com_cutoff)
+    out = prepare_output_folder(args.out, args.force)
+    analysis_folder(
+        motion,
+        out,
+        mass_kg=args.mass,
+        post_impact=PostImpact(args.post_impact),
+        pendulum_base=PendulumBase(args.pendulum_base),
+        omega0_1_s=args.omega0,
+        com_cutoff_hz=args.com_cutoff,
+        reporter=reporter,
+    )
     return EXIT_OK

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from humoc.anthropometry import PRESETS, Subject, preset
 from humoc.anthropometry.subject import parse_age_group, parse_sex
+from humoc.cli.output import log_file
 from humoc.errors import InputError
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
@@ -31,6 +32,12 @@ def add_common(parser: argparse.ArgumentParser, needs_out: bool) -> None:
         "--quiet", action="store_true", help="no progress output (errors are still shown)"
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
+    parser.add_argument(
+        "--log",
+        type=log_file,
+        metavar="FILE",
+        help="also append progress and errors, with UTC times, to FILE",
+    )
 
 
 def add_subject(parser: argparse.ArgumentParser) -> None:

@@ -15,13 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from humoc.anthropometry import Subject
 from humoc.cli.common import EXIT_OK, add_common
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.mocap import (
     PLUG_IN_GAIT,
-    Trial,
     compare_with_file_events,
     detect_gait_events,
     fill_gaps,
@@ -94,55 +92,72 @@ def _frames(text: str | None) -> slice | None:
     return slice(start, stop)
 
 
-def _subject(trial: Trial, args) -> Subject:
-    return subject_of(trial, args.mass, args.height, args.sex)
+def ik_folder(
+    trial_path: Path,
+    out: Path,
+    *,
+    static: Path | None = None,
+    mass_kg: float | None = None,
+    height_m: float | None = None,
+    sex: str = "female",
+    marker_map: str | None = None,
+    joint_range: str = "gait",
+    body: str = "auto",
+    cutoff_hz: float = 6.0,
+    frames: slice | None = None,
+    reporter: Reporter | None = None,
+) -> dict:
+    """Scale, fit and write the IK folder of one trial into ``out`` (an existing folder).
 
+    The steps of the module doc; ``results.json`` is written last, so a folder without it is
+    incomplete. Returns the results (without the header keys of ``results.json``).
 
-def run(args, reporter: Reporter) -> int:
-    out = prepare_output_folder(args.out, args.force)
-    trial = load_trial(args.trial, args.marker_map)
+    Raises:
+        InputError: an unreadable trial, a missing subject mass or height, missing markers.
+    """
+    reporter = reporter or Reporter(echo=False)
+    trial = load_trial(trial_path, marker_map)
     absent = absent_marker_weights(trial.markers)
     recorded = [label for label in trial.markers.labels if label not in absent]
-    lower = args.body == "lower" or (
-        args.body == "auto"
+    lower = body == "lower" or (
+        body == "auto"
         and any(
             entry not in PLUG_IN_GAIT.lower_body_required
             for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
         )
     )
     scaling = None
-    if args.static is not None:
-        static = load_trial(args.static, args.marker_map)
-        if args.mass is None and static.mass_kg is None and trial.mass_kg is not None:
-            args.mass = trial.mass_kg
-        if args.height is None and static.height_m is None and trial.height_m is not None:
-            args.height = trial.height_m
-        subject = _subject(static, args)
+    if static is not None:
+        static_trial = load_trial(static, marker_map)
+        if mass_kg is None and static_trial.mass_kg is None:
+            mass_kg = trial.mass_kg
+        if height_m is None and static_trial.height_m is None:
+            height_m = trial.height_m
+        subject = subject_of(static_trial, mass_kg, height_m, sex)
         weights = lower_body_weights(build_gait_model(subject)) if lower else None
-        reporter.progress(f"scaling from {args.static} ...")
+        reporter.progress(f"scaling from {static} ...")
         scaling = scale_model(
-            static,
+            static_trial,
             mass_kg=subject.mass_kg,
             height_m=subject.height_m,
-            sex=args.sex,
+            sex=sex,
             weights=weights,
         )
         model = scaling.model
     else:
-        model = build_gait_model(_subject(trial, args))
+        model = build_gait_model(subject_of(trial, mass_kg, height_m, sex))
     weights = {**absent, **(lower_body_weights(model) if lower else {})}
 
     markers = fill_gaps(trial.markers)
-    if args.cutoff > 0:
-        markers = low_pass(markers, args.cutoff)
-    frames = _frames(args.frames)
+    if cutoff_hz > 0:
+        markers = low_pass(markers, cutoff_hz)
     if frames is not None:
         markers = window(markers, frames)
     solver = InverseKinematics(
         model,
         markers.labels,
         weights=weights,
-        joint_range=args.joint_range,
+        joint_range=joint_range,
         source=trial.source,
         compile=markers.n_frames >= COMPILE_FROM_FRAMES,
     )
@@ -172,7 +187,7 @@ def run(args, reporter: Reporter) -> int:
             {k: ("" if v is None else v) for k, v in event.items()} for event in events
         )
 
-    summary = _summary(result, model, solver, args.joint_range, trial, scaling, events, lower)
+    summary = _summary(result, model, solver, joint_range, trial, scaling, events, lower)
     path = write_results(out, NAME, summary)
     reporter.result(
         f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "
@@ -180,6 +195,26 @@ def run(args, reporter: Reporter) -> int:
         f"{summary['marker_rms_m'] * 100:.2f} cm; {len(events)} events"
     )
     reporter.progress(f"wrote {path}")
+    return summary
+
+
+def run(args, reporter: Reporter) -> int:
+    frames = _frames(args.frames)
+    out = prepare_output_folder(args.out, args.force)
+    ik_folder(
+        args.trial,
+        out,
+        static=args.static,
+        mass_kg=args.mass,
+        height_m=args.height,
+        sex=args.sex,
+        marker_map=args.marker_map,
+        joint_range=args.joint_range,
+        body=args.body,
+        cutoff_hz=args.cutoff,
+        frames=frames,
+        reporter=reporter,
+    )
     return EXIT_OK
 
 

@@ -21,7 +21,7 @@ from humoc.anthropometry import (
     preset,
     segment_table,
 )
-from humoc.cli import analyze, ik, sts
+from humoc.cli import analyze, batch, ik, sts
 from humoc.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -42,7 +42,7 @@ from humoc.model import (
 )
 
 # Subcommands kept in their own modules (see humoc.cli.common).
-COMMAND_MODULES: tuple = (ik, analyze, sts)
+COMMAND_MODULES: tuple = (ik, analyze, sts, batch)
 
 EXAMPLES = """examples:
   humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly
@@ -224,7 +224,7 @@ _COMMANDS.update({module.NAME: module.run for module in COMMAND_MODULES})
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    reporter = Reporter(quiet=args.quiet)
+    reporter = Reporter(quiet=args.quiet, log=args.log)
     try:
         return _COMMANDS[args.command](args, reporter)
     except InputError as error:

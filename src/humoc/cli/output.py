@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import datetime as _dt
 import json
 import math
@@ -36,15 +37,16 @@ def prepare_output_folder(folder: str | Path, force: bool) -> Path:
     return path
 
 
-def _json_ready(value):
+def json_ready(value):
+    """``value`` with numpy arrays as lists, tuples as lists and non-finite floats as None."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
+        return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_json_ready(v) for v in value]
+        return [json_ready(v) for v in value]
     if hasattr(value, "tolist"):
-        return _json_ready(value.tolist())
+        return json_ready(value.tolist())
     return value
 
 
@@ -61,23 +63,57 @@ def write_results(folder: Path, command: str, results: dict) -> Path:
         **results,
     }
     path = folder / RESULTS_FILE
-    path.write_text(json.dumps(_json_ready(payload), indent=2) + "\n")
+    path.write_text(json.dumps(json_ready(payload), indent=2) + "\n")
     return path
 
 
 class Reporter:
-    """Progress to stdout unless quiet; errors always to stderr."""
+    """Progress to stdout unless quiet; errors always to stderr; everything to ``log``.
 
-    def __init__(self, quiet: bool = False):
+    Args:
+        quiet: no progress on stdout (results and errors are still shown).
+        log: a file that receives every progress, result and error line, each prefixed with
+            its UTC time and kind (appended to; its folder is created when missing).
+        echo: False to write to the log only (nothing on stdout or stderr).
+    """
+
+    def __init__(self, quiet: bool = False, log: str | Path | None = None, echo: bool = True):
         self.quiet = quiet
+        self.log = None if log is None else Path(log)
+        self.echo = echo
+
+    def _write_log(self, kind: str, message: str) -> None:
+        if self.log is None:
+            return
+        stamp = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        self.log.parent.mkdir(parents=True, exist_ok=True)
+        with self.log.open("a", encoding="utf-8") as handle:
+            for line in message.splitlines() or [""]:
+                handle.write(f"{stamp} {kind} {line}\n")
 
     def progress(self, message: str) -> None:
-        if not self.quiet:
+        self._write_log("progress", message)
+        if self.echo and not self.quiet:
             print(message, flush=True)
 
     def result(self, text: str) -> None:
-        print(text, flush=True)
+        self._write_log("result", text)
+        if self.echo:
+            print(text, flush=True)
 
-    @staticmethod
-    def error(message: str) -> None:
-        print(f"humoc: error: {message}", file=sys.stderr, flush=True)
+    def error(self, message: str) -> None:
+        self._write_log("error", message)
+        if self.echo:
+            print(f"humoc: error: {message}", file=sys.stderr, flush=True)
+
+
+def log_file(text: str) -> Path:
+    """The ``--log FILE`` argument: a path whose file can be appended to (created here)."""
+    path = Path(text)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("a", encoding="utf-8"):
+            pass
+    except OSError as error:
+        raise argparse.ArgumentTypeError(f"cannot write {path} ({error.strerror})") from None
+    return path

@@ -198,6 +198,8 @@ def run_trial(spec: TrialSpec, out: str | Path, steps: Sequence[Step] = PIPELINE
     folder.mkdir(parents=True, exist_ok=True)
     (folder / OUTCOME_FILE).unlink(missing_ok=True)
     (folder / LOG_FILE).unlink(missing_ok=True)
+    for step in steps:  # no stale files of an earlier run, also after a failing step
+        shutil.rmtree(folder / step.name, ignore_errors=True)
     reporter = Reporter(log=folder / LOG_FILE, echo=False)
     context = TrialContext(spec, folder, reporter)
     outcome: dict = {"trial": spec.trial_id, "subject": spec.subject, "status": OK}
@@ -210,10 +212,8 @@ def run_trial(spec: TrialSpec, out: str | Path, steps: Sequence[Step] = PIPELINE
         steps = ()
     for step in steps:
         step_started = time.perf_counter()
-        step_folder = context.step_folder(step.name)
-        shutil.rmtree(step_folder, ignore_errors=True)  # no stale files of an earlier run
         try:
-            step_folder.mkdir(parents=True)
+            context.step_folder(step.name).mkdir(parents=True)
             results = step.run(context)
             context.results[step.name] = results
             outcome["measures"][step.name] = step.measures(results)

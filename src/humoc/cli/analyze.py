@@ -129,7 +129,16 @@ def _events_csv(path: Path) -> tuple[GaitEvent, ...]:
 def load_motion(path: Path, forces: Path | None, cutoff_hz: float) -> MotionData:
     """A trial file, or an IK output folder (with its trial's events, plates and COM)."""
     if not path.is_dir():
-        return motion_from_trial(load_trial(path, forces=forces))
+        motion = motion_from_trial(load_trial(path, forces=forces))
+        if motion.com_m is None or not np.isfinite(motion.com_m).any():
+            raise InputError(
+                "markers",
+                "no frame gives the centre of mass (no CentreOfMass output, and the pelvis "
+                "markers LASI, RASI, LPSI, RPSI are not all recorded in any frame)",
+                "record or rename the pelvis markers, or analyse the folder of humoc ik",
+                str(path),
+            )
+        return motion
     ik = load_ik_result(path)
     trial_path = _ik_trial(path)
     notes = []

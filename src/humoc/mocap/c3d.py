@@ -33,7 +33,7 @@ import ezc3d
 import numpy as np
 
 from humoc.errors import InputError
-from humoc.mocap.frames import detect_frame, to_internal
+from humoc.mocap.frames import check_body_size, detect_frame, to_internal
 from humoc.mocap.marker_sets import (
     MarkerMap,
     as_marker_map,
@@ -186,6 +186,7 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
     _check_unique(marker_labels, source)
     marker_xyz = scale * xyz[:, marker_columns, :]
 
+    check_body_size(marker_xyz, unit, source, "POINT:UNITS")
     plates_raw = list(c3d["data"].get("platform", []))
     frame = detect_frame(
         marker_labels,

@@ -27,6 +27,7 @@ event of the same kind and foot stored in the file.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,9 +173,11 @@ def kinematic_events(trial: Trial, cutoff_hz: float = 6.0) -> tuple[GaitEvent, .
             "rename the pelvis markers with a marker map",
             trial.source,
         )
-    pelvis = np.nanmean(
-        markers.positions_m[:, [markers.index(x) for x in pelvis_labels], :], axis=1
-    )
+    with warnings.catch_warnings():  # frames without any pelvis marker are NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pelvis = np.nanmean(
+            markers.positions_m[:, [markers.index(x) for x in pelvis_labels], :], axis=1
+        )
     velocity = np.gradient(pelvis[:, :2], axis=0) * markers.rate_hz
     speed = np.linalg.norm(velocity, axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):

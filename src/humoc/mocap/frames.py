@@ -27,9 +27,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from humoc.errors import InputError
 from humoc.mocap.marker_sets import FOOT_MARKERS, LEFT_RIGHT_PAIRS, PELVIS_MARKERS
 from humoc.mocap.trial import FrameConversion
 
+#: Plausible range [m] of the markers' spread in a frame (bounding-box diagonal).
+BODY_SPAN_M = (0.1, 10.0)
 #: Net pelvis displacement [m] above which a trial counts as walking.
 MIN_PROGRESSION_M = 0.5
 _AXES = "xyz"
@@ -143,6 +146,38 @@ def frame_conversion(
         walking_axis=walking_name,
         scale=scale,
         rotation=rotation,
+    )
+
+
+def check_body_size(
+    positions_m: np.ndarray, length_unit: str, source: str, field: str = "units"
+) -> None:
+    """Refuse markers whose spread says the file's length unit is wrong.
+
+    The median over frames of the markers' bounding-box diagonal must lie within
+    :data:`BODY_SPAN_M` (a human body's markers span about 1-2 m): metre values in a file
+    that says mm span millimetres, millimetre values that say m span kilometres.
+
+    Raises:
+        InputError: the span is outside :data:`BODY_SPAN_M`.
+    """
+    finite = np.isfinite(positions_m).all(axis=2)
+    counts = finite.sum(axis=1)
+    frames = np.flatnonzero(counts >= 2)
+    if not len(frames):
+        return
+    spans = [np.linalg.norm(np.ptp(positions_m[k][finite[k]], axis=0)) for k in frames]
+    span = float(np.median(spans))
+    low, high = BODY_SPAN_M
+    if low <= span <= high:
+        return
+    likely = "m" if span < low else "mm"
+    raise InputError(
+        field,
+        f"the markers span {span:.3g} m per frame with the file's unit {length_unit!r} (a "
+        f"body spans about 1-2 m): the values look like {likely}",
+        "correct the file's length unit (C3D POINT:UNITS, TRC Units) or export it again",
+        source,
     )
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from humoc.errors import InputError
 from humoc.mocap.c3d import read_c3d
-from humoc.mocap.frames import detect_frame, to_internal
+from humoc.mocap.frames import check_body_size, detect_frame, to_internal
 from humoc.mocap.marker_sets import MarkerMap, as_marker_map, is_model_output, strip_prefix
 from humoc.mocap.opensim_files import (
     ground_reaction_columns,
@@ -81,6 +81,7 @@ def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
     xyz = trc.positions[:, columns, :].copy()
     xyz[np.all(xyz == 0.0, axis=2) | np.any(np.isnan(xyz), axis=2)] = np.nan
     xyz *= scale
+    check_body_size(xyz, trc.units, source, "TRC Units")
 
     storage, raw_forces = None, []
     if forces is not None:

@@ -1,0 +1,105 @@
+"""Benchmark: a cohort batch of 8 trials on 1 and on 2 local Dask workers (same run).
+
+The cohort: the Plug-in-Gait walk (315 frames, 35 markers) with its static trial, as eight
+subjects (symlinks in a temporary folder); every trial runs the whole pipeline (scaling, IK,
+events, stability analysis with its tables and figures). Each case runs in a fresh process:
+it starts a local cluster (processes, one thread per worker), imports humoc in the workers
+(``startup_s``), then runs the batch through the cluster's scheduler address (``batch_s``,
+the speed-up's measure); ``end_to_end_s`` is both together, as ``humoc batch`` takes.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/batch_speedup.py
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from harness import report, run_cases  # noqa: E402
+
+N_TRIALS = 8
+DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
+COLUMNS = ["case", "status", "workers", "trials", "startup_s", "batch_s", "end_to_end_s"]
+
+
+def _cohort(root: Path) -> Path:
+    for k in range(N_TRIALS):
+        subject = root / f"S{k + 1:02d}"
+        subject.mkdir(parents=True)
+        (subject / "walk.c3d").symlink_to(DATA / "btk_PiG_Motion-FlatFoot-Full.c3d")
+        (subject / "static.c3d").symlink_to(DATA / "btk_PiG_Calibration-FlatFoot-Full.c3d")
+    return root
+
+
+def _warm_up() -> None:
+    import humoc.batch.pipeline  # noqa: F401
+
+
+def _run(workers: int) -> dict:
+    from distributed import Client, LocalCluster
+
+    from humoc.batch import discover_cohort, run_cohort
+
+    with tempfile.TemporaryDirectory() as folder:
+        cohort = _cohort(Path(folder) / "cohort")
+        specs = discover_cohort(cohort)
+        started = time.perf_counter()
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        client = Client(cluster)
+        client.run(_warm_up)
+        startup = time.perf_counter() - started
+        try:
+            result = run_cohort(specs, Path(folder) / "out", scheduler=cluster.scheduler_address)
+        finally:
+            client.close()
+            cluster.close()
+    ok = len(result.finished)
+    return {
+        "status": "ok" if ok == N_TRIALS else f"{N_TRIALS - ok} failed",
+        "iterations": 0,
+        "workers": workers,
+        "trials": N_TRIALS,
+        "startup_s": startup,
+        "batch_s": result.wall_s,
+        "end_to_end_s": startup + result.wall_s,
+    }
+
+
+def one_worker() -> dict:
+    return _run(1)
+
+
+def two_workers() -> dict:
+    return _run(2)
+
+
+def main(cases: list[str]) -> None:
+    if not DATA.is_dir():
+        sys.exit(f"recordings not found: {DATA}")
+    rows = run_cases("batch_speedup", cases or ["one_worker", "two_workers"], timeout_s=600)
+    by_case = {row["case"]: row for row in rows}
+    if {"one_worker", "two_workers"} <= set(by_case):
+        one, two = by_case["one_worker"], by_case["two_workers"]
+        for key in ("batch_s", "end_to_end_s"):
+            if key in one and key in two:
+                speedup = one[key] / two[key]
+                print(f"speed-up 2 workers / 1 worker ({key}): {speedup:.2f}x")
+                two[f"speedup_{key}"] = speedup
+        print(f"load average at the end: {os.getloadavg()}")
+    report("batch_speedup", rows, COLUMNS + ["speedup_batch_s", "speedup_end_to_end_s"])
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

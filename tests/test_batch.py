@@ -171,6 +171,9 @@ def test_a_cohort_with_a_broken_trial_finishes_the_others(first_run):
     assert not (out / "S04" / "walk" / "ik" / "results.json").exists()
     text = log.read_text()
     assert "[4/4] done 3, failed 1, skipped 0" in text and "FAILED S04/walk" in text
+    last = text.strip().splitlines()[-1].split(" ", 2)  # UTC time, kind, message
+    assert last[0].endswith("+00:00") and last[1] == "error"
+    assert last[2].startswith("1 of 4 trials failed (first: S04/walk")
 
     table = pq.read_table(out / "cohort.parquet")
     assert table.num_rows == 8
@@ -256,3 +259,18 @@ def test_the_output_folder_must_be_new_or_the_same_cohorts(cohort, first_run, tm
     assert "no batch folder" in capsys.readouterr().err
     assert main(["batch", str(cohort), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
     assert not (tmp_path / "o").exists()
+
+
+def test_log_files_of_other_commands_and_unwritable_ones(tmp_path, capsys):
+    log = tmp_path / "logs" / "humoc.log"
+    argv = ["anthropometry", "--subject", "elderly-male-p50", "--log", str(log)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    logged = [line.split(" ", 2) for line in log.read_text().splitlines()]
+    assert {kind for _, kind, _ in logged} == {"result"}
+    assert [message for _, _, message in logged] == printed.strip().splitlines()
+    (tmp_path / "file").write_text("")
+    with pytest.raises(SystemExit) as stop:
+        main([*argv[:3], "--log", str(tmp_path / "file" / "humoc.log")])
+    assert stop.value.code == EXIT_BAD_INPUT
+    assert "--log: cannot write" in capsys.readouterr().err

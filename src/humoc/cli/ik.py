@@ -200,7 +200,18 @@ def ik_folder(
 
 def run(args, reporter: Reporter) -> int:
     frames = _frames(args.frames)
+    existed = args.out.exists()
     out = prepare_output_folder(args.out, args.force)
+    try:
+        _ik_into(args, out, frames, reporter)
+    except InputError:
+        if not existed and not any(out.iterdir()):
+            out.rmdir()  # bad input leaves no folder behind
+        raise
+    return EXIT_OK
+
+
+def _ik_into(args, out: Path, frames: slice | None, reporter: Reporter) -> None:
     ik_folder(
         args.trial,
         out,
@@ -215,7 +226,6 @@ def run(args, reporter: Reporter) -> int:
         frames=frames,
         reporter=reporter,
     )
-    return EXIT_OK
 
 
 def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:

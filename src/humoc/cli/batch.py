@@ -51,10 +51,11 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser = commands.add_parser(
         NAME,
         help="IK and stability analysis of every trial of a cohort folder, on Dask",
-        description="Run every trial of COHORT_DIR through scaling and inverse kinematics "
-        "(humoc ik) and the stability and gait analysis (humoc analyze), in parallel on a "
-        "local Dask cluster or a running scheduler, and collect gait and stability measures "
-        "in one table. A failing trial is recorded with its error and does not stop the others.",
+        description="Run every trial of COHORT_DIR through scaling and inverse kinematics\n"
+        "(humoc ik) and the stability and gait analysis (humoc analyze), in parallel on a\n"
+        "local Dask cluster or a running scheduler, and collect gait and stability measures\n"
+        "in one table. A failing trial is recorded with its error and does not stop the\n"
+        "others. The layout: docs/batch.md.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -7,7 +7,10 @@ it starts a local cluster (processes, one thread per worker), imports humoc in t
 (``startup_s``), then runs the batch through the cluster's scheduler address (``batch_s``,
 the speed-up's measure); ``end_to_end_s`` is both together, as ``humoc batch`` takes.
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/batch_speedup.py
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/batch_speedup.py [--rounds N]
+
+The two cases alternate for N rounds (default 2) and the fastest run of each counts, with the
+1-minute load average at its end (the machine may be shared).
 """
 
 from __future__ import annotations
@@ -85,20 +88,30 @@ def two_workers() -> dict:
     return _run(2)
 
 
-def main(cases: list[str]) -> None:
+def main(argv: list[str]) -> None:
     if not DATA.is_dir():
         sys.exit(f"recordings not found: {DATA}")
-    rows = run_cases("batch_speedup", cases or ["one_worker", "two_workers"], timeout_s=600)
-    by_case = {row["case"]: row for row in rows}
-    if {"one_worker", "two_workers"} <= set(by_case):
-        one, two = by_case["one_worker"], by_case["two_workers"]
+    rounds = int(argv[argv.index("--rounds") + 1]) if "--rounds" in argv else 2
+    cases = ["one_worker", "two_workers"]
+    best: dict[str, dict] = {}
+    for round_ in range(rounds):  # alternated; the best of each (the machine is shared)
+        print(f"round {round_ + 1} of {rounds}, load average {os.getloadavg()[0]:.2f}")
+        for row in run_cases("batch_speedup", cases, timeout_s=600):
+            row["load_average"] = os.getloadavg()[0]
+            kept = best.get(row["case"])
+            if "batch_s" in row and (kept is None or row["batch_s"] < kept["batch_s"]):
+                best[row["case"]] = row
+    rows = [best[case] for case in cases if case in best]
+    if len(rows) == 2:
+        one, two = rows
         for key in ("batch_s", "end_to_end_s"):
-            if key in one and key in two:
-                speedup = one[key] / two[key]
-                print(f"speed-up 2 workers / 1 worker ({key}): {speedup:.2f}x")
-                two[f"speedup_{key}"] = speedup
-        print(f"load average at the end: {os.getloadavg()}")
-    report("batch_speedup", rows, COLUMNS + ["speedup_batch_s", "speedup_end_to_end_s"])
+            two[f"speedup_{key}"] = one[key] / two[key]
+            print(f"speed-up 2 workers / 1 worker ({key}): {two[f'speedup_{key}']:.2f}x")
+    report(
+        "batch_speedup",
+        rows,
+        COLUMNS + ["load_average", "speedup_batch_s", "speedup_end_to_end_s"],
+    )
 
 
 if __name__ == "__main__":

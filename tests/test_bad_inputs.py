@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import logging
 import shutil
 from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+from distributed import LocalCluster
 
 from humoc.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 
@@ -111,11 +113,17 @@ def test_batch_records_each_defect_and_refuses_an_empty_cohort(corpus, tmp_path,
     settings = {"trials": {copies[n].name: trc for n in copies if n.endswith(".trc")}}
     (cohort / "cohort.json").write_text(json.dumps(settings))
     out = tmp_path / "out"
-    code = main(["batch", str(cohort), "--out", str(out), "--workers", "2"])
+    # through a running scheduler this time (test_batch.py starts its own local cluster)
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, dashboard_address=None, silence_logs=logging.ERROR
+    ) as cluster:
+        address = cluster.scheduler_address
+        code = main(["batch", str(cohort), "--out", str(out), "--scheduler", address])
     captured = capsys.readouterr()
     _check_refusal(code, captured, "9 of 11 trials failed", "", tmp_path / "none")
     results = json.loads((out / "results.json").read_text())
     assert results["status"] == "failed" and results["n_ok"] == 2
+    assert results["scheduler"] == address and results["workers"] == 0
     errors = {f["trial"]: f for f in results["failures"]}
     for name, (from_ik, _) in EXPECTED.items():
         if name == "empty":

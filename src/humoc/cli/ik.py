@@ -203,29 +203,25 @@ def run(args, reporter: Reporter) -> int:
     existed = args.out.exists()
     out = prepare_output_folder(args.out, args.force)
     try:
-        _ik_into(args, out, frames, reporter)
+        ik_folder(
+            args.trial,
+            out,
+            static=args.static,
+            mass_kg=args.mass,
+            height_m=args.height,
+            sex=args.sex,
+            marker_map=args.marker_map,
+            joint_range=args.joint_range,
+            body=args.body,
+            cutoff_hz=args.cutoff,
+            frames=frames,
+            reporter=reporter,
+        )
     except InputError:
         if not existed and not any(out.iterdir()):
             out.rmdir()  # bad input leaves no folder behind
         raise
     return EXIT_OK
-
-
-def _ik_into(args, out: Path, frames: slice | None, reporter: Reporter) -> None:
-    ik_folder(
-        args.trial,
-        out,
-        static=args.static,
-        mass_kg=args.mass,
-        height_m=args.height,
-        sex=args.sex,
-        marker_map=args.marker_map,
-        joint_range=args.joint_range,
-        body=args.body,
-        cutoff_hz=args.cutoff,
-        frames=frames,
-        reporter=reporter,
-    )
 
 
 def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:

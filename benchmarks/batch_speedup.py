@@ -10,13 +10,18 @@ the speed-up's measure); ``end_to_end_s`` is both together, as ``humoc batch`` t
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/batch_speedup.py [--rounds N]
 
 The two cases alternate for N rounds (default 2) and the fastest run of each counts, with the
-1-minute load average at its end (the machine may be shared).
+1-minute load average at its end (the machine may be shared). ``worker_cpu_s`` is the CPU time
+the workers spent during the batch, ``cores_used`` that over ``batch_s``: how many cores the
+batch actually got (at most the worker count; less when other jobs share the machine);
+``available_cores`` is measured before each round with two spinning processes (2.0 on an idle
+2-core machine): a speed-up can only be read against it.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -28,7 +33,17 @@ from harness import report, run_cases  # noqa: E402
 
 N_TRIALS = 8
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
-COLUMNS = ["case", "status", "workers", "trials", "startup_s", "batch_s", "end_to_end_s"]
+COLUMNS = [
+    "case",
+    "status",
+    "workers",
+    "trials",
+    "startup_s",
+    "batch_s",
+    "end_to_end_s",
+    "worker_cpu_s",
+    "cores_used",
+]
 
 
 def _cohort(root: Path) -> Path:
@@ -42,6 +57,11 @@ def _cohort(root: Path) -> Path:
 
 def _warm_up() -> None:
     import humoc.batch.pipeline  # noqa: F401
+
+
+def _cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _run(workers: int) -> dict:
@@ -64,7 +84,9 @@ def _run(workers: int) -> dict:
         client.run(_warm_up)
         startup = time.perf_counter() - started
         try:
+            cpu_before = sum(client.run(_cpu_s).values())
             result = run_cohort(specs, Path(folder) / "out", scheduler=cluster.scheduler_address)
+            cpu = sum(client.run(_cpu_s).values()) - cpu_before
         finally:
             client.close()
             cluster.close()
@@ -77,6 +99,8 @@ def _run(workers: int) -> dict:
         "startup_s": startup,
         "batch_s": result.wall_s,
         "end_to_end_s": startup + result.wall_s,
+        "worker_cpu_s": cpu,
+        "cores_used": cpu / result.wall_s,
     }
 
 
@@ -88,6 +112,23 @@ def two_workers() -> dict:
     return _run(2)
 
 
+def _spin(_=None) -> float:
+    started, total = time.perf_counter(), 0
+    for i in range(10_000_000):
+        total += i
+    return time.perf_counter() - started
+
+
+def available_cores() -> float:
+    """Cores two processes get now: 2 x (one spin loop alone) / (two at once, slowest)."""
+    import multiprocessing
+
+    alone = _spin()
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        together = max(pool.map(_spin, [0, 1]))
+    return 2.0 * alone / together
+
+
 def main(argv: list[str]) -> None:
     if not DATA.is_dir():
         sys.exit(f"recordings not found: {DATA}")
@@ -95,9 +136,11 @@ def main(argv: list[str]) -> None:
     cases = ["one_worker", "two_workers"]
     best: dict[str, dict] = {}
     for round_ in range(rounds):  # alternated; the best of each (the machine is shared)
-        print(f"round {round_ + 1} of {rounds}, load average {os.getloadavg()[0]:.2f}")
+        cores = available_cores()
+        print(f"round {round_ + 1} of {rounds}, load {os.getloadavg()[0]:.2f}, {cores:.2f} cores")
         for row in run_cases("batch_speedup", cases, timeout_s=600):
             row["load_average"] = os.getloadavg()[0]
+            row["available_cores"] = cores
             kept = best.get(row["case"])
             if "batch_s" in row and (kept is None or row["batch_s"] < kept["batch_s"]):
                 best[row["case"]] = row
@@ -110,7 +153,7 @@ def main(argv: list[str]) -> None:
     report(
         "batch_speedup",
         rows,
-        COLUMNS + ["load_average", "speedup_batch_s", "speedup_end_to_end_s"],
+        COLUMNS + ["load_average", "available_cores", "speedup_batch_s", "speedup_end_to_end_s"],
     )
 
 

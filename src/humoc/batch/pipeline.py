@@ -193,7 +193,7 @@ def run_trial(spec: TrialSpec, out: str | Path, steps: Sequence[Step] = PIPELINE
 
     Never raises for a failing trial: the failure is in the outcome (status ``failed``).
     """
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     folder = Path(out) / spec.trial_id
     folder.mkdir(parents=True, exist_ok=True)
     (folder / OUTCOME_FILE).unlink(missing_ok=True)
@@ -234,6 +234,7 @@ def run_trial(spec: TrialSpec, out: str | Path, steps: Sequence[Step] = PIPELINE
             "wall_s": time.perf_counter() - step_started,
         }
     outcome["wall_s"] = time.perf_counter() - started
+    outcome["cpu_s"] = time.process_time() - cpu_started
     reporter.progress(f"{outcome['status']} in {outcome['wall_s']:.1f} s")
     _write_atomically(folder / OUTCOME_FILE, outcome)
     return outcome

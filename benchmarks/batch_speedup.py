@@ -13,6 +13,7 @@ The two cases alternate for N rounds (default 2) and the fastest run of each cou
 1-minute load average at its end (the machine may be shared). ``worker_cpu_s`` is the CPU time
 the workers spent during the batch, ``cores_used`` that over ``batch_s``: how many cores the
 batch actually got (at most the worker count; less when other jobs share the machine);
+``concurrency`` the trials' summed wall time over ``batch_s`` (how many ran at once);
 ``available_cores`` is measured before each round with two spinning processes (2.0 on an idle
 2-core machine): a speed-up can only be read against it.
 """
@@ -43,6 +44,7 @@ COLUMNS = [
     "end_to_end_s",
     "worker_cpu_s",
     "cores_used",
+    "concurrency",
 ]
 
 
@@ -101,6 +103,7 @@ def _run(workers: int) -> dict:
         "end_to_end_s": startup + result.wall_s,
         "worker_cpu_s": cpu,
         "cores_used": cpu / result.wall_s,
+        "concurrency": sum(o["wall_s"] for o in result.outcomes.values()) / result.wall_s,
     }
 
 

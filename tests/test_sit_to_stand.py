@@ -200,6 +200,7 @@ def test_cli_refuses_an_unreachable_seat(tmp_path, capsys):
     code = main(["sts", "--seat-height", "1.5", "--out", str(tmp_path / "x")])
     assert code == EXIT_BAD_INPUT
     assert "seat height" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()  # no folder left that looks like a result
 
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap" / "sit_to_stand"

@@ -267,7 +267,7 @@ _COMMANDS.update({module.NAME: module.run for module in COMMAND_MODULES})
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    reporter = Reporter(quiet=args.quiet, log=args.log)
+    reporter = Reporter(quiet=args.quiet, log=getattr(args, "log", None))
     try:
         return _COMMANDS[args.command](args, reporter)
     except InputError as error:

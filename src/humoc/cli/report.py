@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 
 from humoc.cli.common import EXIT_OK
-from humoc.cli.output import Reporter
+from humoc.cli.output import Reporter, log_file
 from humoc.errors import InputError
 from humoc.report import write_report
 from humoc.report.html import GENERATOR
@@ -37,6 +37,9 @@ def add_parser(commands) -> None:
         "--force", action="store_true", help="replace FILE even if humoc did not write it"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.add_argument(
+        "--log", type=log_file, metavar="FILE", help="also append progress and errors to FILE"
+    )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
 
 

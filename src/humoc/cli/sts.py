@@ -17,6 +17,7 @@ from humoc.anthropometry import PERCENTILE_SUBJECTS, preset
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common, add_subject, subject_from
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.dynamics import ModelFunctions
+from humoc.errors import InputError
 from humoc.mocap import load_ik_result
 from humoc.model import build_sts_model
 from humoc.ocp import Formulation
@@ -131,7 +132,17 @@ def _case_entry(result: SitToStandResult, folder: str) -> dict:
 
 
 def run(args, reporter: Reporter) -> int:
+    existed = Path(args.out).exists()
     out = prepare_output_folder(args.out, args.force)
+    try:
+        return _run(args, out, reporter)
+    except InputError:
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # bad input leaves no folder that looks like a result
+        raise
+
+
+def _run(args, out: Path, reporter: Reporter) -> int:
     settings = SitToStandSettings(
         intervals=tuple(args.intervals), formulation=Formulation(args.formulation)
     )

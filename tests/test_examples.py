@@ -27,7 +27,7 @@ def run(name: str) -> str:
 
 def test_every_example_names_the_thesis_section_it_reproduces():
     scripts = sorted(EXAMPLES.glob("ch*.py"))
-    assert len(scripts) >= 3
+    assert len(scripts) >= 5
     for path in scripts:
         docstring = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
         assert (
@@ -49,3 +49,16 @@ def test_capture_point_example():
 def test_sit_to_stand_example():
     out = run("ch6_sit_to_stand.py")
     assert "unimpaired" in out and "NOT CONVERGED" not in out
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data/mocap is not beside the repository")
+def test_gait_reconstruction_example():
+    out = run("ch5_gait_reconstruction.py")
+    assert "8 phases and 4 impacts" in out and "iterations" in out
+
+
+def test_device_design_example():
+    out = run("ch7_device_design.py")
+    assert "converged True" in out
+    ratio = float(out.rsplit("initial design:", 1)[1])
+    assert ratio < 1.0  # the optimised design needs less squared torque

@@ -19,6 +19,7 @@ from humoc.cli.analyze import results_of, write_gait_parameters, write_orbital_e
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
+from humoc.figures import save_figure
 from humoc.mocap import detect_gait_events, fill_gaps, load_ik_result, load_trial, low_pass
 from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
@@ -149,8 +150,8 @@ def _write_stride(result: ReconstructionResult, plates, folder: Path) -> dict:
     files.write_grf_validation(validation, folder / "grf_validation.csv")
     files.write_joint_errors(result, folder / "joint_errors.csv")
     files.write_stages(result, folder / "stages.csv")
-    files.save_figure(files.joint_figure(result), folder, "joint_angles")
-    files.save_figure(
+    save_figure(files.joint_figure(result), folder, "joint_angles")
+    save_figure(
         files.ground_force_figure(result, plates, validation.get("plate_assignment", {})),
         folder,
         "ground_forces",

@@ -18,6 +18,7 @@ from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common, add_subject, sub
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
+from humoc.figures import save_figure
 from humoc.mocap import load_ik_result
 from humoc.model import build_sts_model
 from humoc.ocp import Formulation
@@ -152,7 +153,7 @@ def _run(args, out: Path, reporter: Reporter) -> int:
         table = files.durations_rows(cases, THESIS_TABLE_6_4)
         table_path = files.write_rows(table, out / "durations.csv")
         results = [r for _, r in cases]
-        files.save_figure(files.support_figure(results, [c for c, _ in cases]), out, "support")
+        save_figure(files.support_figure(results, [c for c, _ in cases]), out, "support")
     else:
         rises, knee_flexion = None, None
         if args.compare is not None:
@@ -184,8 +185,8 @@ def _run(args, out: Path, reporter: Reporter) -> int:
             comparison = {"rises": len(rises), "rows": rows, "ik_folder": str(args.compare)}
         if len(results) > 1:
             labels = [c for c, _ in cases]
-            files.save_figure(files.joint_figure(results, "q", labels), out, "joint_angles")
-            files.save_figure(files.joint_figure(results, "tau", labels), out, "joint_torques")
+            save_figure(files.joint_figure(results, "q", labels), out, "joint_angles")
+            save_figure(files.joint_figure(results, "tau", labels), out, "joint_torques")
     entries = []
     for case, result in cases:
         folder = out / case

@@ -11,24 +11,14 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib import rc_context
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
+from humoc.figures import save_figure
 from humoc.mocap import EventKind, Side
 from humoc.stability.analysis import GaitAnalysis
 
 COLOURS = {Side.LEFT: "tab:green", Side.RIGHT: "tab:red"}
-
-
-def _save(figure: Figure, folder: Path, stem: str) -> list[Path]:
-    FigureCanvasAgg(figure)
-    paths = []
-    for suffix in ("png", "svg"):
-        path = folder / f"{stem}.{suffix}"
-        figure.savefig(path, dpi=150, bbox_inches="tight")
-        paths.append(path)
-    return paths
 
 
 def footprints_figure(analysis: GaitAnalysis) -> Figure:
@@ -111,7 +101,9 @@ def write_figures(analysis: GaitAnalysis, events, folder: Path) -> list[Path]:
     Tick labels use an ASCII minus so that the SVG files are plain ASCII.
     """
     with rc_context({"axes.unicode_minus": False, "svg.hashsalt": "humoc"}):
-        paths = _save(footprints_figure(analysis), folder, "footprints_capture_point")
-        paths += _save(com_velocity_figure(analysis, events), folder, "com_velocity")
-        paths += _save(orbital_energy_figure(analysis), folder, "orbital_energy")
+        paths = save_figure(
+            footprints_figure(analysis), folder, "footprints_capture_point", dpi=150
+        )
+        paths += save_figure(com_velocity_figure(analysis, events), folder, "com_velocity", dpi=150)
+        paths += save_figure(orbital_energy_figure(analysis), folder, "orbital_energy", dpi=150)
     return paths

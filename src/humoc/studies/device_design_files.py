@@ -25,9 +25,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from humoc.figures import save_figure
 from humoc.model.devices import TABLE_7_3_INITIAL, TABLE_7_3_OPTIMISED, per_side
 from humoc.studies.device_design import PHASES, DesignResult
-from humoc.studies.sit_to_stand_files import save_figure
+from humoc.studies.sit_to_stand_files import write_rows
 
 #: Table 7.1 (nurse optimum, the device's own frame) [m].
 TABLE_7_1 = {
@@ -92,18 +93,6 @@ def parameter_rows(optimised: DesignResult, initial: DesignResult) -> list[dict]
             row["thesis"] = TABLE_7_1[name]
         rows.append(row)
     return rows
-
-
-def write_rows(rows: list[dict], path: Path) -> Path:
-    keys = list(dict.fromkeys(k for row in rows for k in row))
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, keys)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow(
-                {k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()}
-            )
-    return path
 
 
 def scenario_table(result: DesignResult, scenario) -> dict[str, np.ndarray]:

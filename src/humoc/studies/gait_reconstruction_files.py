@@ -27,7 +27,6 @@ import csv
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from humoc.mocap import Side, write_storage
@@ -157,16 +156,6 @@ def write_stages(result: ReconstructionResult, path: Path) -> Path:
 
 
 # --- figures --------------------------------------------------------------------------------
-
-
-def save_figure(figure: Figure, folder: Path, stem: str) -> list[Path]:
-    FigureCanvasAgg(figure)
-    paths = []
-    for suffix in ("png", "svg"):
-        path = folder / f"{stem}.{suffix}"
-        figure.savefig(path, dpi=110, bbox_inches="tight")
-        paths.append(path)
-    return paths
 
 
 def joint_figure(result: ReconstructionResult) -> Figure:

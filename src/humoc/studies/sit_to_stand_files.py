@@ -36,10 +36,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from humoc.errors import InputError
+from humoc.figures import save_figure
 from humoc.mocap import write_storage
 from humoc.studies.sit_to_stand import (
     PREPARATION,
@@ -208,6 +208,7 @@ def durations_rows(
 
 
 def write_rows(rows: list[dict], path: Path) -> Path:
+    """Write dict rows as CSV (columns in first-seen order, floats to 4 significant digits)."""
     keys = list(dict.fromkeys(k for row in rows for k in row))
     with path.open("w", newline="") as handle:
         writer = csv.DictWriter(handle, keys)
@@ -220,16 +221,6 @@ def write_rows(rows: list[dict], path: Path) -> Path:
 
 
 # --- figures -----------------------------------------------------------------------------
-
-
-def save_figure(figure: Figure, folder: Path, stem: str) -> list[Path]:
-    FigureCanvasAgg(figure)
-    paths = []
-    for suffix in ("png", "svg"):
-        path = folder / f"{stem}.{suffix}"
-        figure.savefig(path, dpi=120, bbox_inches="tight")
-        paths.append(path)
-    return paths
 
 
 def sequence_figure(result: SitToStandResult, frames: int = 7) -> Figure:

@@ -96,8 +96,9 @@ def test_inverse_kinematics_recovers_the_joint_angles(walk, written):
     result = InverseKinematics(walk.model, walk.marker_labels).solve(markers)
     rotations = [k for k, d in enumerate(walk.model.tree.dofs) if d.kind is DofKind.ROTATION]
     error = np.degrees(np.abs(result.q[:, rotations] - walk.q[:, rotations]))
-    # 1 mm marker noise and three gaps: about 0.7 deg RMS, the worst a few degrees (ankle roll)
-    assert np.sqrt(np.mean(error**2)) < 1.2
+    # 1 mm marker noise and three gaps, Plug-in-Gait markers only: about 0.7 deg RMS (the
+    # issue's bound is 1 deg), the worst a few degrees (ankle roll)
+    assert np.sqrt(np.mean(error**2)) < 1.0
     assert error.max() < 8.0
     assert np.abs(result.q[:, :3] - walk.q[:, :3]).max() < 0.005
 

@@ -101,9 +101,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="the main job on built-in subjects, ending in an HTML report",
         description="Build the elderly 50th-percentile male sit-to-stand model and the 3D gait "
         "model of the average young adult male (segment tables, bioMod files); generate a "
-        "synthetic walking trial (DIR/synthetic), run inverse kinematics (DIR/ik) and the "
-        "stability analysis (DIR/analyze) on it, the sit-to-stand of the three mobility "
-        "levels (DIR/sts), and write the report DIR/report.html (about a minute).",
+        "synthetic walking trial (DIR/synthetic), run inverse kinematics (DIR/ik), the "
+        "stability analysis (DIR/analyze) and the dynamic reconstruction of a stride "
+        "(DIR/reconstruct) on it, the sit-to-stand of the three mobility levels (DIR/sts), "
+        "and write the report DIR/report.html (about two minutes).",
     )
     demo.add_argument(
         "--models-only", action="store_true", help="only the models (a second or two)"
@@ -232,7 +233,8 @@ def _run_demo(args, reporter: Reporter) -> int:
 
 
 def _demo_pipeline(out: Path, args, reporter: Reporter) -> dict[str, int]:
-    """Synthetic walk -> ik -> analyze, sit-to-stand levels; exit status per step."""
+    """Synthetic walk -> ik -> analyze and reconstruct, sit-to-stand levels; exit status per
+    step."""
     common = ["--force"] + (["--quiet"] if args.quiet else [])
     steps = {
         "synthetic": ["synthetic", "--out", str(out / "synthetic")],
@@ -247,6 +249,14 @@ def _demo_pipeline(out: Path, args, reporter: Reporter) -> dict[str, int]:
             str(out / "ik"),
         ],
         "analyze": ["analyze", str(out / "ik"), "--out", str(out / "analyze")],
+        "reconstruct": [
+            "reconstruct",
+            str(out / "synthetic" / "walk.c3d"),
+            "--ik",
+            str(out / "ik"),
+            "--out",
+            str(out / "reconstruct"),
+        ],
         "sts": ["sts", "--level", "all", "--out", str(out / "sts")],
     }
     codes = {}
@@ -256,7 +266,7 @@ def _demo_pipeline(out: Path, args, reporter: Reporter) -> dict[str, int]:
         step_args = parser.parse_args(argv + common)
         codes[name] = _COMMANDS[step_args.command](step_args, reporter)
         if codes[name] != EXIT_OK and name in ("synthetic", "ik"):
-            break  # analyze needs both
+            break  # analyze and reconstruct need both
     return codes
 
 

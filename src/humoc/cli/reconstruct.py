@@ -91,9 +91,7 @@ def add_parser(commands) -> argparse.ArgumentParser:
     return parser
 
 
-def _ik(args, out: Path, reporter: Reporter):
-    if args.ik is not None:
-        return load_ik_result(args.ik)
+def _ik(args, out: Path, reporter: Reporter) -> None:
     ik_args = argparse.Namespace(
         trial=args.trial,
         static=args.static,
@@ -109,15 +107,14 @@ def _ik(args, out: Path, reporter: Reporter):
         force=True,
     )
     ik_command.run(ik_args, reporter)
-    return load_ik_result(out / "ik")
 
 
-def _stride_starts(events, args, source) -> list[float | None]:
-    first = stride_events(events, args.start, source)
-    if args.strides < 1:
-        raise InputError("--strides", f"must be at least 1, got {args.strides}")
+def _stride_starts(events, strides: int, start_s: float | None, source) -> list[float]:
+    first = stride_events(events, start_s, source)
+    if strides < 1:
+        raise InputError("--strides", f"must be at least 1, got {strides}")
     starts = [first["toe_off_A"].time_s]
-    for _ in range(args.strides - 1):
+    for _ in range(strides - 1):
         previous = stride_events(events, starts[-1], source)
         following = stride_events(events, previous["toe_off_A_end"].time_s, source)
         if following["toe_off_A"].time_s <= starts[-1] + 1e-6:
@@ -169,14 +166,40 @@ def _write_stride(result: ReconstructionResult, plates, folder: Path) -> dict:
     }
 
 
-def run(args, reporter: Reporter) -> int:
-    out = prepare_output_folder(args.out, args.force)
-    trial = load_trial(args.trial, args.marker_map)
-    ik = _ik(args, out, reporter)
+def reconstruction_folder(
+    trial_path: Path,
+    ik_path: Path,
+    out: Path,
+    settings: ReconstructionSettings | None = None,
+    *,
+    strides: int = 1,
+    start_s: float | None = None,
+    marker_map: str | None = None,
+    forces: Path | None = None,
+    reporter: Reporter | None = None,
+) -> dict:
+    """Reconstruct the strides of a trial from its IK folder into ``out`` (an existing
+    folder): the files of the module doc, ``results.json`` last. Returns the results (without
+    the header keys of ``results.json``); ``converged`` says whether every stride converged.
+
+    Args:
+        trial_path: the walk (.c3d, or .trc with ``forces``): events and plates.
+        ik_path: a ``humoc ik`` folder of that trial (the scaled model and its IK).
+        settings: the problem's settings (default :class:`ReconstructionSettings`).
+        strides: consecutive strides, each solved on its own (``out/stride_<n>`` when > 1).
+        start_s: first toe off [s] (default: the stride with the most plate events).
+    Raises:
+        InputError: an unreadable trial or IK folder, missing or out-of-order events, too
+            few strides.
+    """
+    reporter = reporter or Reporter(echo=False)
+    settings = settings or ReconstructionSettings()
+    trial = load_trial(trial_path, marker_map, forces)
+    ik = load_ik_result(ik_path)
     events = detect_gait_events(trial)
-    starts = _stride_starts(events, args, trial.source)
-    settings = _settings(args)
-    strides, converged = [], True
+    starts = _stride_starts(events, strides, start_s, trial.source)
+    markers = low_pass(fill_gaps(trial.markers)) if settings.marker_weight > 0 else None
+    entries, converged = [], True
     for index, start in enumerate(starts):
         started = time.perf_counter()
         study = GaitReconstruction(
@@ -186,7 +209,7 @@ def run(args, reporter: Reporter) -> int:
             events,
             settings,
             start_s=start,
-            markers=low_pass(fill_gaps(trial.markers)) if args.marker_weight > 0 else None,
+            markers=markers,
             plates=trial.force_plates,
             source=trial.source,
         )
@@ -200,7 +223,7 @@ def run(args, reporter: Reporter) -> int:
         entry["wall_s"] = time.perf_counter() - started
         entry["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         entry["folder"] = str(folder.relative_to(out)) if folder != out else "."
-        strides.append(entry)
+        entries.append(entry)
         converged &= result.converged
         state = "converged" if result.converged else f"NOT CONVERGED ({result.solution.status})"
         validation = entry["grf_validation"]
@@ -217,10 +240,28 @@ def run(args, reporter: Reporter) -> int:
             f"{entry['wall_s']:.1f} s; joint RMS {entry['joint_rms_deg']:.2f} deg, max defect "
             f"{entry['max_defect']:.1e}; {vertical}"
         )
-    results = {"trial": trial.source, "ik": str(args.ik or out / "ik"), **strides[0]}
-    if len(strides) > 1:
-        results["strides"] = strides
+    results = {"trial": trial.source, "ik": str(ik_path), **entries[0]}
+    if len(entries) > 1:
+        results["strides"] = entries
         results["converged"] = converged
     path = write_results(out, NAME, results)
     reporter.progress(f"wrote {path}")
-    return EXIT_OK if converged else EXIT_FAILURE
+    return results
+
+
+def run(args, reporter: Reporter) -> int:
+    out = prepare_output_folder(args.out, args.force)
+    load_trial(args.trial, args.marker_map)  # a bad trial is refused before the IK runs
+    if args.ik is None:
+        _ik(args, out, reporter)
+    results = reconstruction_folder(
+        args.trial,
+        args.ik or out / "ik",
+        out,
+        _settings(args),
+        strides=args.strides,
+        start_s=args.start,
+        marker_map=args.marker_map,
+        reporter=reporter,
+    )
+    return EXIT_OK if results["converged"] else EXIT_FAILURE

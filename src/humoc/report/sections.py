@@ -104,8 +104,13 @@ GAIT_PANELS = (
 )
 
 
-def joint_figure(time_s, columns: dict[str, np.ndarray], panels, unit: str, events=()) -> Figure:
-    """A grid of panels of named columns over time; heel strikes as vertical lines."""
+def joint_figure(
+    time_s, columns: dict[str, np.ndarray], panels, unit: str, events=(), reference=None
+) -> Figure:
+    """A grid of panels of named columns over time; heel strikes as vertical lines.
+
+    ``reference``: an optional ``(time_s, columns)`` drawn dashed in the same colours and
+    labelled "IK" (the inverse kinematics beside a reconstruction)."""
     panels = [(t, [(d, lab) for d, lab in entries if d in columns]) for t, entries in panels]
     panels = [(t, entries) for t, entries in panels if entries]
     n_cols = 3
@@ -113,9 +118,18 @@ def joint_figure(time_s, columns: dict[str, np.ndarray], panels, unit: str, even
     figure = Figure(figsize=(12, 2.6 * n_rows))
     for k, (title, entries) in enumerate(panels):
         axes = figure.add_subplot(n_rows, n_cols, k + 1)
-        for dof, label in entries:
-            colour = _SIDE_COLOURS.get(label)
+        for n, (dof, label) in enumerate(entries):
+            colour = _SIDE_COLOURS.get(label) or f"C{n}"
             axes.plot(time_s, columns[dof], label=label, color=colour, lw=1.3)
+            if reference is not None and dof in reference[1]:
+                axes.plot(
+                    reference[0],
+                    reference[1][dof],
+                    "--",
+                    color=colour,
+                    lw=0.9,
+                    label=f"{label}, IK",
+                )
         for event in events:
             if event.get("kind") == "heel_strike":
                 axes.axvline(
@@ -592,13 +606,98 @@ def reconstruct_sections(folder: ResultFolder) -> list[Section]:
     else:
         body += html.note(f"no force-plate validation: {grf.get('reason', 'not written')}")
     body += _figure_or_note(folder.path, "ground_forces", "Ground reaction forces")
-    body += _figure_or_note(folder.path, "joint_angles", "Joint angles against inverse kinematics")
     gait = folder.path / "gait_parameters.csv"
     if gait.is_file():
         header, rows = _read_csv(gait)
         body += "<h3>Gait parameters of the reconstructed motion (Table 5.5)</h3>"
         body += html.table(header, rows)
-    return [(folder.anchor, f"Dynamic reconstruction ({folder.path.name})", body)]
+    return [
+        (folder.anchor, f"Dynamic reconstruction ({folder.path.name})", body),
+        (
+            folder.anchor + "-joints",
+            "Reconstructed joint angles, velocities and torques",
+            _reconstructed_joints(folder),
+        ),
+    ]
+
+
+def _ik_reference(folder: ResultFolder):
+    """The IK angles [deg] and velocities [deg/s] of a reconstruction's IK folder, or the
+    reason they are missing."""
+    ik_path = _resolve(folder.results.get("ik"), folder.path)
+    if ik_path is None:
+        return None, None, f"the IK folder {folder.results.get('ik')} was not found"
+    try:
+        ik = load_ik_result(ik_path)
+    except InputError as error:
+        return None, None, str(error)
+    angles = {
+        dof.name: np.degrees(ik.result.q[:, k])
+        for k, dof in enumerate(ik.model.tree.dofs)
+        if dof.kind.value == "rotation"
+    }
+    step = np.gradient(ik.result.time_s)
+    speeds = {name: np.gradient(v) / step for name, v in angles.items()}
+    return (ik.result.time_s, angles), (ik.result.time_s, speeds), None
+
+
+def _within(reference, start_s: float, end_s: float):
+    time_s, columns = reference
+    inside = (time_s >= start_s) & (time_s <= end_s)
+    return time_s[inside], {name: values[inside] for name, values in columns.items()}
+
+
+def _reconstructed_joints(folder: ResultFolder) -> str:
+    """Joint angles and velocities of reconstruction.mot/.sto with the IK dashed beside them
+    (over the stride), and the joint torques."""
+    try:
+        motion = read_storage(folder.path / "reconstruction.mot")
+        states = read_storage(folder.path / "reconstruction.sto")
+    except InputError as error:
+        return html.note(f"no reconstructed motion: {error}")
+    time_s = motion.time_s
+    angles = dict(motion.columns)
+    speeds = {
+        name.removesuffix("_u"): np.degrees(values)
+        for name, values in states.columns.items()
+        if name.endswith("_u")
+    }
+    torques = {
+        name.removesuffix("_tau"): values
+        for name, values in states.columns.items()
+        if name.endswith("_tau")
+    }
+    angle_reference, speed_reference, missing = _ik_reference(folder)
+    if angle_reference is not None:
+        angle_reference = _within(angle_reference, time_s[0] - 0.02, time_s[-1] + 0.02)
+        speed_reference = _within(speed_reference, time_s[0] - 0.02, time_s[-1] + 0.02)
+    events = folder.results.get("stride_events") or {}
+    strikes = [
+        {"kind": "heel_strike", "side": e["side"], "time_s": e["time_s"]}
+        for name, e in events.items()
+        if name.startswith("heel_strike") and time_s[0] <= e["time_s"] <= time_s[-1]
+    ]
+    body = "<h3>Joint angles (solid: reconstruction; dashed: inverse kinematics)</h3>"
+    body += html.figure_image(
+        joint_figure(time_s, angles, GAIT_PANELS, "deg", strikes, angle_reference),
+        "reconstructed joint angles",
+    )
+    body += "<h3>Joint velocities (solid: reconstruction; dashed: differences of the IK)</h3>"
+    body += html.figure_image(
+        joint_figure(time_s, speeds, GAIT_PANELS, "deg/s", strikes, speed_reference),
+        "reconstructed joint velocities",
+    )
+    body += "<h3>Joint torques of the reconstruction [N m]</h3>"
+    body += html.figure_image(
+        joint_figure(time_s, torques, GAIT_PANELS, "N m", strikes), "reconstructed joint torques"
+    )
+    if missing:
+        body += html.note(f"no inverse kinematics beside the reconstruction: {missing}")
+    body += html.note(
+        "Torques exist only for the reconstruction: they need its ground reactions, which the "
+        "inverse kinematics alone does not give. Pelvis rows are unactuated."
+    )
+    return body
 
 
 SECTION_BUILDERS: dict[str, Callable[[ResultFolder], list[Section]]] = {

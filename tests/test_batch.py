@@ -10,7 +10,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from humoc.batch import Step, TrialSpec, discover_cohort, run_trial
+from humoc.batch import Step, StepResultError, TrialSpec, discover_cohort, run_trial
 from humoc.batch.pipeline import OUTCOME_FILE, read_outcome, trial_rows
 from humoc.cli.main import EXIT_BAD_INPUT, main
 from humoc.errors import InputError
@@ -19,6 +19,8 @@ DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap"
 PIG = DATA / "gait_fullbody" / "btk_PiG_Motion-FlatFoot-Full.c3d"
 PIG_STATIC = DATA / "gait_fullbody" / "btk_PiG_Calibration-FlatFoot-Full.c3d"
 RAJAGOPAL = DATA / "gait_trc_mot"
+#: The reconstruction (about a minute per trial) is tested on one synthetic trial below.
+FAST_STEPS = ("--steps", "ik,analysis")
 
 
 def _touch(path: Path, text: str = "") -> Path:
@@ -113,11 +115,28 @@ def test_a_failing_step_is_recorded_and_the_steps_before_it_are_kept(tmp_path):
     assert right["rms_m"] == 0.01 and "length_m" not in right
     assert (folder / "fit" / "results.json").is_file()
 
-    steps = (Step("bad", bad, dict), *steps)
+    # a rerun keeps the finished step and runs the failed one again
+    outcome = run_trial(_spec(tmp_path), tmp_path / "out", steps)
+    assert outcome["steps"]["fit"]["reused"] and outcome["failed_step"] == "boom"
+    assert outcome["measures"]["fit"] == measures and (folder / "fit" / "results.json").is_file()
+
+    fit_after_bad = Step("fit", fit, lambda r: measures, needs=("bad",))
+    steps = (Step("bad", bad, dict), fit_after_bad, steps[1])
     outcome = run_trial(_spec(tmp_path), tmp_path / "out", steps)
     assert outcome["error"] == "t.c3d: mass: must be positive (give --mass)"
     assert outcome["error_kind"] == "input"
-    assert not (folder / "fit").exists()  # a redone trial keeps no stale step folder
+    assert not (folder / "fit").exists()  # a step whose needs run again leaves no stale folder
+    assert outcome["measures"] == {} and outcome["steps"] == {}
+
+    # a solve that did not converge fails its trial but keeps its measures
+    def unconverged(context):
+        raise StepResultError("did not converge (Maximum_Iterations_Exceeded)", {"rms": 0.2})
+
+    steps = (Step("fit", fit, lambda r: measures), Step("solve", unconverged, dict))
+    outcome = run_trial(_spec(tmp_path), tmp_path / "out", steps, redo=True)
+    assert (outcome["status"], outcome["failed_step"]) == ("failed", "solve")
+    assert outcome["error_kind"] == "solver" and outcome["measures"]["solve"] == {"rms": 0.2}
+    assert not outcome["steps"]["fit"]["reused"]  # redo runs the finished steps again
 
     # an outcome cut while written does not count as one
     (folder / OUTCOME_FILE).write_text('{"status": "o')
@@ -152,7 +171,8 @@ def cohort(tmp_path_factory):
 def first_run(cohort, tmp_path_factory):
     out = tmp_path_factory.mktemp("batch") / "out"
     log = out.parent / "batch.log"
-    code = main(["batch", str(cohort), "--out", str(out), "--workers", "2", "--log", str(log)])
+    argv = ["batch", str(cohort), "--out", str(out), "--workers", "2", "--log", str(log)]
+    code = main([*argv, *FAST_STEPS])
     return out, log, code
 
 
@@ -164,6 +184,7 @@ def test_a_cohort_with_a_broken_trial_finishes_the_others(first_run):
     assert results["failures"][0]["trial"] == "S04/walk"
     assert "truncated" in results["failures"][0]["error"]
     assert results["workers"] == 2 and results["skipped"] == []
+    assert results["steps"] == ["ik", "analysis"]
     for trial in ("S01/walk", "S02/walk", "S03/walk"):
         assert read_outcome(out / trial)["status"] == "ok"
         assert (out / trial / "ik" / "ik.mot").is_file()
@@ -228,7 +249,7 @@ def test_a_rerun_skips_the_finished_trials(first_run, cohort, capsys):
     # an interrupted trial: step files but no outcome; it is redone from scratch
     (out / "S04" / "walk" / OUTCOME_FILE).unlink()
     (out / "S04" / "walk" / "ik" / "results.json").write_text("{}")
-    code = main(["batch", str(cohort), "--out", str(out), "--workers", "1"])
+    code = main(["batch", str(cohort), "--out", str(out), "--workers", "1", *FAST_STEPS])
     captured = capsys.readouterr()
     assert code == EXIT_BAD_INPUT
     assert "skipped 3 finished trials" in captured.out

@@ -2,14 +2,19 @@
 
 A :class:`Step` has a name (its folder ``DIR/<trial>/<name>/``), a ``run`` that reads the
 trial (and the folders of the steps before it) and returns its results (what it wrote to its
-``results.json``), and a ``measures`` that turns those results into table columns. Adding a
-step is one entry in :data:`PIPELINE`.
+``results.json``), a ``measures`` that turns those results into table columns, and the steps
+it ``needs`` before it. Adding a step is one entry in :data:`PIPELINE`: inverse kinematics
+(``humoc ik``), the stability analysis of its motion (``humoc analyze``) and the dynamic
+reconstruction of a stride (``humoc reconstruct``, :func:`reconstruction_step`).
+:func:`select_steps` picks some of them by name (``--steps ik,analysis``).
 
-:func:`run_trial` runs the steps in order in a fresh trial folder and writes
-``DIR/<trial>/outcome.json`` last, atomically: the trial's done marker. A folder without it
-(an interrupted run) or whose outcome says ``failed`` is redone by the next batch. A failing
-step stops its trial; its error is kept in the outcome (an :class:`InputError`'s message, or
-the exception's type and message, with the traceback in the trial's ``log.txt``).
+:func:`run_trial` runs the steps in order and writes ``DIR/<trial>/outcome.json`` last,
+atomically: the trial's done marker. The steps an earlier outcome of the trial lists as
+finished are kept while they lead the pipeline (from the first step that runs again, every
+later step runs again and its old folder is removed first); ``redo`` runs them all again.
+A failing step stops its trial; its error is kept in the outcome (an :class:`InputError`'s
+message, or the exception's type and message with the traceback in the trial's
+``log.txt``; a :class:`StepResultError`, a solve that did not converge, keeps its measures too).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -29,13 +35,17 @@ from humoc.batch.cohort import TrialSpec
 from humoc.cli.analyze import analysis_folder, load_motion
 from humoc.cli.ik import ik_folder
 from humoc.cli.output import Reporter, json_ready
+from humoc.cli.reconstruct import reconstruction_folder
 from humoc.errors import InputError
 from humoc.stability.analysis import COM_CUTOFF_HZ
+from humoc.studies.gait_reconstruction import ReconstructionSettings
 
 OUTCOME_FILE = "outcome.json"
 LOG_FILE = "log.txt"
 SIDES = ("left", "right")
 OK, FAILED = "ok", "failed"
+#: ``error_kind`` of a failed trial: bad input, a solve that did not converge, a bug.
+INPUT, SOLVER, UNEXPECTED = "input", "solver", "unexpected"
 
 
 @dataclass
@@ -58,9 +68,22 @@ Measures = Mapping[str, Mapping[str, float | int | str | bool | None]]
 
 @dataclass(frozen=True)
 class Step:
+    """A named step: ``run(context) -> results``, ``measures(results) -> columns``, and the
+    names of the steps whose folders it reads (run first when the step is selected)."""
+
     name: str
     run: Callable[[TrialContext], dict]
     measures: Callable[[dict], Measures]
+    needs: tuple[str, ...] = ()
+
+
+class StepResultError(Exception):
+    """A step that ran to its end with an unusable result (a solve that did not converge):
+    the trial fails with this message, and the measures of ``results`` stay in its outcome."""
+
+    def __init__(self, message: str, results: dict):
+        super().__init__(message)
+        self.results = results
 
 
 def _ik(context: TrialContext) -> dict:
@@ -136,11 +159,89 @@ def _analysis_measures(results: dict) -> Measures:
     return measures
 
 
+def _reconstruction(context: TrialContext, settings: ReconstructionSettings | None = None):
+    spec = context.spec
+    results = reconstruction_folder(
+        spec.path,
+        context.step_folder("ik"),
+        context.step_folder("reconstruction"),
+        settings,
+        forces=spec.forces,
+        reporter=context.reporter,
+    )
+    if not results["converged"]:
+        raise StepResultError(
+            f"the reconstruction did not converge ({results['solver_status']}, "
+            f"{results['iterations']} iterations)",
+            results,
+        )
+    return results
+
+
+def _reconstruction_measures(results: dict) -> Measures:
+    validation = results.get("grf_validation") or {}
+    validated = bool(validation.get("available"))
+    measures: dict[str, dict] = {
+        "trial": {
+            "reconstruction_converged": bool(results["converged"]),
+            "reconstruction_joint_rms_deg": results["joint_rms_deg"],
+            "reconstruction_max_defect": results["max_defect"],
+            "reconstruction_iterations": int(results["iterations"]),
+            "reconstruction_stride_s": results.get("stride_s"),
+            "reconstruction_wall_s": results["wall_s"],
+            "reconstruction_grf_validated": validated,
+        }
+    }
+    for side in SIDES:
+        r = (validation.get("vertical_r") or {}).get(side) if validated else None
+        rmse = (validation.get("vertical_rmse_bw") or {}).get(side) if validated else None
+        measures[side] = {
+            "reconstruction_vertical_r": r,
+            "reconstruction_vertical_rmse_bw": rmse,
+        }
+    return measures
+
+
+def reconstruction_step(settings: ReconstructionSettings | None = None) -> Step:
+    """The reconstruction step with these settings (default :class:`ReconstructionSettings`,
+    as ``humoc reconstruct``): one stride, the one with the most plate events."""
+    run = _reconstruction if settings is None else partial(_reconstruction, settings=settings)
+    return Step("reconstruction", run, _reconstruction_measures, needs=("ik",))
+
+
 #: The per-trial steps, in order.
 PIPELINE: tuple[Step, ...] = (
     Step("ik", _ik, _ik_measures),
-    Step("analysis", _analysis, _analysis_measures),
+    Step("analysis", _analysis, _analysis_measures, needs=("ik",)),
+    reconstruction_step(),
 )
+
+
+def select_steps(names: str | Sequence[str], pipeline: Sequence[Step] = PIPELINE):
+    """The steps of ``pipeline`` named in ``names`` (a comma-separated string or a list), with
+    the steps they need, in pipeline order.
+
+    Raises:
+        InputError: an unknown or no step name.
+    """
+    if isinstance(names, str):
+        names = [n.strip() for n in names.split(",")]
+    names = [n for n in names if n]
+    known = {step.name: step for step in pipeline}
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        raise InputError(
+            "--steps",
+            f"unknown step {unknown[0]!r}" if unknown else "no step named",
+            f"give a comma-separated list of {', '.join(known)}",
+        )
+    chosen, pending = set(), list(names)
+    while pending:
+        name = pending.pop()
+        if name not in chosen:
+            chosen.add(name)
+            pending += list(known[name].needs)
+    return tuple(step for step in pipeline if step.name in chosen)
 
 
 def describe_error(error: BaseException) -> str:
@@ -188,42 +289,89 @@ def _write_atomically(path: Path, payload: dict) -> None:
     os.replace(partial, path)
 
 
-def run_trial(spec: TrialSpec, out: str | Path, steps: Sequence[Step] = PIPELINE) -> dict:
+def finished_steps(outcome: dict | None, folder: Path, spec: TrialSpec) -> list[str]:
+    """The steps an earlier outcome of this trial lists as finished whose folders are still
+    there, in run order; none when the outcome was of other trial settings (``spec``)."""
+    if not outcome or outcome.get("spec") != json.loads(json.dumps(json_ready(spec.to_dict()))):
+        return []
+    measures = outcome.get("measures") or {}
+    return [
+        name for name in outcome.get("steps") or {} if name in measures and (folder / name).is_dir()
+    ]
+
+
+def run_trial(
+    spec: TrialSpec, out: str | Path, steps: Sequence[Step] = PIPELINE, redo: bool = False
+) -> dict:
     """Run the steps on one trial into ``out/<trial id>/``; return its outcome (module doc).
 
-    Never raises for a failing trial: the failure is in the outcome (status ``failed``).
+    A step that an earlier outcome of the trial lists as finished is kept (not run) unless
+    ``redo`` or a step it needs runs again; so is a finished step not among ``steps`` (a
+    step of :data:`PIPELINE`). Never raises for a failing trial: the failure is in the
+    outcome (status ``failed``).
     """
     started, cpu_started = time.perf_counter(), time.process_time()
     folder = Path(out) / spec.trial_id
     folder.mkdir(parents=True, exist_ok=True)
+    previous = None if redo else read_outcome(folder)
+    done = finished_steps(previous, folder, spec)
+    rerun: set[str] = set()
+    keep = []
+    for step in steps:
+        if step.name in done and not rerun.intersection(step.needs):
+            keep.append(step.name)
+        else:
+            rerun.add(step.name)
+    to_run = [step for step in steps if step.name in rerun]
+    needs = {step.name: step.needs for step in (*PIPELINE, *steps)}
+    selected = {step.name for step in steps}
+    others = [  # finished earlier, not asked for now, and not made stale by a step run now
+        name
+        for name in done
+        if name not in selected and name in needs and not rerun.intersection(needs[name])
+    ]
     (folder / OUTCOME_FILE).unlink(missing_ok=True)
     (folder / LOG_FILE).unlink(missing_ok=True)
-    for step in steps:  # no stale files of an earlier run, also after a failing step
-        shutil.rmtree(folder / step.name, ignore_errors=True)
+    kept = set(keep) | set(others)
+    for name in sorted(set(needs) | set(done)):
+        if name not in kept:  # no stale files of an earlier run, also after a failing step
+            shutil.rmtree(folder / name, ignore_errors=True)
     reporter = Reporter(log=folder / LOG_FILE, echo=False)
     context = TrialContext(spec, folder, reporter)
     outcome: dict = {"trial": spec.trial_id, "subject": spec.subject, "status": OK}
     outcome.update({"failed_step": None, "error": None, "error_kind": None})
     outcome.update({"spec": spec.to_dict(), "steps": {}, "measures": {}})
     reporter.progress(f"trial {spec.trial_id}: {spec.path}")
+    for name in [*others, *keep]:
+        outcome["steps"][name] = {**previous["steps"][name], "reused": True}
+        outcome["measures"][name] = previous["measures"][name]
+    if keep or others:
+        reporter.progress(f"kept the finished steps {', '.join([*keep, *others])}")
     if spec.problem is not None:
-        outcome.update(status=FAILED, failed_step="cohort", error=spec.problem, error_kind="input")
+        outcome.update(status=FAILED, failed_step="cohort", error=spec.problem, error_kind=INPUT)
         reporter.error(spec.problem)
-        steps = ()
-    for step in steps:
+        to_run = []
+    for step in to_run:
         step_started = time.perf_counter()
         try:
             context.step_folder(step.name).mkdir(parents=True)
             results = step.run(context)
             context.results[step.name] = results
             outcome["measures"][step.name] = step.measures(results)
+        except StepResultError as failure:
+            outcome["measures"][step.name] = step.measures(failure.results)
+            outcome.update(
+                status=FAILED, failed_step=step.name, error=str(failure), error_kind=SOLVER
+            )
+            reporter.error(f"{step.name}: {failure}")
+            break
         except Exception as error:  # noqa: BLE001 - a failing trial must not stop the others
             bad_input = isinstance(error, InputError)
             outcome.update(
                 status=FAILED,
                 failed_step=step.name,
                 error=str(error) if bad_input else describe_error(error),
-                error_kind="input" if bad_input else "unexpected",
+                error_kind=INPUT if bad_input else UNEXPECTED,
             )
             reporter.error(f"{step.name}: {outcome['error']}")
             if not bad_input:
@@ -232,6 +380,7 @@ def run_trial(spec: TrialSpec, out: str | Path, steps: Sequence[Step] = PIPELINE
         outcome["steps"][step.name] = {
             "folder": step.name,
             "wall_s": time.perf_counter() - step_started,
+            "reused": False,
         }
     outcome["wall_s"] = time.perf_counter() - started
     outcome["cpu_s"] = time.process_time() - cpu_started

@@ -1,7 +1,8 @@
 """Running a cohort's trials on Dask: a local cluster, or any running scheduler.
 
 :func:`run_cohort` finds the trials (:func:`humoc.batch.cohort.discover_cohort`), skips those
-whose folder holds an ``ok`` outcome (unless ``redo``), runs the others with
+whose folder holds an ``ok`` outcome that lists every chosen step as finished (unless
+``redo``), runs the others (keeping their finished leading steps) with
 :func:`humoc.batch.pipeline.run_trial` as Dask tasks, reports progress as each one ends, and
 writes the cohort table (:mod:`humoc.batch.table`). The local cluster has one process per
 worker and one thread each (the pipeline is single-threaded numpy and CasADi; Dask sets
@@ -28,6 +29,7 @@ from humoc.batch.pipeline import (
     PIPELINE,
     Step,
     describe_error,
+    finished_steps,
     read_outcome,
     run_trial,
     trial_rows,
@@ -123,8 +125,8 @@ def run_cohort(
         out: the output folder (created); one folder per trial, the table beside them.
         scheduler: address of a running Dask scheduler; None starts a local cluster.
         workers: local worker processes (default: the CPU count, at most one per trial).
-        steps: the per-trial pipeline.
-        redo: run the trials whose folder holds an ``ok`` outcome too.
+        steps: the per-trial pipeline (:func:`humoc.batch.pipeline.select_steps` picks some).
+        redo: run every trial and step again, also those an earlier outcome lists as done.
         progress: called with a one-line message as each trial ends.
     Raises:
         InputError: the cohort folder is missing, has no trials or a malformed cohort file.
@@ -134,11 +136,13 @@ def run_cohort(
     found = isinstance(cohort, str | Path)
     specs = discover_cohort(cohort, exclude=out) if found else list(cohort)
     out.mkdir(parents=True, exist_ok=True)
+    names = {step.name for step in steps}
     outcomes: dict[str, dict] = {}
     to_run: list[TrialSpec] = []
     for spec in specs:
         previous = None if redo else read_outcome(out / spec.trial_id)
-        if previous is not None and previous["status"] == OK:
+        finished = set(finished_steps(previous, out / spec.trial_id, spec))
+        if previous is not None and previous["status"] == OK and names <= finished:
             outcomes[spec.trial_id] = previous
         else:
             to_run.append(spec)
@@ -153,7 +157,7 @@ def run_cohort(
         client, cluster = _client(scheduler, n_workers)
         try:
             futures = {
-                client.submit(run_trial, spec, out, tuple(steps), pure=False): spec
+                client.submit(run_trial, spec, out, tuple(steps), redo, pure=False): spec
                 for spec in to_run
             }
             for future in as_completed(futures):

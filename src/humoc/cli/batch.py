@@ -1,11 +1,14 @@
-"""``humoc batch COHORT_DIR --out DIR``: every trial of a cohort through IK and the analysis.
+"""``humoc batch COHORT_DIR --out DIR``: every trial of a cohort through IK, the analysis and
+the dynamic reconstruction.
 
 The cohort layout is in :mod:`humoc.batch.cohort` (and ``humoc batch --help``); the per-trial
-steps in :mod:`humoc.batch.pipeline`. ``DIR`` gets ``batch.json`` (the cohort it belongs to,
-written first), a folder per trial (``<trial>/ik``, ``<trial>/analysis``, ``outcome.json``
-written last, ``log.txt``), ``cohort.parquet`` and ``cohort.csv`` (one row per trial and side)
-and ``results.json`` (written at the end, ``status`` "failed" when a trial failed). Running
-the same command again skips the trials whose outcome is ok and redoes the others.
+steps in :mod:`humoc.batch.pipeline` (``--steps`` picks some). ``DIR`` gets ``batch.json``
+(the cohort it belongs to, written first), a folder per trial (``<trial>/ik``,
+``<trial>/analysis``, ``<trial>/reconstruction``, ``outcome.json`` written last, ``log.txt``),
+``cohort.parquet`` and ``cohort.csv`` (one row per trial and side) and ``results.json``
+(written at the end, ``status`` "failed" when a trial failed). Running the same command again
+skips the trials whose outcome is ok and lists every chosen step, and keeps the finished
+steps of the others.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import json
 from pathlib import Path
 
 from humoc.batch.cohort import discover_cohort
+from humoc.batch.pipeline import PIPELINE, select_steps
 from humoc.batch.runner import run_cohort
 from humoc.cli.common import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, add_common
 from humoc.cli.output import Reporter, write_results
@@ -34,13 +38,18 @@ EPILOG = """cohort folder (names of static trials contain "static" or "calibrati
                 "trials": {"S01/walk1": {"frames": "0:300"}}}
   cohort.csv:  trial,subject,mass_kg,height_m,sex,static,forces,frames (one row per trial)
 
-output (DIR): <trial>/ik, <trial>/analysis, <trial>/outcome.json (the done marker, written
-last), cohort.parquet and cohort.csv (one row per trial and side), results.json.
-A re-run skips trials whose outcome is ok and redoes failed or unfinished ones.
-exit status: 0 every trial ok, 2 some trial failed on bad input, 1 an unexpected failure.
+steps (--steps, default all): ik (humoc ik), analysis (humoc analyze of the IK),
+reconstruction (humoc reconstruct of one stride from the IK; needs about a minute per trial).
+output (DIR): <trial>/ik, <trial>/analysis, <trial>/reconstruction, <trial>/outcome.json (the
+done marker, written last), cohort.parquet and cohort.csv (one row per trial and side),
+results.json. A re-run skips trials whose outcome is ok with every chosen step finished, and
+redoes failed or unfinished ones from their first unfinished step.
+exit status: 0 every trial ok, 2 some trial failed on bad input, 1 an unexpected failure or
+a reconstruction that did not converge.
 
 examples:
   humoc batch cohort/ --out out/cohort
+  humoc batch cohort/ --out out/cohort --steps ik,analysis      # no reconstruction
   humoc batch cohort/ --out out/cohort --workers 2 --log out/cohort.log
   humoc batch cohort/ --out out/cohort --scheduler tcp://10.0.0.5:8786
   humoc batch cohort/ --out out/cohort --redo
@@ -50,12 +59,13 @@ examples:
 def add_parser(commands) -> argparse.ArgumentParser:
     parser = commands.add_parser(
         NAME,
-        help="IK and stability analysis of every trial of a cohort folder, on Dask",
+        help="IK, stability analysis and reconstruction of every trial of a cohort, on Dask",
         description="Run every trial of COHORT_DIR through scaling and inverse kinematics\n"
-        "(humoc ik) and the stability and gait analysis (humoc analyze), in parallel on a\n"
-        "local Dask cluster or a running scheduler, and collect gait and stability measures\n"
-        "in one table. A failing trial is recorded with its error and does not stop the\n"
-        "others. The layout: docs/batch.md.",
+        "(humoc ik), the stability and gait analysis (humoc analyze) and the dynamic\n"
+        "reconstruction of a stride (humoc reconstruct), in parallel on a local Dask\n"
+        "cluster or a running scheduler, and collect gait, stability and reconstruction\n"
+        "measures in one table. A failing trial is recorded with its error and does not\n"
+        "stop the others. The layout: docs/batch.md.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -72,7 +82,13 @@ def add_parser(commands) -> argparse.ArgumentParser:
         help="local worker processes, one thread each (default: CPU count)",
     )
     parser.add_argument(
-        "--redo", action="store_true", help="also rerun the trials that finished before"
+        "--steps",
+        default=",".join(step.name for step in PIPELINE),
+        metavar="NAMES",
+        help="comma-separated steps to run (default %(default)s; a step's needs are added)",
+    )
+    parser.add_argument(
+        "--redo", action="store_true", help="also rerun the trials and steps that finished"
     )
     add_common(parser, needs_out=True)
     return parser
@@ -107,14 +123,17 @@ def _prepare(out: Path, cohort: Path, force: bool) -> None:
 def run(args, reporter: Reporter) -> int:
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", f"must be at least 1, got {args.workers}")
+    steps = select_steps(args.steps)
     cohort = args.cohort.resolve()
     out = args.out.resolve()
     specs = discover_cohort(cohort, exclude=out)  # bad input is refused before DIR is made
     _prepare(out, cohort, args.force)
-    reporter.progress(f"cohort {cohort}: {len(specs)} trials")
+    names = [step.name for step in steps]
+    reporter.progress(f"cohort {cohort}: {len(specs)} trials; steps {', '.join(names)}")
     result = run_cohort(
         specs,
         out,
+        steps=steps,
         scheduler=args.scheduler,
         workers=args.workers,
         redo=args.redo,
@@ -136,6 +155,7 @@ def run(args, reporter: Reporter) -> int:
         {
             "cohort": str(cohort),
             "status": "failed" if failures else "ok",
+            "steps": names,
             "n_trials": len(specs),
             "n_ok": len(result.finished),
             "n_failed": len(failures),

@@ -1,11 +1,13 @@
 """Benchmark: a cohort batch of 8 trials on 1 and on 2 local Dask workers (same run).
 
 The cohort: the Plug-in-Gait walk (315 frames, 35 markers) with its static trial, as eight
-subjects (symlinks in a temporary folder); every trial runs the whole pipeline (scaling, IK,
-events, stability analysis with its tables and figures). Each case runs in a fresh process:
-it starts a local cluster (processes, one thread per worker), imports humoc in the workers
-(``startup_s``), then runs the batch through the cluster's scheduler address (``batch_s``,
-the speed-up's measure); ``end_to_end_s`` is both together, as ``humoc batch`` takes.
+subjects (symlinks in a temporary folder); every trial runs the steps ``ik,analysis``
+(scaling, IK, events, stability analysis with its tables and figures; the reconstruction step,
+about a minute per trial, is left out as in the earlier runs of this benchmark). Each case
+runs in a fresh process: it starts a local cluster (processes, one thread per worker),
+imports humoc in the workers (``startup_s``), then runs the batch through the cluster's
+scheduler address (``batch_s``, the speed-up's measure); ``end_to_end_s`` is both together,
+as ``humoc batch`` takes.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/batch_speedup.py [--rounds N]
 
@@ -69,7 +71,7 @@ def _cpu_s() -> float:
 def _run(workers: int) -> dict:
     from distributed import Client, LocalCluster
 
-    from humoc.batch import discover_cohort, run_cohort
+    from humoc.batch import discover_cohort, run_cohort, select_steps
 
     with tempfile.TemporaryDirectory() as folder:
         cohort = _cohort(Path(folder) / "cohort")
@@ -87,7 +89,12 @@ def _run(workers: int) -> dict:
         startup = time.perf_counter() - started
         try:
             cpu_before = sum(client.run(_cpu_s).values())
-            result = run_cohort(specs, Path(folder) / "out", scheduler=cluster.scheduler_address)
+            result = run_cohort(
+                specs,
+                Path(folder) / "out",
+                scheduler=cluster.scheduler_address,
+                steps=select_steps("ik,analysis"),
+            )
             cpu = sum(client.run(_cpu_s).values()) - cpu_before
         finally:
             client.close()

@@ -5,7 +5,9 @@ motion can be held to the true joint angles and its forces to the plates.
 One cohort of three synthetic trials on a 2-worker local cluster: S01 with force plates, S02
 the same walk without plates (validation skipped), S03 cut before its first complete stride
 (the reconstruction fails on its events; the others go on). The grid is coarsened to 40 ms
-nodes (the default is 20 ms) to keep the solves near 45 s each."""
+nodes (the default is 20 ms) and IPOPT uses the Gauss-Newton Hessian (the same solution as
+the exact one here, in about 100 iterations, with no second derivatives to build), which
+keeps each solve near 20 s on an idle core."""
 
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ from humoc.report import build_report
 from humoc.studies.gait_reconstruction import ReconstructionSettings
 
 GRAVITY = 9.81
-REDUCED = ReconstructionSettings(node_spacing_s=0.04)
+REDUCED = ReconstructionSettings(node_spacing_s=0.04, hessian="gauss-newton")
 IK_STEP, ANALYSIS_STEP = PIPELINE[0], PIPELINE[1]
 STEPS = (IK_STEP, reconstruction_step(REDUCED))
 
@@ -143,6 +145,7 @@ def test_batch_table_failures_and_a_trial_without_plates(batch):
         assert row["reconstruction_converged"] is True
         assert row["reconstruction_joint_rms_deg"] == pytest.approx(s01["joint_rms_deg"])
         assert row["reconstruction_wall_s"] == pytest.approx(s01["wall_s"])
+        assert row["reconstruction_stride_start_s"] == pytest.approx(s01["stride_s"][0])
         assert row["reconstruction_vertical_r"] == pytest.approx(
             s01["grf_validation"]["vertical_r"][side]
         )

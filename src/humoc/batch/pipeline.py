@@ -187,7 +187,8 @@ def _reconstruction_measures(results: dict) -> Measures:
             "reconstruction_joint_rms_deg": results["joint_rms_deg"],
             "reconstruction_max_defect": results["max_defect"],
             "reconstruction_iterations": int(results["iterations"]),
-            "reconstruction_stride_s": results.get("stride_s"),
+            "reconstruction_stride_start_s": (results.get("stride_s") or [None])[0],
+            "reconstruction_stride_end_s": (results.get("stride_s") or [None, None])[1],
             "reconstruction_wall_s": results["wall_s"],
             "reconstruction_grf_validated": validated,
         }

@@ -6,8 +6,10 @@ then the columns of the pipeline's steps (:mod:`humoc.batch.pipeline`) in step o
 ``step_width_m``, ``step_duration_s``, ``single_support_s``, ``double_support_s``,
 ``stance_fraction``, ``swing_fraction``, ``front_foot_outreach_m``, ``rear_foot_outreach_m``,
 ``n_steps``) and stability (``residual_orbital_energy_{before,after,loss}_{x,y}_m2_s2`` averaged
-over the side's heel strikes, Table 5.6; ``margin_of_stability_{min,mean}_m``). SI units as the
-names say; a measure that was not computed is null (empty in the CSV).
+over the side's heel strikes, Table 5.6; ``margin_of_stability_{min,mean}_m``) and the
+reconstruction (``reconstruction_converged``, ``reconstruction_joint_rms_deg``, ...,
+``reconstruction_vertical_r`` and ``reconstruction_vertical_rmse_bw`` per side). SI units as
+the names say; a measure that was not computed is null (empty in the CSV).
 """
 
 from __future__ import annotations

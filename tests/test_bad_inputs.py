@@ -118,7 +118,8 @@ def test_batch_records_each_defect_and_refuses_an_empty_cohort(corpus, tmp_path,
         n_workers=2, threads_per_worker=1, dashboard_address=None, silence_logs=logging.ERROR
     ) as cluster:
         address = cluster.scheduler_address
-        code = main(["batch", str(cohort), "--out", str(out), "--scheduler", address])
+        argv = ["batch", str(cohort), "--out", str(out), "--scheduler", address]
+        code = main([*argv, "--steps", "ik,analysis"])  # the controls hold no stride
     captured = capsys.readouterr()
     _check_refusal(code, captured, "9 of 11 trials failed", "", tmp_path / "none")
     results = json.loads((out / "results.json").read_text())

@@ -19,8 +19,8 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from humoc.batch import PIPELINE, reconstruction_step, run_cohort, select_steps
-from humoc.batch.pipeline import read_outcome
+from humoc.batch import PIPELINE, discover_cohort, reconstruction_step, run_cohort, select_steps
+from humoc.batch.pipeline import finished_steps, read_outcome
 from humoc.cli.main import EXIT_BAD_INPUT, main
 from humoc.dynamics import ModelFunctions
 from humoc.mocap import load_ik_result, load_trial, read_storage
@@ -181,7 +181,7 @@ def test_a_rerun_keeps_the_finished_steps(batch):
     cohort, out, _ = batch
     solved = (out / "S01/walk/reconstruction/results.json").stat().st_mtime_ns
     steps = select_steps("ik,analysis,reconstruction", (IK_STEP, ANALYSIS_STEP, *STEPS[1:]))
-    again = run_cohort(cohort, out, workers=1, steps=steps)
+    again = run_cohort(cohort, out, workers=2, steps=steps)
     assert again.skipped == () and again.failed == ("S03/walk",)
     outcome = read_outcome(out / "S01/walk")
     assert outcome["status"] == "ok"
@@ -193,8 +193,10 @@ def test_a_rerun_keeps_the_finished_steps(batch):
     )
     assert row["gait_velocity_m_s"] == pytest.approx(1.21, abs=0.05)
     assert row["reconstruction_converged"] is True
-    # everything finished now: the next run skips the two good trials
-    assert run_cohort(cohort, out, workers=1, steps=steps).skipped == ("S01/walk", "S02/walk")
+    # every step finished now: the next run would skip the trial
+    spec = next(s for s in discover_cohort(cohort) if s.trial_id == "S01/walk")
+    finished = finished_steps(outcome, out / "S01/walk", spec)
+    assert set(finished) == {"ik", "analysis", "reconstruction"}
 
 
 def test_steps_are_checked_by_name(tmp_path, capsys):

@@ -10,8 +10,8 @@ reconstruction of a stride (``humoc reconstruct``, :func:`reconstruction_step`).
 
 :func:`run_trial` runs the steps in order and writes ``DIR/<trial>/outcome.json`` last,
 atomically: the trial's done marker. The steps an earlier outcome of the trial lists as
-finished are kept while they lead the pipeline (from the first step that runs again, every
-later step runs again and its old folder is removed first); ``redo`` runs them all again.
+finished are kept unless a step they need runs again (a step that runs has its old folder
+removed first); ``redo`` runs them all again.
 A failing step stops its trial; its error is kept in the outcome (an :class:`InputError`'s
 message, or the exception's type and message with the traceback in the trial's
 ``log.txt``; a :class:`StepResultError`, a solve that did not converge, keeps its measures too).

@@ -53,11 +53,12 @@ def prepare_ik() -> None:
 
 
 def _run(sequence: str, threads: int = 1, **settings) -> dict:
-    from humoc.mocap import detect_gait_events, load_ik_result, load_trial
+    from humoc.mocap import load_ik_result, load_trial
     from humoc.studies.gait_reconstruction import (
         GaitReconstruction,
         ReconstructionSettings,
         grf_validation,
+        reconstruction_events,
     )
 
     ik = load_ik_result(IK_FOLDER)
@@ -66,7 +67,7 @@ def _run(sequence: str, threads: int = 1, **settings) -> dict:
         ik.model,
         ik.result.time_s,
         ik.result.q,
-        detect_gait_events(trial),
+        reconstruction_events(trial),
         ReconstructionSettings(sequence=sequence, parallel_threads=threads, **settings),
         plates=trial.force_plates,
     )

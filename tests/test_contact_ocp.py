@@ -274,3 +274,23 @@ def test_contact_start_states_the_invariants_of_a_new_contact(biped):
     position, jacobian, _ = (np.asarray(v) for v in rows(single.q[:, 0], single.qdot[:, 0]))
     assert position[1, 0] == pytest.approx(0.0, abs=1e-8)
     assert np.allclose(jacobian @ single.qdot[:, 0], 0.0, atol=1e-8)
+
+
+def test_dynamics_and_impact_parts_sum_to_their_node_functions(biped):
+    """The implicit dynamics and the impact map are split into parts (inverse dynamics or
+    momentum, actuation, one part per contact point) whose node derivatives are built once:
+    the parts sum to the node function, and both phases share one inverse-dynamics part."""
+    transcription = stepping_problem(biped).transcribe()
+    terms = {b.name: b.term for b in transcription.constraint_blocks if b.term is not None}
+    dynamics = [terms["single/dynamics"], terms["double/dynamics"]]
+    impact = terms["single->double/impact"]
+    assert dynamics[0].parts[0].function is dynamics[1].parts[0].function
+    for term in (*dynamics, impact):
+        assert term.parts
+        inputs = [RNG.normal(size=term.function.size1_in(i)) for i in range(term.function.n_in())]
+        expected = np.asarray(term.function(*inputs)).ravel()
+        total = np.zeros_like(expected)
+        for part in term.parts:
+            values = [inputs[i][list(rows)] for i, rows in part.inputs]
+            total[list(part.outputs)] += np.asarray(part.function(*values)).ravel()
+        assert np.allclose(total, expected, rtol=1e-12, atol=1e-10)

@@ -1,7 +1,7 @@
 """Gait reconstruction (thesis ch. 5): stride events, the stage sequence of Fig. 5.2, the contact
-sets, the reference, contact-point fitting, bad inputs and a failed solve through the CLI. The
-full reconstruction of the Plug-in-Gait stride (about 100 s) is run by
-``benchmarks/gait_reconstruction.py``, not here."""
+sets, the reference, contact-point fitting, the force-rate term, bad inputs and a failed solve
+through the CLI, and one whole reconstruction of the Plug-in-Gait stride against its plates
+(about a minute; its timing is measured by ``benchmarks/gait_reconstruction.py``)."""
 
 from __future__ import annotations
 
@@ -35,6 +35,7 @@ from humoc.studies.gait_reconstruction import (
     fit_contact_points,
     flat_foot_windows,
     grf_validation,
+    reconstruction_events,
     stride_events,
 )
 
@@ -67,6 +68,7 @@ def pig(tmp_path_factory):
         "ik": ik,
         "folder": folder,
         "events": detect_gait_events(trial),
+        "file_events": reconstruction_events(trial),
     }
 
 
@@ -318,3 +320,93 @@ def test_optional_marker_and_force_terms(pig):
         ).problem.objectives
     )
     assert plain == {f"fit/{s.name}" for s in study.stages}
+
+
+def test_reconstruction_events_take_the_files_where_kinematics_would(pig):
+    """Plate events stay; the kinematic ones are replaced by the file's (Vicon's) events."""
+    events = pig["file_events"]
+    sources = {(e.kind, e.side, round(e.time_s, 3)): e.source for e in events}
+    assert sources[(HS, L, 3.053)] == "force_plate"
+    assert sources[(TO, R, 3.144)] == "force_plate"
+    assert sources[(TO, L, 3.659)] == "force_plate"
+    # the kinematic right heel strike (3.496 s) becomes the file's 3.57 s, the left toe off
+    # starting the stride (2.653 s) the file's 2.65 s
+    assert sources[(HS, R, 3.57)] == "file"
+    assert sources[(TO, L, 2.65)] == "file"
+    assert len(events) == len(pig["events"])
+    assert not any(e.source == "kinematics" for e in events if 2.5 < e.time_s < 3.7)
+
+
+def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
+    """The force-rate terms at the initial guess against the same sum in numpy: within each
+    phase sum_k |dF/BW|^2 / h, and at each phase switch the jump of each foot's force."""
+    transcription = study.problem.transcribe()
+    study._force_rate_terms(transcription)
+    nlp = transcription.nlp
+    values = ca.Function("terms", [nlp["x"]], list(transcription.objective_terms.values()))(
+        nlp["x0"]
+    )
+    got = dict(
+        zip(transcription.objective_terms, (np.asarray(v).item() for v in values), strict=True)
+    )
+    body_weight = 9.81 * study.model.tree.total_mass_kg
+    weight = study.settings.force_rate_regularisation
+    assert weight == pytest.approx(0.1)
+
+    def feet(v, column):
+        forces = transcription.block(f"{v.phase.name}/contact_forces").initial[:, column]
+        total = np.zeros(6)
+        for row, (point, axis) in enumerate(v.phase.contact_axes):
+            total[(0 if point.endswith("_right") else 3) + "xyz".index(axis)] += forces[row]
+        return total / body_weight
+
+    previous = None
+    for v in transcription.phases:
+        h = v.phase.initial_duration / v.phase.intervals
+        inside = sum(
+            np.sum((feet(v, k + 1) - feet(v, k)) ** 2) / h for k in range(v.phase.intervals)
+        )
+        assert got[f"force_rate/{v.phase.name}"] == pytest.approx(weight * inside, rel=1e-9)
+        if previous is not None:
+            jump = np.sum((feet(v, 0) - feet(previous, -1)) ** 2) / h
+            name = f"force_rate/{previous.phase.name}->{v.phase.name}"
+            assert got[name] == pytest.approx(weight * jump, rel=1e-9)
+        previous = v
+    total = sum(v for k, v in got.items() if k.startswith("force_rate/"))
+    objective = np.asarray(ca.Function("f", [nlp["x"]], [nlp["f"]])(nlp["x0"])).item()
+    fit = sum(v for k, v in got.items() if k.startswith("fit/"))
+    assert total > 0
+    assert objective == pytest.approx(fit + total, rel=1e-9)
+
+
+def test_plug_in_gait_stride_against_its_plates(pig):
+    """The whole stride (8 phases, 4 impacts) with the plates' force not in the objective:
+    converged, within 2 deg of IK, defects under 1e-6, unilateral forces, and the vertical
+    force of each foot where its plate carries it within r >= 0.9 (measured 0.93 / 0.92) and
+    RMSE <= 13 / 16 % body weight (measured 12.4 / 15.6 %); the 10 % target is not met."""
+    trial = pig["trial"]
+    study = GaitReconstruction(
+        pig["model"],
+        pig["ik"].time_s,
+        pig["ik"].q,
+        pig["file_events"],
+        ReconstructionSettings(grf_weight=0.0),
+        plates=trial.force_plates,
+    )
+    result = study.solve()
+    summary = result.summary()
+    assert result.converged
+    assert summary["joint_rms_deg"] <= 2.0
+    assert summary["max_defect"] <= 1e-6
+    assert summary["min_vertical_contact_force_n"] >= -1e-3
+    assert summary["pelvis_residual_max"] <= 1e-6
+    assert not any(name.startswith("grf_") for name in study.problem.objectives)
+    validation = grf_validation(result, trial.force_plates)
+    assert validation["vertical_r"]["right"] >= 0.9
+    assert validation["vertical_r"]["left"] >= 0.9
+    assert validation["vertical_rmse_bw"]["right"] <= 0.13
+    assert validation["vertical_rmse_bw"]["left"] <= 0.16
+    # the switches stay at the plates' events within their 5 ms
+    events = {e.kind.value + "_" + str(e.side): e.time_s for e in result.reconstructed_events()}
+    assert events["toe_off_right"] == pytest.approx(3.144, abs=0.0051)
+    assert events["heel_strike_left"] == pytest.approx(3.053, abs=0.0051)

@@ -20,7 +20,7 @@ from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.figures import save_figure
-from humoc.mocap import detect_gait_events, fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
 from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
@@ -29,6 +29,7 @@ from humoc.studies.gait_reconstruction import (
     ReconstructionResult,
     ReconstructionSettings,
     grf_validation,
+    reconstruction_events,
     stability_analysis,
     stride_events,
 )
@@ -173,7 +174,7 @@ def run(args, reporter: Reporter) -> int:
     out = prepare_output_folder(args.out, args.force)
     trial = load_trial(args.trial, args.marker_map)
     ik = _ik(args, out, reporter)
-    events = detect_gait_events(trial)
+    events = reconstruction_events(trial)
     starts = _stride_starts(events, args, trial.source)
     settings = _settings(args)
     strides, converged = [], True

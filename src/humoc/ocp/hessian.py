@@ -51,11 +51,52 @@ def _linear_map(term, x: ca.MX):
     return ca.DM(jacobian(np.zeros(x.numel())))
 
 
-def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, mapper):
+def _argument_offsets(term) -> list[int]:
+    sizes = [term.function.size1_in(i) for i in range(term.function.n_in())]
+    return [0, *np.cumsum(sizes).tolist()]
+
+
+def _part_rows(term, part) -> np.ndarray:
+    """Rows of the stacked arguments [z_1; z_2; ...] that ``part`` reads, node after node."""
+    offsets = _argument_offsets(term)
+    local = np.concatenate([offsets[i] + np.asarray(rows, dtype=int) for i, rows in part.inputs])
+    return (np.arange(term.count)[:, None] * offsets[-1] + local[None, :]).ravel()
+
+
+def _part_args(term, part) -> list:
+    return [term.args[i][list(rows), :] for i, rows in part.inputs]
+
+
+def _cached(cache: dict, function: ca.Function, build):
+    key = id(function)
+    if key not in cache:
+        cache[key] = (function, build(function))
+    return cache[key][1]
+
+
+def _parts_contribution(term, multipliers, a, mapper, cache: dict):
+    """sum over parts of A_p^T blockdiag(H_p,k) A_p, each part's node Hessian built once."""
+    total = ca.MX(a.shape[1], a.shape[1])
+    for part in term.parts:
+        hessian = _cached(cache, part.function, lambda f: _node_hessian(f, False))
+        mapped = mapper(hessian, term.count, derivative=True)
+        blocks = mapped(*_part_args(term, part), multipliers[list(part.outputs), :])
+        size = blocks.shape[0]
+        if size == 0 or blocks.nnz() == 0:
+            continue
+        diagonal = ca.diagcat(*ca.horzsplit(blocks, list(range(0, size * term.count + 1, size))))
+        rows = a[_part_rows(term, part).tolist(), :]
+        total = total + ca.mtimes(rows.T, ca.mtimes(diagonal, rows))
+    return total
+
+
+def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, mapper, cache=None):
     """A^T blockdiag(H_k) A for one node term with per-column multipliers (n_out x count)."""
     a = _linear_map(term, x)
     if a is None:
         return None
+    if term.parts and not gauss_newton:
+        return _parts_contribution(term, multipliers, a, mapper, {} if cache is None else cache)
     hessian = mapper(_node_hessian(term.function, gauss_newton), term.count, derivative=True)
     blocks = hessian(*term.args, multipliers)
     size = blocks.shape[0]
@@ -72,6 +113,7 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", g.numel())
     total = ca.MX(x.numel(), x.numel())
+    cache: dict = {}  # node Hessians of shared parts, by function
     if not gauss_newton:
         offset = 0
         for block in transcription.constraint_blocks:
@@ -82,7 +124,7 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
             if block.term is not None:
                 shaped = ca.reshape(multipliers, block.term.function.numel_out(0), block.term.count)
                 part = _contribution(
-                    block.term, shaped, x, gauss_newton, transcription.map_over_nodes
+                    block.term, shaped, x, gauss_newton, transcription.map_over_nodes, cache
                 )
             if part is None:
                 if ca.is_linear(block.expression, x):
@@ -128,17 +170,46 @@ def _node_jacobian(function: ca.Function) -> ca.Function:
     )
 
 
+def _parts_jacobian(term, a, mapper, cache: dict):
+    """sum over parts of R_p^T blockdiag(dF_p/dz_p) A_p, with R_p placing the part's output
+    rows among the term's (node after node)."""
+    n_out = term.function.numel_out(0)
+    total = ca.MX(n_out * term.count, a.shape[1])
+    for part in term.parts:
+        jacobian = _cached(cache, part.function, _node_jacobian)
+        blocks = mapper(jacobian, term.count, derivative=True)(*_part_args(term, part))
+        outputs = np.asarray(part.outputs, dtype=int)
+        nz = blocks.shape[1] // term.count if term.count else 0
+        if nz == 0 or outputs.size == 0:
+            continue
+        pieces = ca.horzsplit(blocks, list(range(0, nz * term.count + 1, nz)))
+        placed = (np.arange(term.count)[:, None] * n_out + outputs[None, :]).ravel()
+        scatter = ca.DM(
+            ca.Sparsity.triplet(
+                n_out * term.count, placed.size, placed.tolist(), list(range(placed.size))
+            ),
+            1.0,
+        )
+        rows = a[_part_rows(term, part).tolist(), :]
+        total = total + ca.mtimes(scatter, ca.mtimes(ca.diagcat(*pieces), rows))
+    return total
+
+
 def constraint_jacobian(transcription) -> ca.Function:
     """A ``jac_g`` function for ``nlpsol``: (x, p) -> (g, dg/dx), assembled block by block as
     ``blockdiag_k(dF/dz(z_k)) A`` where the arguments are linear in x."""
     nlp = transcription.nlp
     x = nlp["x"]
     rows = []
+    cache: dict = {}  # node Jacobians of shared parts, by function
     for block in transcription.constraint_blocks:
         term = block.term
         a = None if term is None else _linear_map(term, x)
         if a is None:
             rows.append(ca.jacobian(block.expression, x))
+            continue
+        if term.parts:
+            rows.append(_parts_jacobian(term, a, transcription.map_over_nodes, cache))
             continue
         jacobians = transcription.map_over_nodes(
             _node_jacobian(term.function), term.count, derivative=True

@@ -85,13 +85,28 @@ class _Block:
     scale: float = 1.0
 
 
+@dataclass(frozen=True)
+class NodePart:
+    """One summand of a node function: ``function`` of chosen rows of chosen arguments
+    (``inputs``: (argument index, row indices) pairs, in order) adds to the output rows
+    ``outputs``. A node function given as a sum of parts has its node derivatives built part
+    by part (:mod:`humoc.ocp.hessian`), and a part shared by several phases (the inverse
+    dynamics of one model, one contact point) is differentiated once."""
+
+    function: ca.Function
+    inputs: tuple
+    outputs: tuple
+
+
 @dataclass
 class _NodeTerm:
-    """``function`` evaluated column by column on ``args`` (MX, ``count`` columns each)."""
+    """``function`` evaluated column by column on ``args`` (MX, ``count`` columns each);
+    ``parts``, if given, sum to ``function`` (:class:`NodePart`)."""
 
     function: ca.Function
     args: list
     count: int
+    parts: tuple = ()
 
 
 @dataclass
@@ -155,6 +170,7 @@ class Transcription:
     parameter_symbols: dict[str, ca.MX] = field(default_factory=dict)
     build_seconds: float = 0.0
     _compiled: dict = field(default_factory=dict, repr=False)
+    _parts: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
         self.formulation = Formulation(self.formulation)
@@ -213,6 +229,25 @@ class Transcription:
                 term,
             )
         )
+
+    def add_least_squares(
+        self, name: str, function: ca.Function, args: list, count: int, weight: float = 1.0
+    ) -> None:
+        """Add ``weight * sum_k |function(args[:, k])|^2`` to the objective (the escape hatch
+        for terms that couple nodes, e.g. differences of consecutive nodes' forces).
+
+        ``function`` is an SX function of one column of each argument; ``args`` are MX
+        matrices with ``count`` columns built from the symbols of :attr:`phases`. Arguments
+        linear in the decision variables keep the node-structured derivatives exact.
+        """
+        if name in self.objective_terms:
+            raise InputError("objective", f"duplicate name {name!r}", "give each term its own name")
+        samples, node = self._apply(self._scalar_wrapper(function, "least_squares"), args, count)
+        _, residual = self._apply(function, args, count)
+        self.objective_parts.append(_ObjectiveTerm(node, float(weight), residual))
+        value = ca.sum2(samples)
+        self.objective_terms[name] = value
+        self.objective = self.objective + float(weight) * value
 
     def _apply(self, function: ca.Function, args: list, count: int):
         """Evaluate ``function`` over ``count`` columns of ``args``; returns (values, term)."""
@@ -550,6 +585,8 @@ class Transcription:
             ],
             n,
         )
+        if not phase.external_axes and phase.model_parameter is None:
+            term.parts = self._dynamics_parts(phase)
         self.add_constraint(f"{phase.name}/dynamics", values, term=term)
 
         h = ca.SX.sym("h")
@@ -582,6 +619,78 @@ class Transcription:
             n_intervals,
         )
         self.add_constraint(f"{phase.name}/continuity", gaps, term=term)
+
+    def _part(self, key, build) -> ca.Function:
+        """The part function of ``key``, built once per transcription (so its derivatives are
+        generated once for every phase that uses it)."""
+        if key not in self._parts:
+            self._parts[key] = build()
+        return self._parts[key]
+
+    @staticmethod
+    def _point_groups(axes) -> dict:
+        """point -> (its axes, their rows in ``axes``), in order of first appearance."""
+        groups: dict = {}
+        for row, (point, axis) in enumerate(axes):
+            names, rows = groups.setdefault(point, ([], []))
+            names.append(axis)
+            rows.append(row)
+        return {p: (tuple(a), tuple(r)) for p, (a, r) in groups.items()}
+
+    def _dynamics_parts(self, phase: Phase) -> tuple:
+        """The implicit dynamics ``[ID(q, qd, a) - S tau - J^T lam; J a + b]`` as the sum of the
+        inverse dynamics, the actuation and one part per contact point (its rows of J and b)."""
+        model = phase.model
+        nq, nu = model.nq, len(model.actuated)
+        everything = tuple(range(nq))
+        key = id(model)
+
+        def inverse_dynamics():
+            q, qd, a = (ca.SX.sym(s, nq) for s in ("q", "qd", "a"))
+            return ca.Function(
+                "inverse_dynamics_part", [q, qd, a], [model.inverse_dynamics(q, qd, a)]
+            )
+
+        def actuation():
+            tau = ca.SX.sym("tau", nu)
+            selection = np.zeros((nq, nu))
+            for column, dof in enumerate(model.actuated):
+                selection[dof, column] = -1.0
+            return ca.Function("actuation_part", [tau], [ca.mtimes(ca.DM(selection), tau)])
+
+        parts = [
+            NodePart(
+                self._part(("inverse_dynamics", key), inverse_dynamics),
+                ((0, everything), (1, everything), (2, everything)),
+                everything,
+            )
+        ]
+        if nu:
+            parts.append(
+                NodePart(
+                    self._part(("actuation", key), actuation), ((3, tuple(range(nu))),), everything
+                )
+            )
+        for point, (names, rows) in self._point_groups(phase.contact_axes).items():
+
+            def contact(point=point, names=names):
+                q, qd, a = (ca.SX.sym(s, nq) for s in ("q", "qd", "a"))
+                lam = ca.SX.sym("lam", len(names))
+                _, jacobian, bias = model.axis_rows(tuple((point, n) for n in names))(q, qd)
+                return ca.Function(
+                    f"contact_part_{point}_{''.join(names)}",
+                    [q, qd, a, lam],
+                    [ca.vertcat(-ca.mtimes(jacobian.T, lam), ca.mtimes(jacobian, a) + bias)],
+                )
+
+            parts.append(
+                NodePart(
+                    self._part(("contact", key, point, names), contact),
+                    ((0, everything), (1, everything), (2, everything), (4, rows)),
+                    everything + tuple(nq + r for r in rows),
+                )
+            )
+        return tuple(parts)
 
     def _simpson_intervals(self, v: PhaseVariables, node: ca.Function) -> None:
         """Quadratic acceleration through the node and midpoint values; the equations of
@@ -780,7 +889,57 @@ class Transcription:
         values, term = self._apply(
             impact, [before.q[:, -1], before.qdot[:, -1], after.qdot[:, 0], impulse, parameter], 1
         )
+        if phase.model_parameter is None:
+            term.parts = self._impact_parts(phase.model, axes, e)
         self.add_constraint(f"{name}/impact", values, term=term)
+
+    def _impact_parts(self, model, axes, restitution: float) -> tuple:
+        """The impact map (2.27) as the sum of ``M(q) (v+ - v-)`` and one part per contact
+        point (``-J^T Lambda`` and ``J v+ + e J v-`` on its rows)."""
+        nq = model.nq
+        everything = tuple(range(nq))
+        key = id(model)
+
+        def momentum():
+            q, v0, v1 = (ca.SX.sym(s, nq) for s in ("q", "v_minus", "v_plus"))
+            return ca.Function(
+                "impact_momentum_part", [q, v0, v1], [ca.mtimes(model.mass_matrix(q), v1 - v0)]
+            )
+
+        parts = [
+            NodePart(
+                self._part(("impact_momentum", key), momentum),
+                ((0, everything), (1, everything), (2, everything)),
+                everything,
+            )
+        ]
+        for point, (names, rows) in self._point_groups(axes).items():
+
+            def contact(point=point, names=names):
+                q, v0, v1 = (ca.SX.sym(s, nq) for s in ("q", "v_minus", "v_plus"))
+                lam = ca.SX.sym("impulse", len(names))
+                _, jacobian, _ = model.axis_rows(tuple((point, n) for n in names))(
+                    q, ca.SX.zeros(nq)
+                )
+                return ca.Function(
+                    f"impact_part_{point}_{''.join(names)}",
+                    [q, v0, v1, lam],
+                    [
+                        ca.vertcat(
+                            -ca.mtimes(jacobian.T, lam),
+                            ca.mtimes(jacobian, v1) + restitution * ca.mtimes(jacobian, v0),
+                        )
+                    ],
+                )
+
+            parts.append(
+                NodePart(
+                    self._part(("impact", key, point, names, restitution), contact),
+                    ((0, everything), (1, everything), (2, everything), (3, rows)),
+                    everything + tuple(nq + r for r in rows),
+                )
+            )
+        return tuple(parts)
 
     # --- user terms -------------------------------------------------------------------------
 

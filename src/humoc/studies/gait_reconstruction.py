@@ -79,7 +79,8 @@ import numpy as np
 
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
-from humoc.mocap import EventKind, GaitEvent, Side
+from humoc.mocap import EventKind, GaitEvent, Side, detect_gait_events
+from humoc.mocap.events import MERGE_WINDOW_S
 from humoc.model import HumanModel
 from humoc.ocp import (
     Contact,
@@ -117,9 +118,12 @@ DURATION_SLACK = (0.05, 0.5)
 MIN_PHASE_S = 0.02
 
 #: How far [s] a solved phase switch may move from its event, by the event's source: force
-#: plates time a contact to a few ms, kinematic events within tens of ms (docs/mocap.md), and
-#: heel off and foot flat come from the IK contact heights.
-EVENT_TOLERANCE_S = {"force_plate": 0.02, "file": 0.03, "kinematics": 0.05, "ik": 0.05}
+#: plates (1000 Hz, 20 N threshold: about 4 ms after the contact at a loading rate of 10 body
+#: weights per second) time a contact within 5 ms; the file's events agree with the plates
+#: within about 10 ms; kinematic events are within tens of ms (docs/mocap.md); heel off and
+#: foot flat come from the IK contact heights. With 20 ms for the plates the solved right toe
+#: off of the Plug-in-Gait stride sat 20 ms before the plate's, the foot unloaded that early.
+EVENT_TOLERANCE_S = {"force_plate": 0.005, "file": 0.03, "kinematics": 0.05, "ik": 0.05}
 
 #: Target node spacing [s] of the shooting grid.
 NODE_SPACING_S = 0.02
@@ -129,6 +133,12 @@ TRANSLATION_WEIGHT = 5.0
 TORQUE_REGULARISATION = 1e-6
 FORCE_REGULARISATION = 1e-3
 ACCELERATION_REGULARISATION = 1e-4
+#: Weight of the squared rate of change of each foot's ground force, integrated over the
+#: stride, per (body weight per second)^2 s; the rate runs across phase switches. Load passes
+#: smoothly from foot to foot in double support (soft tissue and shoe, and the trailing foot's
+#: push-off); without it the split is left to the squared-force and torque regularisations,
+#: which unloaded the trailing forefoot within one node of the heel strike.
+FORCE_RATE_REGULARISATION = 0.1
 DEFAULT_TORQUE_LIMIT_NM = 150.0
 
 #: A foot counts as carried by its plate where the plate reads more than this [N].
@@ -253,6 +263,33 @@ def stride_events(
     return next(c for c in candidates if plate_count(c) == best)
 
 
+def reconstruction_events(trial) -> tuple[GaitEvent, ...]:
+    """The events a reconstruction is timed by: :func:`humoc.mocap.detect_gait_events`
+    (plates first, kinematics elsewhere), with every kinematic event replaced by the trial's
+    own event of the same kind and foot within ``MERGE_WINDOW_S``, where the file has one.
+
+    The file's events are the laboratory's (set on the plates or by its own detection); on
+    the Plug-in-Gait walk they agree with the plates within 11 ms where both exist, while the
+    kinematic heel strikes come 35-75 ms early.
+    """
+    detected = list(detect_gait_events(trial))
+    recorded = [e for e in trial.events if e.kind in (EventKind.HEEL_STRIKE, EventKind.TOE_OFF)]
+    out = []
+    for event in detected:
+        if event.source == "kinematics":
+            near = [
+                f
+                for f in recorded
+                if f.kind is event.kind
+                and f.side is event.side
+                and abs(f.time_s - event.time_s) < MERGE_WINDOW_S
+            ]
+            if near:
+                event = min(near, key=lambda f: abs(f.time_s - event.time_s))
+        out.append(event)
+    return tuple(sorted(out, key=lambda e: e.time_s))
+
+
 # --- model and reference --------------------------------------------------------------------
 
 
@@ -351,6 +388,7 @@ class ReconstructionSettings:
     torque_regularisation: float = TORQUE_REGULARISATION
     force_regularisation: float = FORCE_REGULARISATION
     acceleration_regularisation: float = ACCELERATION_REGULARISATION
+    force_rate_regularisation: float = FORCE_RATE_REGULARISATION
     fixed_stride_duration: bool = True
     marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
     grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
@@ -358,6 +396,7 @@ class ReconstructionSettings:
     formulation: str = "implicit"
     max_iterations: int = 500
     parallel_threads: int = 1
+    codegen: bool = False  # compile the node derivatives to C, cached (humoc.ocp.codegen)
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
 
@@ -840,13 +879,68 @@ class GaitReconstruction:
             options={"max_iter": s.max_iterations, "print_level": 0},
         )
         started = time.perf_counter()
-        solution = self.problem.solve(
-            solver,
-            Formulation(s.formulation),
-            parallel_threads=s.parallel_threads,
-            progress=progress,
+        transcription = self.problem.transcribe(
+            Formulation(s.formulation), parallel_threads=s.parallel_threads, codegen=s.codegen
         )
+        if s.force_rate_regularisation > 0:
+            self._force_rate_terms(transcription)
+        solution = transcription.solve(solver, progress=progress)
         return ReconstructionResult(self, solution, time.perf_counter() - started)
+
+    def _force_rate_terms(self, transcription) -> None:
+        """``w * int |dF_foot/dt / BW|^2 dt`` for each foot's total ground force F_foot (the
+        sum over its contact points, per axis): within each phase the differences of
+        consecutive nodes over ``sqrt(h)``; across each phase switch the difference between
+        the last node before and the first node after it (a foot not in contact has F = 0),
+        over the next phase's ``sqrt(h)``. Impulses of the impacts are separate variables and
+        are not charged."""
+        weight = math.sqrt(self.settings.force_rate_regularisation) / (
+            GRAVITY * self.model.tree.total_mass_kg
+        )
+
+        def foot_sum(axes):  # (6, n_axes): rows right x y z, left x y z
+            rows = np.zeros((6, len(axes)))
+            for column, (point, axis) in enumerate(axes):
+                side = 0 if point.endswith(f"_{Side.RIGHT}") else 3
+                rows[side + _axis(axis), column] = 1.0
+            return ca.DM(rows)
+
+        phases = transcription.phases
+        for index, v in enumerate(phases):
+            axes = v.phase.contact_axes
+            m = v.phase.intervals
+            h = ca.SX.sym("h")
+            if axes:
+                f0, f1 = ca.SX.sym("f0", len(axes)), ca.SX.sym("f1", len(axes))
+                rate = ca.Function(
+                    "force_rate",
+                    [f0, f1, h],
+                    [weight * ca.mtimes(foot_sum(axes), f1 - f0) / ca.sqrt(h)],
+                )
+                transcription.add_least_squares(
+                    f"force_rate/{v.phase.name}",
+                    rate,
+                    [
+                        v.contact_forces[:, :-1],
+                        v.contact_forces[:, 1:],
+                        ca.repmat(v.duration / m, 1, m),
+                    ],
+                    m,
+                )
+            if index == 0:
+                continue
+            before = phases[index - 1]
+            axes_before = before.phase.contact_axes
+            fa = ca.SX.sym("fa", len(axes_before))
+            fb = ca.SX.sym("fb", len(axes))
+            jump = ca.mtimes(foot_sum(axes), fb) - ca.mtimes(foot_sum(axes_before), fa)
+            switch = ca.Function("force_switch_rate", [fa, fb, h], [weight * jump / ca.sqrt(h)])
+            transcription.add_least_squares(
+                f"force_rate/{before.phase.name}->{v.phase.name}",
+                switch,
+                [before.contact_forces[:, -1], v.contact_forces[:, 0], v.duration / m],
+                1,
+            )
 
 
 def _with_torque_limit(model: HumanModel, limit: float) -> HumanModel:

@@ -92,6 +92,18 @@ def thesis_12_stages():
     return _run("thesis")
 
 
+def thesis_12_stages_codegen_cached():
+    """Node derivatives compiled to C and loaded from the cache: a first run into an empty
+    cache (``$HUMOC_CACHE``) compiles them (minutes) and is not timed here."""
+    _run("thesis", max_iterations=0, codegen=True)  # fill the cache if it is empty
+    return _run("thesis", codegen=True)
+
+
+def thesis_12_stages_codegen_cached_2_threads():
+    _run("thesis", max_iterations=0, codegen=True)
+    return _run("thesis", threads=2, codegen=True)
+
+
 def thesis_12_stages_2_threads():
     return _run("thesis", threads=2)
 
@@ -107,6 +119,8 @@ def flat_6_stages_2_threads():
 CASES = [
     "thesis_12_stages",
     "thesis_12_stages_2_threads",
+    "thesis_12_stages_codegen_cached",
+    "thesis_12_stages_codegen_cached_2_threads",
     "flat_6_stages",
     "flat_6_stages_2_threads",
 ]

@@ -27,6 +27,7 @@ from humoc.mocap import (
 from humoc.mocap.ik_files import write_ik_folder
 from humoc.mocap.inverse_kinematics import inverse_kinematics
 from humoc.mocap.scaling import scale_model
+from humoc.ocp import Continuous, Impact
 from humoc.studies.gait_reconstruction import (
     FOOT_CONTACTS,
     GaitReconstruction,
@@ -410,3 +411,55 @@ def test_plug_in_gait_stride_against_its_plates(pig):
     events = {e.kind.value + "_" + str(e.side): e.time_s for e in result.reconstructed_events()}
     assert events["toe_off_right"] == pytest.approx(3.144, abs=0.0051)
     assert events["heel_strike_left"] == pytest.approx(3.053, abs=0.0051)
+
+
+RCH_MOTION = DATA / "gait_multistride" / "c3dparser_RCH.08.c3d"
+RCH_STATIC = DATA / "gait_multistride" / "c3dparser_RCH.01_static.c3d"
+
+
+@pytest.fixture(scope="module")
+def rch():
+    """The multi-stride walk (5 plates, lower body and trunk markers): IK and events."""
+    static = load_trial(RCH_STATIC)
+    trial = load_trial(RCH_MOTION)
+    scaling = scale_model(static, mass_kg=trial.mass_kg, height_m=trial.height_m)
+    ik = inverse_kinematics(scaling.model, low_pass(fill_gaps(trial.markers)))
+    return {
+        "trial": trial,
+        "model": scaling.model,
+        "ik": ik,
+        "events": reconstruction_events(trial),
+    }
+
+
+def test_two_strides_are_one_problem(rch):
+    """strides=2: the 8 stages of each stride in turn, the second's named ``_2``; the first
+    stride's last stage continues into the second's first at A's toe off (no impact, A's
+    forefoot forces zero there, the switch within the toe off's window); the stride duration
+    is the two strides' recorded one; too many strides is an input error naming them."""
+    study = GaitReconstruction(
+        rch["model"], rch["ik"].time_s, rch["ik"].q, rch["events"], strides=2
+    )
+    first, second = study.stride_event_sets
+    assert second["toe_off_A"] is first["toe_off_A_end"]
+    assert [s.stride for s in study.stages] == [0] * 8 + [1] * 8
+    assert [s.name for s in study.stages[8:]] == [f"{s.name}_2" for s in study.stages[:8]]
+    assert not study.stages[8].spec.impact
+    names = [p.name for p in study.problem.phases]
+    assert names[7:9] == ["A_forefoot_B_flat", "B_flat_2"]
+    assert isinstance(study.problem.transitions[7], Continuous)
+    assert isinstance(study.problem.transitions[2], Impact)
+    rows, lower, upper = study._end_rows(7)
+    a = first["toe_off_A"].side
+    window = first["toe_off_A_end"].time_s - study.start_s
+    tolerance = {"force_plate": 0.005, "file": 0.03}.get(first["toe_off_A_end"].source, 0.05)
+    assert (lower[-1], upper[-1]) == pytest.approx((window - tolerance, window + tolerance))
+    forefoot_rows = [c for c in study.stages[7].contacts() if c.point.endswith(f"_{a}")]
+    assert len(rows) == len(forefoot_rows) + 1  # A's vertical forces vanish, and the window
+    _, low, high = study._end_rows(15)
+    assert low[-1] == high[-1] == pytest.approx(study.end_s - study.start_s)
+    assert study.end_s == second["toe_off_A_end"].time_s
+    assert study.reference.coefficients.shape[0] == 80
+    with pytest.raises(InputError, match="complete stride") as error:
+        GaitReconstruction(rch["model"], rch["ik"].time_s, rch["ik"].q, rch["events"], strides=3)
+    assert error.value.field == "strides"

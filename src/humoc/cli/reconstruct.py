@@ -28,6 +28,7 @@ from humoc.studies.gait_reconstruction import (
     GaitReconstruction,
     ReconstructionResult,
     ReconstructionSettings,
+    consecutive_strides,
     grf_validation,
     reconstruction_events,
     stability_analysis,
@@ -58,7 +59,16 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument("--sex", default="female", help="female (default) or male")
     parser.add_argument("--marker-map", metavar="FILE", help="label renaming (see humoc ik)")
     parser.add_argument(
-        "--strides", type=int, default=1, metavar="N", help="consecutive strides (default 1)"
+        "--strides",
+        type=int,
+        default=1,
+        metavar="N",
+        help="consecutive strides, solved as one problem (default 1)",
+    )
+    parser.add_argument(
+        "--one-by-one",
+        action="store_true",
+        help="with --strides N: solve the strides one after another, each on its own",
     )
     parser.add_argument(
         "--start",
@@ -88,6 +98,11 @@ def add_parser(commands) -> argparse.ArgumentParser:
     )
     parser.add_argument("--max-iterations", type=int, default=500, help="IPOPT iterations")
     parser.add_argument("--threads", type=int, default=1, help="threads for node functions")
+    parser.add_argument(
+        "--codegen",
+        action="store_true",
+        help="compile the node derivatives to C (cached; the first run compiles for minutes)",
+    )
     add_common(parser, needs_out=True)
     return parser
 
@@ -114,9 +129,13 @@ def _ik(args, out: Path, reporter: Reporter):
 
 
 def _stride_starts(events, args, source) -> list[float | None]:
+    """The first toe off of each stride solved on its own (one start for a joint solve)."""
     first = stride_events(events, args.start, source)
     if args.strides < 1:
         raise InputError("--strides", f"must be at least 1, got {args.strides}")
+    if not args.one_by_one:
+        consecutive_strides(events, args.strides, args.start, source)  # enough strides?
+        return [first["toe_off_A"].time_s]
     starts = [first["toe_off_A"].time_s]
     for _ in range(args.strides - 1):
         previous = stride_events(events, starts[-1], source)
@@ -140,6 +159,7 @@ def _settings(args) -> ReconstructionSettings:
         grf_weight=args.grf_weight,
         max_iterations=args.max_iterations,
         parallel_threads=args.threads,
+        codegen=args.codegen,
     )
 
 
@@ -177,6 +197,7 @@ def run(args, reporter: Reporter) -> int:
     events = reconstruction_events(trial)
     starts = _stride_starts(events, args, trial.source)
     settings = _settings(args)
+    joint = 1 if args.one_by_one else args.strides
     strides, converged = [], True
     for index, start in enumerate(starts):
         started = time.perf_counter()
@@ -190,9 +211,11 @@ def run(args, reporter: Reporter) -> int:
             markers=low_pass(fill_gaps(trial.markers)) if args.marker_weight > 0 else None,
             plates=trial.force_plates,
             source=trial.source,
+            strides=joint,
         )
+        label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
         reporter.progress(
-            f"stride {index + 1}: {study.start_s:.3f}-{study.events['toe_off_A_end'].time_s:.3f}"
+            f"{label}: {study.start_s:.3f}-{study.end_s:.3f}"
             f" s, {len(study.stages)} phases ({settings.sequence}), solving ..."
         )
         result = study.solve(progress=reporter.solver_progress(every_s=2.0))
@@ -214,7 +237,7 @@ def run(args, reporter: Reporter) -> int:
             else f"no GRF validation ({validation.get('reason')})"
         )
         reporter.result(
-            f"stride {index + 1}: {state}, {result.solution.iterations} iterations, "
+            f"{label}: {state}, {result.solution.iterations} iterations, "
             f"{entry['wall_s']:.1f} s; joint RMS {entry['joint_rms_deg']:.2f} deg, max defect "
             f"{entry['max_defect']:.1e}; {vertical}"
         )

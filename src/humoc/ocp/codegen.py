@@ -51,28 +51,50 @@ def _source(function: ca.Function) -> str:
     return generator.dump()
 
 
+def _key(*texts: str) -> str:
+    joined = "\n".join([*texts, " ".join(FLAGS), ca.__version__])
+    return hashlib.sha256(joined.encode()).hexdigest()[:24]
+
+
+def _compile(function: ca.Function, library: Path, source: str | None = None) -> None:
+    global compilations
+    source = source if source is not None else _source(function)
+    folder = library.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=folder) as work:
+        c_file = Path(work) / f"{function.name()}.c"
+        c_file.write_text(source)
+        target = Path(work) / library.name
+        run = subprocess.run(
+            [_compiler(), *FLAGS, str(c_file), "-o", str(target), "-lm"],
+            capture_output=True,
+            text=True,
+        )
+        if run.returncode != 0:
+            raise RuntimeError(f"compiling {function.name()} failed: {run.stderr[-2000:]}")
+        os.replace(target, library)
+    compilations += 1
+
+
 def compiled(function: ca.Function) -> ca.Function:
     """``function`` as an external function from a compiled (or cached) shared library."""
-    global compilations
     source = _source(function)
-    key = hashlib.sha256("\n".join([source, " ".join(FLAGS), ca.__version__]).encode()).hexdigest()[
-        :24
-    ]
-    folder = cache_folder()
-    library = folder / f"{function.name()}_{key}.so"
+    library = cache_folder() / f"{function.name()}_{_key(source)}.so"
     if not library.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as work:
-            c_file = Path(work) / f"{function.name()}.c"
-            c_file.write_text(source)
-            target = Path(work) / library.name
-            run = subprocess.run(
-                [_compiler(), *FLAGS, str(c_file), "-o", str(target), "-lm"],
-                capture_output=True,
-                text=True,
-            )
-            if run.returncode != 0:
-                raise RuntimeError(f"compiling {function.name()} failed: {run.stderr[-2000:]}")
-            os.replace(target, library)
-        compilations += 1
+        _compile(function, library, source)
     return ca.external(function.name(), str(library))
+
+
+def compiled_derivative(function: ca.Function, kind: str, build) -> ca.Function:
+    """``build(function)`` (a node Hessian or Jacobian named ``<function name>_<kind>``),
+    compiled and cached under the serialization of ``function`` itself: a cached library is
+    loaded without building the derivative or generating its code, which for the 34-DoF
+    node functions costs more than loading."""
+    name = f"{function.name()}_{kind}"
+    library = cache_folder() / f"{name}_{_key(kind, function.serialize())}.so"
+    if not library.exists():
+        derivative = build(function)
+        if derivative.name() != name:
+            raise ValueError(f"derivative named {derivative.name()!r}, expected {name!r}")
+        _compile(derivative, library)
+    return ca.external(name, str(library))

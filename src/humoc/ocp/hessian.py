@@ -22,6 +22,27 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from humoc.ocp.codegen import compiled_derivative
+
+
+def _derivative(transcription, function: ca.Function, kind: str, cache: dict) -> ca.Function:
+    """The node ``kind`` ('hessian', 'gauss_newton' or 'jacobian') of ``function``, built once
+    per function object; with code generation compiled and cached by the function itself
+    (:func:`humoc.ocp.codegen.compiled_derivative`), so a cached one is never rebuilt."""
+    key = (id(function), kind)
+    if key not in cache:
+        build = {
+            "hessian": lambda f: _node_hessian(f, False),
+            "gauss_newton": lambda f: _node_hessian(f, True),
+            "jacobian": _node_jacobian,
+        }[kind]
+        if getattr(transcription, "codegen", False):
+            derivative = compiled_derivative(function, kind, build)
+        else:
+            derivative = build(function)
+        cache[key] = (function, derivative)
+    return cache[key][1]
+
 
 def _node_hessian(function: ca.Function, gauss_newton: bool) -> ca.Function:
     """(z_1, ..., z_m, mu) -> d2/dz2 mu^T F(z), or 2 J^T J for Gauss-Newton (mu ignored)."""
@@ -34,7 +55,8 @@ def _node_hessian(function: ca.Function, gauss_newton: bool) -> ca.Function:
         hessian = 2 * ca.mtimes(jacobian.T, jacobian)
     else:
         hessian, _ = ca.hessian(ca.dot(mu, value), z)
-    return ca.Function(f"{function.name()}_hessian", [*inputs, mu], [hessian])
+    kind = "gauss_newton" if gauss_newton else "hessian"
+    return ca.Function(f"{function.name()}_{kind}", [*inputs, mu], [hessian])
 
 
 def _stacked(term) -> ca.MX:
@@ -67,19 +89,12 @@ def _part_args(term, part) -> list:
     return [term.args[i][list(rows), :] for i, rows in part.inputs]
 
 
-def _cached(cache: dict, function: ca.Function, build):
-    key = id(function)
-    if key not in cache:
-        cache[key] = (function, build(function))
-    return cache[key][1]
-
-
-def _parts_contribution(term, multipliers, a, mapper, cache: dict):
+def _parts_contribution(term, multipliers, a, transcription, cache: dict):
     """sum over parts of A_p^T blockdiag(H_p,k) A_p, each part's node Hessian built once."""
     total = ca.MX(a.shape[1], a.shape[1])
     for part in term.parts:
-        hessian = _cached(cache, part.function, lambda f: _node_hessian(f, False))
-        mapped = mapper(hessian, term.count, derivative=True)
+        hessian = _derivative(transcription, part.function, "hessian", cache)
+        mapped = transcription.map_over_nodes(hessian, term.count)
         blocks = mapped(*_part_args(term, part), multipliers[list(part.outputs), :])
         size = blocks.shape[0]
         if size == 0 or blocks.nnz() == 0:
@@ -90,14 +105,17 @@ def _parts_contribution(term, multipliers, a, mapper, cache: dict):
     return total
 
 
-def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, mapper, cache=None):
+def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, transcription, cache):
     """A^T blockdiag(H_k) A for one node term with per-column multipliers (n_out x count)."""
     a = _linear_map(term, x)
     if a is None:
         return None
     if term.parts and not gauss_newton:
-        return _parts_contribution(term, multipliers, a, mapper, {} if cache is None else cache)
-    hessian = mapper(_node_hessian(term.function, gauss_newton), term.count, derivative=True)
+        return _parts_contribution(term, multipliers, a, transcription, cache)
+    kind = "gauss_newton" if gauss_newton else "hessian"
+    hessian = transcription.map_over_nodes(
+        _derivative(transcription, term.function, kind, cache), term.count
+    )
     blocks = hessian(*term.args, multipliers)
     size = blocks.shape[0]
     if size == 0:
@@ -123,9 +141,7 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
             part = None
             if block.term is not None:
                 shaped = ca.reshape(multipliers, block.term.function.numel_out(0), block.term.count)
-                part = _contribution(
-                    block.term, shaped, x, gauss_newton, transcription.map_over_nodes, cache
-                )
+                part = _contribution(block.term, shaped, x, gauss_newton, transcription, cache)
             if part is None:
                 if ca.is_linear(block.expression, x):
                     continue
@@ -138,16 +154,14 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
             term = objective.residual
             weight = lam_f * objective.weight
             rows = term.function.numel_out(0)
-            part = _contribution(
-                term, ca.MX.zeros(rows, term.count), x, True, transcription.map_over_nodes
-            )
+            part = _contribution(term, ca.MX.zeros(rows, term.count), x, True, transcription, cache)
             if part is None:
                 raise ValueError("Gauss-Newton needs residuals linear in their arguments")
             total = total + weight * part
             continue
         term = objective.node
         multipliers = ca.repmat(lam_f * objective.weight, 1, term.count)
-        part = _contribution(term, multipliers, x, False, transcription.map_over_nodes)
+        part = _contribution(term, multipliers, x, False, transcription, cache)
         if part is None:
             stacked = ca.sum2(transcription.map_over_nodes(term.function, term.count)(*term.args))
             part, _ = ca.hessian(lam_f * objective.weight * stacked, x)
@@ -170,14 +184,14 @@ def _node_jacobian(function: ca.Function) -> ca.Function:
     )
 
 
-def _parts_jacobian(term, a, mapper, cache: dict):
+def _parts_jacobian(term, a, transcription, cache: dict):
     """sum over parts of R_p^T blockdiag(dF_p/dz_p) A_p, with R_p placing the part's output
     rows among the term's (node after node)."""
     n_out = term.function.numel_out(0)
     total = ca.MX(n_out * term.count, a.shape[1])
     for part in term.parts:
-        jacobian = _cached(cache, part.function, _node_jacobian)
-        blocks = mapper(jacobian, term.count, derivative=True)(*_part_args(term, part))
+        jacobian = _derivative(transcription, part.function, "jacobian", cache)
+        blocks = transcription.map_over_nodes(jacobian, term.count)(*_part_args(term, part))
         outputs = np.asarray(part.outputs, dtype=int)
         nz = blocks.shape[1] // term.count if term.count else 0
         if nz == 0 or outputs.size == 0:
@@ -209,10 +223,10 @@ def constraint_jacobian(transcription) -> ca.Function:
             rows.append(ca.jacobian(block.expression, x))
             continue
         if term.parts:
-            rows.append(_parts_jacobian(term, a, transcription.map_over_nodes, cache))
+            rows.append(_parts_jacobian(term, a, transcription, cache))
             continue
         jacobians = transcription.map_over_nodes(
-            _node_jacobian(term.function), term.count, derivative=True
+            _derivative(transcription, term.function, "jacobian", cache), term.count
         )(*term.args)
         n_out = term.function.numel_out(0)
         nz = jacobians.shape[1] // term.count if term.count else 0

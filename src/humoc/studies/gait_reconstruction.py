@@ -60,6 +60,17 @@ leaving its end untracked).
   (``TORQUE_REGULARISATION`` per N m squared) and contact forces (per body weight squared),
   which decide the split of the ground force between the feet in double support (the tracking
   leaves it free). All enter one stacked least-squares term per phase.
+* *Force rate.* The squared rate of change of each foot's total ground force, integrated
+  over the stride and across every phase switch (``FORCE_RATE_REGULARISATION``): load passes
+  smoothly between the feet in double support; without it the optimiser unloaded the
+  trailing forefoot within one node of the heel strike and let the stance force jump at the
+  switches (vertical force against the plates r 0.80 -> 0.93, RMSE 28 -> 12 % body weight on
+  the Plug-in-Gait walk, with the two items below).
+* *Events.* The file's own events replace the kinematic ones where it has them
+  (:func:`reconstruction_events`), and switches timed by a plate stay within 5 ms of it.
+* *Several strides* (``strides=N``) are one problem: the stages of each stride in turn, the
+  last of one continuing into the first of the next (A's toe off), the reference fitted over
+  all of them with ``REFERENCE_TERMS`` terms per stride.
 * *Torque bound.* Table B.3's 50 N m is below the peak ankle and hip torques of the recorded
   walk; the default is ``DEFAULT_TORQUE_LIMIT_NM`` (configurable).
 * *Pelvis translation bounds* follow the recording (its range +-0.3 m) instead of Table B.1's
@@ -263,6 +274,33 @@ def stride_events(
     return next(c for c in candidates if plate_count(c) == best)
 
 
+def consecutive_strides(
+    events: Sequence[GaitEvent], count: int = 1, start_s: float | None = None, source: str = ""
+) -> list[dict[str, GaitEvent]]:
+    """``count`` consecutive strides (:func:`stride_events`), the first as ``stride_events``
+    picks it, each next one starting at the previous one's last toe off.
+
+    Raises:
+        InputError: ``count`` < 1, or the trial has fewer complete strides from the first.
+    """
+    if count < 1:
+        raise InputError("strides", f"must be at least 1, got {count}", "ask for 1 or more", source)
+    strides = [stride_events(events, start_s, source)]
+    while len(strides) < count:
+        end = strides[-1]["toe_off_A_end"]
+        following = stride_events(events, end.time_s, source)
+        if abs(following["toe_off_A"].time_s - end.time_s) > 1e-9:
+            raise InputError(
+                "strides",
+                f"the trial has only {len(strides)} complete stride(s) from "
+                f"{strides[0]['toe_off_A'].time_s:.3f} s, {count} asked for",
+                "ask for fewer strides",
+                source,
+            )
+        strides.append(following)
+    return strides
+
+
 def reconstruction_events(trial) -> tuple[GaitEvent, ...]:
     """The events a reconstruction is timed by: :func:`humoc.mocap.detect_gait_events`
     (plates first, kinematics elsewhere), with every kinematic event replaced by the trial's
@@ -414,6 +452,7 @@ class Stage:
     upper_s: float
     intervals: int
     forefoot_sets: dict = field(default_factory=dict)
+    stride: int = 0  # index of the stride (0: the first) in a joint multi-stride problem
 
     @property
     def name(self) -> str:
@@ -474,7 +513,7 @@ def forefoot_contact_axes(functions: ModelFunctions, side: Side) -> tuple[tuple[
 
 def _duration_bounds(d: float) -> tuple[float, float]:
     slack = max(DURATION_SLACK[0], DURATION_SLACK[1] * d)
-    return max(MIN_PHASE_S, d - slack), d + slack
+    return min(max(MIN_PHASE_S, d - slack), d), d + slack  # d may round below MIN_PHASE_S
 
 
 def contact_times(
@@ -592,6 +631,7 @@ class GaitReconstruction:
         markers=None,
         plates=(),
         source: str = "",
+        strides: int = 1,
     ):
         self.settings = settings or ReconstructionSettings()
         self.ik_time_s = np.asarray(ik_time_s, dtype=float)
@@ -602,8 +642,11 @@ class GaitReconstruction:
                 f"q has shape {self.ik_q.shape}, needs ({self.ik_time_s.size}, {model.nq})",
                 source=source,
             )
-        self.events = stride_events(events, start_s, source)
-        first, last = self.events["toe_off_A"].time_s, self.events["toe_off_A_end"].time_s
+        self.stride_event_sets = consecutive_strides(events, strides, start_s, source)
+        self.events = self.stride_event_sets[0]
+        first = self.events["toe_off_A"].time_s
+        last = self.stride_event_sets[-1]["toe_off_A_end"].time_s
+        self.end_s = last
         if first < self.ik_time_s[0] or last > self.ik_time_s[-1]:
             raise InputError(
                 "inverse kinematics",
@@ -621,16 +664,37 @@ class GaitReconstruction:
             )
         self.model = _with_torque_limit(model, self.settings.torque_limit_nm)
         self.functions = ModelFunctions(self.model)
-        self.contact_times_s = contact_times(self.functions, self.ik_q, self.ik_time_s, self.events)
-        self.stages = build_stages(
-            self.events,
-            self.contact_times_s,
-            self.settings.sequence,
-            self.settings.node_spacing_s,
-            {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)},
-        )
+        self.stride_contact_times_s = [
+            contact_times(self.functions, self.ik_q, self.ik_time_s, e)
+            for e in self.stride_event_sets
+        ]
+        self.contact_times_s = self.stride_contact_times_s[0]
+        forefoot = {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)}
+        self.stages = ()
+        for index, (e, times) in enumerate(
+            zip(self.stride_event_sets, self.stride_contact_times_s, strict=True)
+        ):
+            stages = build_stages(
+                e, times, self.settings.sequence, self.settings.node_spacing_s, forefoot
+            )
+            if index:  # later strides' stages: name_2, name_3, ...
+                stages = tuple(
+                    dataclasses.replace(
+                        st,
+                        spec=dataclasses.replace(st.spec, name=f"{st.name}_{index + 1}"),
+                        stride=index,
+                    )
+                    for st in stages
+                )
+            self.stages += stages
         self.start_s = first
-        self.reference = Reference.fit(self.ik_time_s, self.ik_q, first - 0.05, last + 0.05)
+        self.reference = Reference.fit(
+            self.ik_time_s,
+            self.ik_q,
+            first - 0.05,
+            last + 0.05,
+            REFERENCE_TERMS * len(self.stride_event_sets),
+        )
         self.markers = markers
         self.plates = tuple(plates)
         self.source = source
@@ -690,9 +754,7 @@ class GaitReconstruction:
         90 % of the stride's frames (gaps linearly interpolated)."""
         markers = self.markers
         clock = markers.first_time_s + np.arange(markers.positions_m.shape[0]) / markers.rate_hz
-        window = (clock >= self.start_s - 0.05) & (
-            clock <= self.events["toe_off_A_end"].time_s + 0.05
-        )
+        window = (clock >= self.start_s - 0.05) & (clock <= self.end_s + 0.05)
         names = set(self.functions.point_names)
         chosen, columns = [], []
         for j, label in enumerate(markers.labels):
@@ -711,7 +773,7 @@ class GaitReconstruction:
             clock[window],
             np.hstack(columns),
             self.start_s - 0.05,
-            self.events["toe_off_A_end"].time_s + 0.05,
+            self.end_s + 0.05,
         )
         indices = [self.functions.point_index(n) for n in chosen]
         weight, t0 = self.settings.marker_weight, self.start_s
@@ -744,7 +806,7 @@ class GaitReconstruction:
                 t,
                 load.force_n[:, 2:3],
                 self.start_s - 0.05,
-                self.events["toe_off_A_end"].time_s + 0.05,
+                self.end_s + 0.05,
             )
             for stage in self.stages:
                 if not stage.support.get(side):
@@ -832,14 +894,14 @@ class GaitReconstruction:
                     add(lambda n, p=contact.point: n.point_position(p)[2], 0.0, 0.0)
                     add(lambda n, p=contact.point: n.point_velocity(p)[2], -np.inf, 0.0)
         if after is not None:
-            event = self.events.get(after.spec.start_event)
+            event = self.stride_event_sets[after.stride].get(after.spec.start_event)
             source = event.source if event is not None else "ik"
             tolerance = EVENT_TOLERANCE_S.get(source, EVENT_TOLERANCE_S["kinematics"])
             at = after.start_s - self.start_s
             add(lambda n: n.t, at - tolerance, at + tolerance)
         elif self.settings.fixed_stride_duration:
             # the stride is bounded by two recorded toe offs: its duration is the recorded one
-            recorded = self.events["toe_off_A_end"].time_s - self.start_s
+            recorded = self.end_s - self.start_s
             add(lambda n: n.t, recorded, recorded)
         return rows, lower, upper
 
@@ -847,9 +909,7 @@ class GaitReconstruction:
         dofs = self.model.tree.dofs
         lower = np.array([d.position_bounds[0] for d in dofs])
         upper = np.array([d.position_bounds[1] for d in dofs])
-        inside = (self.ik_time_s >= self.start_s - 0.05) & (
-            self.ik_time_s <= self.events["toe_off_A_end"].time_s + 0.05
-        )
+        inside = (self.ik_time_s >= self.start_s - 0.05) & (self.ik_time_s <= self.end_s + 0.05)
         q = self.ik_q[inside]
         for i, dof in enumerate(dofs):
             if dof.kind == "translation":
@@ -1056,17 +1116,16 @@ class ReconstructionResult:
         return {s: np.vstack(v) for s, v in out.items()}
 
     def reconstructed_events(self) -> tuple[GaitEvent, ...]:
-        """The stride's events at the solved phase boundaries."""
-        starts = {}
+        """The strides' events at the solved phase boundaries."""
+        out = []
         clock = self.study.start_s
         for stage, phase in zip(self.study.stages, self.solution.phases, strict=True):
-            starts[stage.spec.start_event] = clock
+            event = self.study.stride_event_sets[stage.stride].get(stage.spec.start_event)
+            if event is not None:
+                out.append(GaitEvent(event.kind, event.side, clock, "reconstruction"))
             clock += float(phase.duration)
-        starts["toe_off_A_end"] = clock
-        out = []
-        for key, event in self.study.events.items():
-            if key in starts:
-                out.append(GaitEvent(event.kind, event.side, starts[key], "reconstruction"))
+        last = self.study.stride_event_sets[-1]["toe_off_A_end"]
+        out.append(GaitEvent(last.kind, last.side, clock, "reconstruction"))
         return tuple(sorted(out, key=lambda e: e.time_s))
 
     def summary(self) -> dict:
@@ -1098,6 +1157,7 @@ class ReconstructionResult:
                 for k, e in study.events.items()
             },
             "contact_times_s": study.contact_times_s,
+            "joint_strides": len(study.stride_event_sets),
             "stages": [
                 {
                     "name": stage.name,
@@ -1127,6 +1187,7 @@ class ReconstructionResult:
                 "translation_per_m": study.settings.translation_weight,
                 "torque_regularisation_per_nm2": study.settings.torque_regularisation,
                 "force_regularisation_per_bw2": study.settings.force_regularisation,
+                "force_rate_regularisation_per_bw2_s": study.settings.force_rate_regularisation,
             },
             "nodes": int(sum(s.intervals + 1 for s in study.stages)),
         }

@@ -4,7 +4,7 @@ of the 34-DoF model fitted to inverse kinematics, then compared with the force p
 
     python examples/ch5_gait_reconstruction.py [--smoke]
 
-The full run takes about a minute on two cores. ``--smoke`` builds the same problem and stops
+The full run takes about half a minute on two cores. ``--smoke`` builds the same problem and stops
 IPOPT after two iterations (a check that the pipeline runs, not a reconstruction).
 """
 
@@ -13,18 +13,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from humoc.mocap import (
-    detect_gait_events,
-    fill_gaps,
-    inverse_kinematics,
-    load_trial,
-    low_pass,
-    scale_model,
-)
+from humoc.mocap import fill_gaps, inverse_kinematics, load_trial, low_pass, scale_model
 from humoc.studies.gait_reconstruction import (
     GaitReconstruction,
     ReconstructionSettings,
     grf_validation,
+    reconstruction_events,
 )
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
@@ -42,7 +36,7 @@ def main(smoke: bool = False) -> None:
         scaling.model,
         ik.time_s,
         ik.q,
-        detect_gait_events(trial),
+        reconstruction_events(trial),
         settings,
         plates=trial.force_plates,
         source=str(walk),

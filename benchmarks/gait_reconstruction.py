@@ -92,15 +92,18 @@ def thesis_12_stages():
     return _run("thesis")
 
 
+def prepare_codegen_cache() -> None:
+    """Fill the code-generation cache (``$HUMOC_CACHE``) before the cached cases: into an
+    empty cache this compiles about 100 libraries (10-20 minutes on two cores); untimed."""
+    _run("thesis", max_iterations=0, codegen=True)
+
+
 def thesis_12_stages_codegen_cached():
-    """Node derivatives compiled to C and loaded from the cache: a first run into an empty
-    cache (``$HUMOC_CACHE``) compiles them (minutes) and is not timed here."""
-    _run("thesis", max_iterations=0, codegen=True)  # fill the cache if it is empty
+    """Node derivatives compiled to C, loaded from the cache."""
     return _run("thesis", codegen=True)
 
 
 def thesis_12_stages_codegen_cached_2_threads():
-    _run("thesis", max_iterations=0, codegen=True)
     return _run("thesis", threads=2, codegen=True)
 
 
@@ -128,5 +131,7 @@ CASES = [
 if __name__ == "__main__":
     prepare_ik()
     chosen = sys.argv[1:] or CASES
+    if any("codegen" in case for case in chosen):
+        prepare_codegen_cache()
     rows = run_cases("gait_reconstruction", chosen, timeout_s=900)
     report("gait_reconstruction", rows, COLUMNS)

@@ -53,11 +53,12 @@ def prepare_ik() -> None:
 
 
 def _run(sequence: str, threads: int = 1, **settings) -> dict:
-    from humoc.mocap import detect_gait_events, load_ik_result, load_trial
+    from humoc.mocap import load_ik_result, load_trial
     from humoc.studies.gait_reconstruction import (
         GaitReconstruction,
         ReconstructionSettings,
         grf_validation,
+        reconstruction_events,
     )
 
     ik = load_ik_result(IK_FOLDER)
@@ -66,7 +67,7 @@ def _run(sequence: str, threads: int = 1, **settings) -> dict:
         ik.model,
         ik.result.time_s,
         ik.result.q,
-        detect_gait_events(trial),
+        reconstruction_events(trial),
         ReconstructionSettings(sequence=sequence, parallel_threads=threads, **settings),
         plates=trial.force_plates,
     )
@@ -91,6 +92,21 @@ def thesis_12_stages():
     return _run("thesis")
 
 
+def prepare_codegen_cache() -> None:
+    """Fill the code-generation cache (``$HUMOC_CACHE``) before the cached cases: into an
+    empty cache this compiles about 100 libraries (10-20 minutes on two cores); untimed."""
+    _run("thesis", max_iterations=0, codegen=True)
+
+
+def thesis_12_stages_codegen_cached():
+    """Node derivatives compiled to C, loaded from the cache."""
+    return _run("thesis", codegen=True)
+
+
+def thesis_12_stages_codegen_cached_2_threads():
+    return _run("thesis", threads=2, codegen=True)
+
+
 def thesis_12_stages_2_threads():
     return _run("thesis", threads=2)
 
@@ -106,6 +122,8 @@ def flat_6_stages_2_threads():
 CASES = [
     "thesis_12_stages",
     "thesis_12_stages_2_threads",
+    "thesis_12_stages_codegen_cached",
+    "thesis_12_stages_codegen_cached_2_threads",
     "flat_6_stages",
     "flat_6_stages_2_threads",
 ]
@@ -113,5 +131,7 @@ CASES = [
 if __name__ == "__main__":
     prepare_ik()
     chosen = sys.argv[1:] or CASES
+    if any("codegen" in case for case in chosen):
+        prepare_codegen_cache()
     rows = run_cases("gait_reconstruction", chosen, timeout_s=900)
     report("gait_reconstruction", rows, COLUMNS)

@@ -20,7 +20,7 @@ from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.figures import save_figure
-from humoc.mocap import detect_gait_events, fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
 from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
@@ -28,7 +28,9 @@ from humoc.studies.gait_reconstruction import (
     GaitReconstruction,
     ReconstructionResult,
     ReconstructionSettings,
+    consecutive_strides,
     grf_validation,
+    reconstruction_events,
     stability_analysis,
     stride_events,
 )
@@ -57,7 +59,16 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument("--sex", default="female", help="female (default) or male")
     parser.add_argument("--marker-map", metavar="FILE", help="label renaming (see humoc ik)")
     parser.add_argument(
-        "--strides", type=int, default=1, metavar="N", help="consecutive strides (default 1)"
+        "--strides",
+        type=int,
+        default=1,
+        metavar="N",
+        help="consecutive strides, solved as one problem (default 1)",
+    )
+    parser.add_argument(
+        "--one-by-one",
+        action="store_true",
+        help="with --strides N: solve the strides one after another, each on its own",
     )
     parser.add_argument(
         "--start",
@@ -87,6 +98,11 @@ def add_parser(commands) -> argparse.ArgumentParser:
     )
     parser.add_argument("--max-iterations", type=int, default=500, help="IPOPT iterations")
     parser.add_argument("--threads", type=int, default=1, help="threads for node functions")
+    parser.add_argument(
+        "--codegen",
+        action="store_true",
+        help="compile the node derivatives to C (cached; the first run compiles for minutes)",
+    )
     add_common(parser, needs_out=True)
     return parser
 
@@ -109,10 +125,16 @@ def _ik(args, out: Path, reporter: Reporter) -> None:
     ik_command.run(ik_args, reporter)
 
 
-def _stride_starts(events, strides: int, start_s: float | None, source) -> list[float]:
+def _stride_starts(
+    events, strides: int, start_s: float | None, one_by_one: bool, source
+) -> list[float]:
+    """The first toe off of each stride solved on its own (one start for a joint solve)."""
     first = stride_events(events, start_s, source)
     if strides < 1:
         raise InputError("--strides", f"must be at least 1, got {strides}")
+    if not one_by_one:
+        consecutive_strides(events, strides, start_s, source)  # enough strides?
+        return [first["toe_off_A"].time_s]
     starts = [first["toe_off_A"].time_s]
     for _ in range(strides - 1):
         previous = stride_events(events, starts[-1], source)
@@ -136,6 +158,7 @@ def _settings(args) -> ReconstructionSettings:
         grf_weight=args.grf_weight,
         max_iterations=args.max_iterations,
         parallel_threads=args.threads,
+        codegen=args.codegen,
     )
 
 
@@ -174,6 +197,7 @@ def reconstruction_folder(
     *,
     strides: int = 1,
     start_s: float | None = None,
+    one_by_one: bool = False,
     marker_map: str | None = None,
     forces: Path | None = None,
     reporter: Reporter | None = None,
@@ -186,7 +210,8 @@ def reconstruction_folder(
         trial_path: the walk (.c3d, or .trc with ``forces``): events and plates.
         ik_path: a ``humoc ik`` folder of that trial (the scaled model and its IK).
         settings: the problem's settings (default :class:`ReconstructionSettings`).
-        strides: consecutive strides, each solved on its own (``out/stride_<n>`` when > 1).
+        strides: consecutive strides, solved as one problem, or with ``one_by_one`` each on
+            its own (``out/stride_<n>`` when > 1).
         start_s: first toe off [s] (default: the stride with the most plate events).
     Raises:
         InputError: an unreadable trial or IK folder, missing or out-of-order events, too
@@ -196,8 +221,9 @@ def reconstruction_folder(
     settings = settings or ReconstructionSettings()
     trial = load_trial(trial_path, marker_map, forces)
     ik = load_ik_result(ik_path)
-    events = detect_gait_events(trial)
-    starts = _stride_starts(events, strides, start_s, trial.source)
+    events = reconstruction_events(trial)
+    starts = _stride_starts(events, strides, start_s, one_by_one, trial.source)
+    joint = 1 if one_by_one else strides
     markers = low_pass(fill_gaps(trial.markers)) if settings.marker_weight > 0 else None
     entries, converged = [], True
     for index, start in enumerate(starts):
@@ -212,9 +238,11 @@ def reconstruction_folder(
             markers=markers,
             plates=trial.force_plates,
             source=trial.source,
+            strides=joint,
         )
+        label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
         reporter.progress(
-            f"stride {index + 1}: {study.start_s:.3f}-{study.events['toe_off_A_end'].time_s:.3f}"
+            f"{label}: {study.start_s:.3f}-{study.end_s:.3f}"
             f" s, {len(study.stages)} phases ({settings.sequence}), solving ..."
         )
         result = study.solve(progress=reporter.solver_progress(every_s=2.0))
@@ -236,7 +264,7 @@ def reconstruction_folder(
             else f"no GRF validation ({validation.get('reason')})"
         )
         reporter.result(
-            f"stride {index + 1}: {state}, {result.solution.iterations} iterations, "
+            f"{label}: {state}, {result.solution.iterations} iterations, "
             f"{entry['wall_s']:.1f} s; joint RMS {entry['joint_rms_deg']:.2f} deg, max defect "
             f"{entry['max_defect']:.1e}; {vertical}"
         )
@@ -261,6 +289,7 @@ def run(args, reporter: Reporter) -> int:
         _settings(args),
         strides=args.strides,
         start_s=args.start,
+        one_by_one=args.one_by_one,
         marker_map=args.marker_map,
         reporter=reporter,
     )

@@ -60,6 +60,17 @@ leaving its end untracked).
   (``TORQUE_REGULARISATION`` per N m squared) and contact forces (per body weight squared),
   which decide the split of the ground force between the feet in double support (the tracking
   leaves it free). All enter one stacked least-squares term per phase.
+* *Force rate.* The squared rate of change of each foot's total ground force, integrated
+  over the stride and across every phase switch (``FORCE_RATE_REGULARISATION``): load passes
+  smoothly between the feet in double support; without it the optimiser unloaded the
+  trailing forefoot within one node of the heel strike and let the stance force jump at the
+  switches (vertical force against the plates r 0.80 -> 0.93, RMSE 28 -> 12 % body weight on
+  the Plug-in-Gait walk, with the two items below).
+* *Events.* The file's own events replace the kinematic ones where it has them
+  (:func:`reconstruction_events`), and switches timed by a plate stay within 5 ms of it.
+* *Several strides* (``strides=N``) are one problem: the stages of each stride in turn, the
+  last of one continuing into the first of the next (A's toe off), the reference fitted over
+  all of them with ``REFERENCE_TERMS`` terms per stride.
 * *Torque bound.* Table B.3's 50 N m is below the peak ankle and hip torques of the recorded
   walk; the default is ``DEFAULT_TORQUE_LIMIT_NM`` (configurable).
 * *Pelvis translation bounds* follow the recording (its range +-0.3 m) instead of Table B.1's
@@ -79,7 +90,8 @@ import numpy as np
 
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
-from humoc.mocap import EventKind, GaitEvent, Side
+from humoc.mocap import EventKind, GaitEvent, Side, detect_gait_events
+from humoc.mocap.events import MERGE_WINDOW_S
 from humoc.model import HumanModel
 from humoc.ocp import (
     Contact,
@@ -117,9 +129,12 @@ DURATION_SLACK = (0.05, 0.5)
 MIN_PHASE_S = 0.02
 
 #: How far [s] a solved phase switch may move from its event, by the event's source: force
-#: plates time a contact to a few ms, kinematic events within tens of ms (docs/mocap.md), and
-#: heel off and foot flat come from the IK contact heights.
-EVENT_TOLERANCE_S = {"force_plate": 0.02, "file": 0.03, "kinematics": 0.05, "ik": 0.05}
+#: plates (1000 Hz, 20 N threshold: about 4 ms after the contact at a loading rate of 10 body
+#: weights per second) time a contact within 5 ms; the file's events agree with the plates
+#: within about 10 ms; kinematic events are within tens of ms (docs/mocap.md); heel off and
+#: foot flat come from the IK contact heights. With 20 ms for the plates the solved right toe
+#: off of the Plug-in-Gait stride sat 20 ms before the plate's, the foot unloaded that early.
+EVENT_TOLERANCE_S = {"force_plate": 0.005, "file": 0.03, "kinematics": 0.05, "ik": 0.05}
 
 #: Target node spacing [s] of the shooting grid.
 NODE_SPACING_S = 0.02
@@ -129,6 +144,12 @@ TRANSLATION_WEIGHT = 5.0
 TORQUE_REGULARISATION = 1e-6
 FORCE_REGULARISATION = 1e-3
 ACCELERATION_REGULARISATION = 1e-4
+#: Weight of the squared rate of change of each foot's ground force, integrated over the
+#: stride, per (body weight per second)^2 s; the rate runs across phase switches. Load passes
+#: smoothly from foot to foot in double support (soft tissue and shoe, and the trailing foot's
+#: push-off); without it the split is left to the squared-force and torque regularisations,
+#: which unloaded the trailing forefoot within one node of the heel strike.
+FORCE_RATE_REGULARISATION = 0.1
 DEFAULT_TORQUE_LIMIT_NM = 150.0
 
 #: A foot counts as carried by its plate where the plate reads more than this [N].
@@ -253,6 +274,60 @@ def stride_events(
     return next(c for c in candidates if plate_count(c) == best)
 
 
+def consecutive_strides(
+    events: Sequence[GaitEvent], count: int = 1, start_s: float | None = None, source: str = ""
+) -> list[dict[str, GaitEvent]]:
+    """``count`` consecutive strides (:func:`stride_events`), the first as ``stride_events``
+    picks it, each next one starting at the previous one's last toe off.
+
+    Raises:
+        InputError: ``count`` < 1, or the trial has fewer complete strides from the first.
+    """
+    if count < 1:
+        raise InputError("strides", f"must be at least 1, got {count}", "ask for 1 or more", source)
+    strides = [stride_events(events, start_s, source)]
+    while len(strides) < count:
+        end = strides[-1]["toe_off_A_end"]
+        following = stride_events(events, end.time_s, source)
+        if abs(following["toe_off_A"].time_s - end.time_s) > 1e-9:
+            raise InputError(
+                "strides",
+                f"the trial has only {len(strides)} complete stride(s) from "
+                f"{strides[0]['toe_off_A'].time_s:.3f} s, {count} asked for",
+                "ask for fewer strides",
+                source,
+            )
+        strides.append(following)
+    return strides
+
+
+def reconstruction_events(trial) -> tuple[GaitEvent, ...]:
+    """The events a reconstruction is timed by: :func:`humoc.mocap.detect_gait_events`
+    (plates first, kinematics elsewhere), with every kinematic event replaced by the trial's
+    own event of the same kind and foot within ``MERGE_WINDOW_S``, where the file has one.
+
+    The file's events are the laboratory's (set on the plates or by its own detection); on
+    the Plug-in-Gait walk they agree with the plates within 11 ms where both exist, while the
+    kinematic heel strikes come 35-75 ms early.
+    """
+    detected = list(detect_gait_events(trial))
+    recorded = [e for e in trial.events if e.kind in (EventKind.HEEL_STRIKE, EventKind.TOE_OFF)]
+    out = []
+    for event in detected:
+        if event.source == "kinematics":
+            near = [
+                f
+                for f in recorded
+                if f.kind is event.kind
+                and f.side is event.side
+                and abs(f.time_s - event.time_s) < MERGE_WINDOW_S
+            ]
+            if near:
+                event = min(near, key=lambda f: abs(f.time_s - event.time_s))
+        out.append(event)
+    return tuple(sorted(out, key=lambda e: e.time_s))
+
+
 # --- model and reference --------------------------------------------------------------------
 
 
@@ -351,6 +426,7 @@ class ReconstructionSettings:
     torque_regularisation: float = TORQUE_REGULARISATION
     force_regularisation: float = FORCE_REGULARISATION
     acceleration_regularisation: float = ACCELERATION_REGULARISATION
+    force_rate_regularisation: float = FORCE_RATE_REGULARISATION
     fixed_stride_duration: bool = True
     marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
     grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
@@ -358,6 +434,7 @@ class ReconstructionSettings:
     formulation: str = "implicit"
     max_iterations: int = 500
     parallel_threads: int = 1
+    codegen: bool = False  # compile the node derivatives to C, cached (humoc.ocp.codegen)
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
 
@@ -375,6 +452,7 @@ class Stage:
     upper_s: float
     intervals: int
     forefoot_sets: dict = field(default_factory=dict)
+    stride: int = 0  # index of the stride (0: the first) in a joint multi-stride problem
 
     @property
     def name(self) -> str:
@@ -435,7 +513,7 @@ def forefoot_contact_axes(functions: ModelFunctions, side: Side) -> tuple[tuple[
 
 def _duration_bounds(d: float) -> tuple[float, float]:
     slack = max(DURATION_SLACK[0], DURATION_SLACK[1] * d)
-    return max(MIN_PHASE_S, d - slack), d + slack
+    return min(max(MIN_PHASE_S, d - slack), d), d + slack  # d may round below MIN_PHASE_S
 
 
 def contact_times(
@@ -553,6 +631,7 @@ class GaitReconstruction:
         markers=None,
         plates=(),
         source: str = "",
+        strides: int = 1,
     ):
         self.settings = settings or ReconstructionSettings()
         self.ik_time_s = np.asarray(ik_time_s, dtype=float)
@@ -563,8 +642,11 @@ class GaitReconstruction:
                 f"q has shape {self.ik_q.shape}, needs ({self.ik_time_s.size}, {model.nq})",
                 source=source,
             )
-        self.events = stride_events(events, start_s, source)
-        first, last = self.events["toe_off_A"].time_s, self.events["toe_off_A_end"].time_s
+        self.stride_event_sets = consecutive_strides(events, strides, start_s, source)
+        self.events = self.stride_event_sets[0]
+        first = self.events["toe_off_A"].time_s
+        last = self.stride_event_sets[-1]["toe_off_A_end"].time_s
+        self.end_s = last
         if first < self.ik_time_s[0] or last > self.ik_time_s[-1]:
             raise InputError(
                 "inverse kinematics",
@@ -582,16 +664,37 @@ class GaitReconstruction:
             )
         self.model = _with_torque_limit(model, self.settings.torque_limit_nm)
         self.functions = ModelFunctions(self.model)
-        self.contact_times_s = contact_times(self.functions, self.ik_q, self.ik_time_s, self.events)
-        self.stages = build_stages(
-            self.events,
-            self.contact_times_s,
-            self.settings.sequence,
-            self.settings.node_spacing_s,
-            {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)},
-        )
+        self.stride_contact_times_s = [
+            contact_times(self.functions, self.ik_q, self.ik_time_s, e)
+            for e in self.stride_event_sets
+        ]
+        self.contact_times_s = self.stride_contact_times_s[0]
+        forefoot = {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)}
+        self.stages = ()
+        for index, (e, times) in enumerate(
+            zip(self.stride_event_sets, self.stride_contact_times_s, strict=True)
+        ):
+            stages = build_stages(
+                e, times, self.settings.sequence, self.settings.node_spacing_s, forefoot
+            )
+            if index:  # later strides' stages: name_2, name_3, ...
+                stages = tuple(
+                    dataclasses.replace(
+                        st,
+                        spec=dataclasses.replace(st.spec, name=f"{st.name}_{index + 1}"),
+                        stride=index,
+                    )
+                    for st in stages
+                )
+            self.stages += stages
         self.start_s = first
-        self.reference = Reference.fit(self.ik_time_s, self.ik_q, first - 0.05, last + 0.05)
+        self.reference = Reference.fit(
+            self.ik_time_s,
+            self.ik_q,
+            first - 0.05,
+            last + 0.05,
+            REFERENCE_TERMS * len(self.stride_event_sets),
+        )
         self.markers = markers
         self.plates = tuple(plates)
         self.source = source
@@ -651,9 +754,7 @@ class GaitReconstruction:
         90 % of the stride's frames (gaps linearly interpolated)."""
         markers = self.markers
         clock = markers.first_time_s + np.arange(markers.positions_m.shape[0]) / markers.rate_hz
-        window = (clock >= self.start_s - 0.05) & (
-            clock <= self.events["toe_off_A_end"].time_s + 0.05
-        )
+        window = (clock >= self.start_s - 0.05) & (clock <= self.end_s + 0.05)
         names = set(self.functions.point_names)
         chosen, columns = [], []
         for j, label in enumerate(markers.labels):
@@ -672,7 +773,7 @@ class GaitReconstruction:
             clock[window],
             np.hstack(columns),
             self.start_s - 0.05,
-            self.events["toe_off_A_end"].time_s + 0.05,
+            self.end_s + 0.05,
         )
         indices = [self.functions.point_index(n) for n in chosen]
         weight, t0 = self.settings.marker_weight, self.start_s
@@ -705,7 +806,7 @@ class GaitReconstruction:
                 t,
                 load.force_n[:, 2:3],
                 self.start_s - 0.05,
-                self.events["toe_off_A_end"].time_s + 0.05,
+                self.end_s + 0.05,
             )
             for stage in self.stages:
                 if not stage.support.get(side):
@@ -793,14 +894,14 @@ class GaitReconstruction:
                     add(lambda n, p=contact.point: n.point_position(p)[2], 0.0, 0.0)
                     add(lambda n, p=contact.point: n.point_velocity(p)[2], -np.inf, 0.0)
         if after is not None:
-            event = self.events.get(after.spec.start_event)
+            event = self.stride_event_sets[after.stride].get(after.spec.start_event)
             source = event.source if event is not None else "ik"
             tolerance = EVENT_TOLERANCE_S.get(source, EVENT_TOLERANCE_S["kinematics"])
             at = after.start_s - self.start_s
             add(lambda n: n.t, at - tolerance, at + tolerance)
         elif self.settings.fixed_stride_duration:
             # the stride is bounded by two recorded toe offs: its duration is the recorded one
-            recorded = self.events["toe_off_A_end"].time_s - self.start_s
+            recorded = self.end_s - self.start_s
             add(lambda n: n.t, recorded, recorded)
         return rows, lower, upper
 
@@ -808,9 +909,7 @@ class GaitReconstruction:
         dofs = self.model.tree.dofs
         lower = np.array([d.position_bounds[0] for d in dofs])
         upper = np.array([d.position_bounds[1] for d in dofs])
-        inside = (self.ik_time_s >= self.start_s - 0.05) & (
-            self.ik_time_s <= self.events["toe_off_A_end"].time_s + 0.05
-        )
+        inside = (self.ik_time_s >= self.start_s - 0.05) & (self.ik_time_s <= self.end_s + 0.05)
         q = self.ik_q[inside]
         for i, dof in enumerate(dofs):
             if dof.kind == "translation":
@@ -840,13 +939,68 @@ class GaitReconstruction:
             options={"max_iter": s.max_iterations, "print_level": 0},
         )
         started = time.perf_counter()
-        solution = self.problem.solve(
-            solver,
-            Formulation(s.formulation),
-            parallel_threads=s.parallel_threads,
-            progress=progress,
+        transcription = self.problem.transcribe(
+            Formulation(s.formulation), parallel_threads=s.parallel_threads, codegen=s.codegen
         )
+        if s.force_rate_regularisation > 0:
+            self._force_rate_terms(transcription)
+        solution = transcription.solve(solver, progress=progress)
         return ReconstructionResult(self, solution, time.perf_counter() - started)
+
+    def _force_rate_terms(self, transcription) -> None:
+        """``w * int |dF_foot/dt / BW|^2 dt`` for each foot's total ground force F_foot (the
+        sum over its contact points, per axis): within each phase the differences of
+        consecutive nodes over ``sqrt(h)``; across each phase switch the difference between
+        the last node before and the first node after it (a foot not in contact has F = 0),
+        over the next phase's ``sqrt(h)``. Impulses of the impacts are separate variables and
+        are not charged."""
+        weight = math.sqrt(self.settings.force_rate_regularisation) / (
+            GRAVITY * self.model.tree.total_mass_kg
+        )
+
+        def foot_sum(axes):  # (6, n_axes): rows right x y z, left x y z
+            rows = np.zeros((6, len(axes)))
+            for column, (point, axis) in enumerate(axes):
+                side = 0 if point.endswith(f"_{Side.RIGHT}") else 3
+                rows[side + _axis(axis), column] = 1.0
+            return ca.DM(rows)
+
+        phases = transcription.phases
+        for index, v in enumerate(phases):
+            axes = v.phase.contact_axes
+            m = v.phase.intervals
+            h = ca.SX.sym("h")
+            if axes:
+                f0, f1 = ca.SX.sym("f0", len(axes)), ca.SX.sym("f1", len(axes))
+                rate = ca.Function(
+                    "force_rate",
+                    [f0, f1, h],
+                    [weight * ca.mtimes(foot_sum(axes), f1 - f0) / ca.sqrt(h)],
+                )
+                transcription.add_least_squares(
+                    f"force_rate/{v.phase.name}",
+                    rate,
+                    [
+                        v.contact_forces[:, :-1],
+                        v.contact_forces[:, 1:],
+                        ca.repmat(v.duration / m, 1, m),
+                    ],
+                    m,
+                )
+            if index == 0:
+                continue
+            before = phases[index - 1]
+            axes_before = before.phase.contact_axes
+            fa = ca.SX.sym("fa", len(axes_before))
+            fb = ca.SX.sym("fb", len(axes))
+            jump = ca.mtimes(foot_sum(axes), fb) - ca.mtimes(foot_sum(axes_before), fa)
+            switch = ca.Function("force_switch_rate", [fa, fb, h], [weight * jump / ca.sqrt(h)])
+            transcription.add_least_squares(
+                f"force_rate/{before.phase.name}->{v.phase.name}",
+                switch,
+                [before.contact_forces[:, -1], v.contact_forces[:, 0], v.duration / m],
+                1,
+            )
 
 
 def _with_torque_limit(model: HumanModel, limit: float) -> HumanModel:
@@ -962,17 +1116,16 @@ class ReconstructionResult:
         return {s: np.vstack(v) for s, v in out.items()}
 
     def reconstructed_events(self) -> tuple[GaitEvent, ...]:
-        """The stride's events at the solved phase boundaries."""
-        starts = {}
+        """The strides' events at the solved phase boundaries."""
+        out = []
         clock = self.study.start_s
         for stage, phase in zip(self.study.stages, self.solution.phases, strict=True):
-            starts[stage.spec.start_event] = clock
+            event = self.study.stride_event_sets[stage.stride].get(stage.spec.start_event)
+            if event is not None:
+                out.append(GaitEvent(event.kind, event.side, clock, "reconstruction"))
             clock += float(phase.duration)
-        starts["toe_off_A_end"] = clock
-        out = []
-        for key, event in self.study.events.items():
-            if key in starts:
-                out.append(GaitEvent(event.kind, event.side, starts[key], "reconstruction"))
+        last = self.study.stride_event_sets[-1]["toe_off_A_end"]
+        out.append(GaitEvent(last.kind, last.side, clock, "reconstruction"))
         return tuple(sorted(out, key=lambda e: e.time_s))
 
     def summary(self) -> dict:
@@ -1004,6 +1157,7 @@ class ReconstructionResult:
                 for k, e in study.events.items()
             },
             "contact_times_s": study.contact_times_s,
+            "joint_strides": len(study.stride_event_sets),
             "stages": [
                 {
                     "name": stage.name,
@@ -1033,6 +1187,7 @@ class ReconstructionResult:
                 "translation_per_m": study.settings.translation_weight,
                 "torque_regularisation_per_nm2": study.settings.torque_regularisation,
                 "force_regularisation_per_bw2": study.settings.force_regularisation,
+                "force_rate_regularisation_per_bw2_s": study.settings.force_rate_regularisation,
             },
             "nodes": int(sum(s.intervals + 1 for s in study.stages)),
         }

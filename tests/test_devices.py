@@ -1,6 +1,7 @@
 """Planar device models (thesis §7.1.1, §7.3.1): dynamics against a finite-difference
 Lagrangian and energy conservation, Jacobians against finite differences, static torques by
-hand, lever arms of the linear actuators."""
+hand, lever arms of the linear actuators, the rollator's wheel loads (tipping) by hand and
+against the vertical momentum."""
 
 from __future__ import annotations
 
@@ -9,10 +10,14 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from humoc.model.devices import (
+    BASE_COM_DX_M,
+    BASE_KG,
+    FRONT_WHEEL_DX_M,
     GRAVITY,
     LEVER_DENSITY_KG_M,
     MOTOR_KG,
     PAD_KG,
+    REAR_WHEEL_DX_M,
     TABLE_7_3_INITIAL,
     NurseDevice,
     RollatorDevice,
@@ -158,6 +163,61 @@ def test_rollator_lever_arms_and_actuator_lengths():
     assert np.asarray(ROLLATOR.actuator_lengths(q + e, p)).ravel()[1] == pytest.approx(
         lengths[1], abs=1e-12
     )
+
+
+def test_lever_arm_is_at_most_the_crank_radius():
+    """A lever arm is the crank radius times the sine of the transmission angle."""
+    rng = np.random.default_rng(5)
+    p = np.asarray(TABLE_7_3_INITIAL)
+    radii = np.asarray(ROLLATOR.crank_radii(p)).ravel()
+    assert np.allclose(radii, [np.hypot(p[6], p[7]), np.hypot(p[10], p[11])])
+    arms = np.array(
+        [np.asarray(ROLLATOR.lever_arms(q, p)).ravel() for q in rng.uniform(-3, 3, (200, 2))]
+    )
+    assert np.all(np.abs(arms) <= radii + 1e-12)
+    assert np.all(np.abs(arms).max(axis=0) > 0.99 * radii)  # reached where they are normal
+
+
+def _wheel_loads(q, qdot, qddot, force, p):
+    return np.asarray(ROLLATOR.wheel_loads(q, qdot, qddot, force, p)).ravel()
+
+
+def test_rollator_wheel_loads_by_hand():
+    p = np.asarray(TABLE_7_3_INITIAL)
+    q, zero = np.array([0.9, -1.3]), np.zeros(2)
+    rear, front = p[0] + REAR_WHEEL_DX_M, p[0] + FRONT_WHEEL_DX_M
+    mass = BASE_KG + ROLLATOR.total_mass_kg(p)
+    linkage = np.asarray(ROLLATOR.centre_of_mass(q, p)).ravel()
+    com_x = (BASE_KG * (p[0] + BASE_COM_DX_M) + ROLLATOR.total_mass_kg(p) * linkage[0]) / mass
+    loads = _wheel_loads(q, zero, zero, zero, p)
+    assert loads.sum() == pytest.approx(mass * GRAVITY)
+    assert loads[1] == pytest.approx(mass * GRAVITY * (com_x - rear) / (front - rear))
+    # a handle force (x, z) adds -F_z in all and its moment about the rear wheels
+    handle = np.asarray(ROLLATOR.marker_positions(q, p))[:, 0]
+    force = np.array([60.0, -150.0])
+    extra = _wheel_loads(q, zero, zero, force, p) - loads
+    assert extra.sum() == pytest.approx(-force[1])
+    moment = (handle[0] - rear) * force[1] - handle[2] * force[0]
+    assert extra[1] == pytest.approx(-moment / (front - rear))
+    # a forward push high enough lifts the rear wheels: the device tips over the front ones
+    tipping = loads[0] * (front - rear) / handle[2]
+    assert _wheel_loads(q, zero, zero, np.array([1.05 * tipping, 0]), p)[0] < 0
+    assert _wheel_loads(q, zero, zero, np.array([0.95 * tipping, 0]), p)[0] > 0
+
+
+def test_rollator_wheel_loads_carry_the_moving_levers():
+    """In motion the wheels carry the weight plus the rate of vertical momentum."""
+    p = np.asarray(TABLE_7_3_INITIAL)
+    q0, v, a = np.array([0.9, -1.3]), np.array([2.0, -3.0]), np.array([15.0, 10.0])
+    h, m = 1e-4, ROLLATOR.total_mass_kg(p)
+
+    def com_z(t):
+        return np.asarray(ROLLATOR.centre_of_mass(q0 + v * t + 0.5 * a * t**2, p)).ravel()[2]
+
+    accel = (com_z(h) - 2 * com_z(0) + com_z(-h)) / h**2
+    loads = _wheel_loads(q0, v, a, np.zeros(2), p)
+    assert loads.sum() == pytest.approx((BASE_KG + m) * GRAVITY + m * accel, rel=1e-6)
+    assert abs(m * accel) > 1.0  # the levers' inertia is visible in the loads
 
 
 def test_bound_model_matches_parametric_model():

@@ -1,20 +1,29 @@
-"""Rollator-type device design (thesis §7.3-7.4) on two synthetic handle scenarios, and the
+"""Rollator-type device design (thesis §7.3-7.4) on two synthetic handle scenarios: tracking,
+actuator bounds, transmission angles and tipping at every node, the reach-restored prototype
+(Table 7.3) as the initial design, the effort ratio, order invariance, the CLI; and the
 moderately impaired sit-to-stand level that provides its requirements."""
 
 from __future__ import annotations
+
+import json
+import math
 
 import numpy as np
 import pytest
 
 from device_requirements import synthetic_requirements
 from humoc.anthropometry import preset
+from humoc.cli.main import EXIT_OK, main
 from humoc.model import build_sts_model
 from humoc.model.devices import ACTUATOR_FORCE_MAX_N, ACTUATOR_HOUSING_M, TABLE_7_3_INITIAL
 from humoc.ocp import Ipopt
 from humoc.studies import sit_to_stand_files as files
 from humoc.studies.device_design import (
     LEVER_ARM_MIN_M,
+    REACH_MARGIN_M,
+    TRANSMISSION_ANGLE_MIN_RAD,
     RollatorDesign,
+    reach_deficit_m,
     rollator_angles,
     scenario_from_requirements,
 )
@@ -37,6 +46,11 @@ def scenarios():
 @pytest.fixture(scope="module")
 def optimised(scenarios):
     return RollatorDesign(scenarios).solve()
+
+
+@pytest.fixture(scope="module")
+def initial(scenarios):
+    return RollatorDesign.fixed_initial(scenarios).solve()
 
 
 def test_handle_follows_the_hands_with_actuator_bounds(optimised, scenarios):
@@ -64,15 +78,98 @@ def test_handle_follows_the_hands_with_actuator_bounds(optimised, scenarios):
         assert np.allclose(angles["joint1"] + angles["joint2"] + angles["joint3"], 0.0)
 
 
+def test_no_dead_centre_and_no_tipping(optimised):
+    checks = optimised.rollator_checks()
+    print(checks)
+    assert min(checks["min_transmission_ratio"]) >= math.sin(TRANSMISSION_ANGLE_MIN_RAD) - 2e-6
+    assert min(checks["min_length_margin_m"]) >= -1e-7
+    assert max(checks["max_actuator_force_per_side_n"]) <= ACTUATOR_FORCE_MAX_N * (1 + 1e-6)
+    # both wheel pairs stay loaded: with the base of 20 kg by more than 50 N
+    assert min(checks["min_wheel_load_n"]) > 50.0
+    # the optimum is not held by the box: strokes and segments inside their bounds
+    low, high = optimised.design.parameter_bounds()
+    p = optimised.parameters
+    inside = (p[[2, 3, 12]] > low[[2, 3, 12]] + 1e-3) & (p[[2, 3, 12]] < high[[2, 3, 12]] - 1e-3)
+    assert np.all(inside)
+
+
+def test_tipping_constraint_binds_for_a_light_base(scenarios, monkeypatch):
+    """Without the base's weight the handle's forward push would lift the rear wheels of a
+    design whose front wheels are close: the constraint is in the problem and holds."""
+    import humoc.model.devices as devices
+
+    monkeypatch.setattr(devices, "FRONT_WHEEL_DX_M", 0.12)
+    monkeypatch.setattr(devices, "BASE_KG", 2.0)
+    design = RollatorDesign(scenarios)
+    assert {f"{ph.name}/no_tipping" for ph in design.problem.phases} <= set(
+        design.problem.constraints
+    )
+    result = design.solve()
+    assert result.converged
+    loads = result.rollator_checks()["min_wheel_load_n"]
+    print(f"smallest wheel loads {loads} N")
+    assert min(loads) == pytest.approx(0.0, abs=1e-4)  # active
+
+
 def test_table_7_3_prototype_cannot_reach_and_the_optimum_can(optimised, scenarios):
     design = RollatorDesign(scenarios)
-    assert np.allclose(design.initial_design, TABLE_7_3_INITIAL)
+    assert np.allclose(design.prototype, TABLE_7_3_INITIAL)
     assert design.reach_deficit_m() > 0.05  # §7.3.1: the prototype is too short
-    optimum = RollatorDesign(scenarios, optimised.parameters, fixed_design=True)
-    assert optimum.reach_deficit_m() == 0.0
+    assert reach_deficit_m(scenarios, optimised.parameters) == 0.0
+    # the restored prototype: Joint 1 and the segments moved, attachments and strokes kept
+    restored = design.initial_design
+    assert reach_deficit_m(scenarios, restored) == 0.0
+    assert np.array_equal(restored[4:], np.asarray(TABLE_7_3_INITIAL)[4:])
+    # nearest: pushed back onto the margin of its reach limits, not beyond
+    assert reach_deficit_m(scenarios, restored, margin_m=REACH_MARGIN_M + 1e-4) > 0
     q = rollator_angles(optimised.parameters, scenarios[0])
     difference = np.angle(np.exp(1j * (q - optimised.stacked(scenarios[0], "q"))))
     assert np.abs(difference).max() < 1e-6
+
+
+def test_optimised_needs_less_effort_than_the_restored_prototype(optimised, initial):
+    assert initial.converged
+    assert initial.max_tracking_error_m < 1e-6
+    # the prototype's actuators cannot drive the restored motion: they pass dead centre
+    violated = initial.rollator_checks()
+    print(violated)
+    assert min(violated["min_transmission_ratio"]) < 0
+    assert max(violated["max_actuator_force_per_side_n"]) > ACTUATOR_FORCE_MAX_N
+    effort = optimised.design_effort / initial.design_effort
+    torque = optimised.squared_torque_integral / initial.squared_torque_integral
+    print(f"effort (7.5a) ratio {effort:.3f}, squared torque ratio {torque:.3f}")
+    assert effort < 0.2  # measured 0.115
+    assert torque < 0.4  # measured 0.240
+
+
+def test_scenario_order_does_not_change_the_design(optimised, scenarios):
+    reversed_order = RollatorDesign(scenarios[::-1]).solve()
+    assert reversed_order.converged
+    difference = np.abs(reversed_order.parameters - optimised.parameters).max()
+    print(f"largest parameter difference {difference:.1e} m")
+    assert difference < 1e-5
+
+
+def test_cli_writes_rollator_table_checks_and_figures(tmp_path, capsys):
+    folder = tmp_path / "requirements"
+    folder.mkdir()
+    for name, scale in (("small", 0.95), ("tall", 1.05)):
+        (folder / f"{name}.json").write_text(json.dumps(synthetic_requirements(scale, handle=True)))
+    out = tmp_path / "out"
+    assert main(["design", "rollator", "--requirements", str(folder), "--out", str(out)]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["converged"] and results["max_tracking_error_m"] < 1e-6
+    assert 0 < results["effort_ratio"] < 0.2
+    assert results["initial_reach_deficit_m"] > 0.05
+    assert results["prototype_parameters"]["l1"] == pytest.approx(0.30)
+    assert max(results["checks"]["max_actuator_force_per_side_n"]) <= 550 * (1 + 1e-6)
+    assert min(results["initial_checks"]["min_transmission_ratio"]) < 0
+    header = (out / "parameters.csv").read_text().splitlines()[0].split(",")
+    assert header[3:] == ["initial", "restored", "optimised", "thesis_optimised"]
+    for name in ("joints", "design", "actuators"):
+        assert (out / f"{name}.png").stat().st_size > 1000
+    assert EXIT_OK == 0
+    assert "effort (7.5a)" in capsys.readouterr().out
 
 
 def test_moderately_impaired_level_grasps_a_handle_with_stretched_arms():

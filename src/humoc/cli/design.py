@@ -78,23 +78,19 @@ def run(args, reporter: Reporter) -> int:
         f"optimised design: {'converged' if optimised.converged else 'NOT CONVERGED'} in "
         f"{optimised.solution.iterations} iterations, {optimised.wall_s:.1f} s"
     )
-    initial = design_class(scenarios, fixed_design=True).solve()
+    initial = design_class.fixed_initial(scenarios).solve()
     reporter.progress(
         f"initial design (fixed): {'converged' if initial.converged else 'NOT CONVERGED'} in "
         f"{initial.wall_s:.1f} s"
     )
     files.write_design(optimised, initial, out)
-    # Table 7.3's prototype cannot reach every handle position (§7.3.1): then the initial
-    # design has no motion to compare with, and its reach deficit is reported instead
+    # Table 7.3's prototype cannot reach every handle position (§7.3.1): the rollator's
+    # initial design is the prototype with Joint 1 and the segments restored to reach them
     deficit = optimised.design.reach_deficit_m()
-    ratio = (
-        optimised.squared_torque_integral / initial.squared_torque_integral
-        if initial.converged
-        else None
-    )
+    ratio = optimised.squared_torque_integral / initial.squared_torque_integral
     payload = {
         "device": args.device,
-        "converged": optimised.converged and (initial.converged or deficit > 0),
+        "converged": optimised.converged and initial.converged,
         "initial_reach_deficit_m": deficit,
         "wall_s": time.perf_counter() - started,
         "optimised": optimised.summary(),
@@ -105,13 +101,19 @@ def run(args, reporter: Reporter) -> int:
         "squared_torque_ratio": ratio,
         "parameters_table": "parameters.csv",
     }
+    if hasattr(optimised.design, "prototype"):
+        effort = optimised.design_effort / initial.design_effort
+        payload["prototype_parameters"] = optimised.design.device.parameters_dict(
+            optimised.design.prototype
+        )
+        payload["effort_ratio"] = effort
+        payload["checks"] = optimised.rollator_checks()
+        payload["initial_checks"] = initial.rollator_checks()
     payload.update(optimised.extras)
     path = write_results(out, NAME, payload)
-    comparison = (
-        f"squared torque optimised / initial = {ratio:.3f}"
-        if ratio is not None
-        else f"the initial design falls {deficit:.3f} m short of the support paths"
-    )
+    comparison = f"squared torque optimised / initial = {ratio:.3f}"
+    if "effort_ratio" in payload:
+        comparison += f", effort (7.5a) optimised / initial = {payload['effort_ratio']:.3f}"
     reporter.result(
         f"{args.device}: {comparison}, largest tracking deviation "
         f"{optimised.max_tracking_error_m:.1e} m"

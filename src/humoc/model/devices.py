@@ -57,6 +57,16 @@ ACTUATOR_HOUSING_M = 0.170
 #: Largest linear actuator force (§7.3.1) [N].
 ACTUATOR_FORCE_MAX_N = 550.0
 
+#: Rollator base (§7.3.1: STS frame, control unit and four wheels; the thesis gives no masses
+#: or dimensions): its mass [kg], and, relative to Joint 1 along x, its rear and front wheel
+#: contacts and its centre of mass [m], which lies ``BASE_COM_HEIGHT_M`` above the floor. The
+#: base is rigid with the STS frame, so it moves with Joint 1 when the design changes.
+BASE_KG = 20.0
+REAR_WHEEL_DX_M = -0.10
+FRONT_WHEEL_DX_M = 0.50
+BASE_COM_DX_M = 0.20
+BASE_COM_HEIGHT_M = 0.25
+
 _AXIS_ROW = {"x": 0, "y": 1, "z": 2}
 
 
@@ -376,6 +386,64 @@ class RollatorDevice(PlanarDevice):
         jac = ca.jacobian(lengths, qs)
         arms = ca.Function("lever_arms", [qs, ps], [ca.vertcat(jac[0, 0], jac[1, 1])])
         return arms(q, p)
+
+    @staticmethod
+    def crank_radii(p):
+        """Distances of the turning attachment points from their joints [m]: B from Joint 1
+        and D from Joint 2 (their local coordinates' norms). A lever arm is at most its crank
+        radius; their ratio is the sine of the transmission angle between actuator and crank."""
+        return ca.vertcat(ca.norm_2(p[6:8]), ca.norm_2(p[10:12]))
+
+    def wheel_contacts_x(self, p):
+        """Ground x of the rear and front wheel contacts [m] (they move with Joint 1)."""
+        return ca.vertcat(p[0] + REAR_WHEEL_DX_M, p[0] + FRONT_WHEEL_DX_M)
+
+    def wheel_loads(self, q, qdot, qddot, handle_force, p):
+        """Vertical ground forces on the rear and front wheels [N] (both sides together).
+
+        The base stands still on its wheel contacts (x_r, 0) and (x_f, 0); the levers move
+        with (q, qdot, qddot) and ``handle_force`` (x, z) [N] acts on the mid-handle. The
+        balance of angular momentum about one contact gives the load on the other
+        (the friction forces pass through both contacts):
+        ``N_r (x_r - x_f) = sum_i [(r_i - O_f) x m_i (a_i - g) + I_i alpha_i]
+        - (r_h - O_f) x F``, with ``a x b = a_x b_z - a_z b_x``. A negative load means
+        the base lifts off that wheel pair: the device tips (7.5f, unilateral ground
+        contact)."""
+        if not hasattr(self, "_wheel_loads"):
+            self._wheel_loads = self._wheel_load_function()
+        return self._wheel_loads(q, qdot, qddot, handle_force, p)
+
+    def _wheel_load_function(self):
+        q, qd, qdd = (ca.SX.sym(s, self.nq) for s in ("q", "qdot", "qddot"))
+        force = ca.SX.sym("handle_force", 2)
+        p = ca.SX.sym("p", len(self.parameter_names))
+        bodies, points = self._geometry(q, p)
+        handle = points[self.point_index("handle")]
+        rear, front = self.wheel_contacts_x(p)[0], self.wheel_contacts_x(p)[1]
+        gravity = ca.vertcat(0, -GRAVITY)
+        base_com = ca.vertcat(p[0] + BASE_COM_DX_M, BASE_COM_HEIGHT_M)
+
+        def cross(a, b):
+            return a[0] * b[1] - a[1] * b[0]
+
+        def moment_about(x0):
+            origin = ca.vertcat(x0, 0)
+            # what the contact loads must supply: the rate of angular momentum minus the
+            # moments of gravity and of the handle force
+            total = cross(base_com - origin, -BASE_KG * gravity)
+            for body in bodies:
+                jc = ca.jacobian(body.com, q)
+                accel = ca.mtimes(jc, qdd) + ca.mtimes(ca.jacobian(ca.mtimes(jc, qd), q), qd)
+                jw = ca.jacobian(body.angle, q)
+                alpha = ca.mtimes(jw, qdd) + ca.mtimes(ca.jacobian(ca.mtimes(jw, qd), q), qd)
+                total += cross(body.com - origin, body.mass * (accel - gravity))
+                total += body.inertia * alpha
+            return total - cross(handle - origin, force)
+
+        loads = ca.vertcat(
+            moment_about(front) / (rear - front), moment_about(rear) / (front - rear)
+        )
+        return ca.Function("wheel_loads", [q, qd, qdd, force, p], [loads])
 
 
 #: Table 7.3, initial values (the prototype of Fig. 7.5b), converted to metres.

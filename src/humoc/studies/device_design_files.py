@@ -4,8 +4,9 @@ In the output folder:
 
 * ``parameters.csv``: one row per design parameter: ``symbol, description, unit, initial,
   optimised`` and, where the thesis prints one, ``thesis`` (Table 7.1 gives the nurse's
-  optimum in the device's own frame, Table 7.3 the rollator's initial and optimised values);
-  lengths and coordinates in metres.
+  optimum in the device's own frame); the rollator's ``initial`` is Table 7.3's prototype,
+  ``restored`` the reach-restored prototype that the optimum is compared with, and
+  ``thesis_optimised`` Table 7.3's optimum; lengths and coordinates in metres.
 * ``motion_<scenario>.csv``: one row per node of both phases (the boundary node once per
   phase): ``time_s, phase``, joint angles ``<joint>_deg`` (the dependent MTS3 / Joint 3
   included), velocities ``<joint>_deg_s``, torques per side ``<joint>_nm``; the rollator adds
@@ -84,10 +85,12 @@ def parameter_rows(optimised: DesignResult, initial: DesignResult) -> list[dict]
             else DESCRIPTIONS.get(name, name.replace("_", " ")),
             "unit": "m",
             "initial": float(initial.parameters[i]),
-            "optimised": float(optimised.parameters[i]),
         }
         if rollator:
-            row["thesis_initial"] = TABLE_7_3_INITIAL[i]
+            row["initial"] = TABLE_7_3_INITIAL[i]
+            row["restored"] = float(initial.parameters[i])
+        row["optimised"] = float(optimised.parameters[i])
+        if rollator:
             row["thesis_optimised"] = TABLE_7_3_OPTIMISED[i]
         elif name in TABLE_7_1:
             row["thesis"] = TABLE_7_1[name]
@@ -167,14 +170,17 @@ def _draw(axes, result: DesignResult, title: str) -> None:
             path = scenario.positions_m[source]
             axes.plot(path[0], path[1], color="0.7", lw=0.8)
     scenario = result.design.scenarios[len(result.design.scenarios) // 2]
-    # an initial design that cannot follow the paths is drawn stretched towards them
-    q = result.stacked(scenario, "q") if result.converged else result.design._initial_q(scenario)
+    q = result.stacked(scenario, "q")
     for k, colour in zip((0, q.shape[1] // 2, q.shape[1] - 1), colours, strict=True):
         points = np.asarray(device.marker_positions(q[:, k], p))
         for chain in device.drawing_chains:
             xs = [points[0, device.point_index(n)] for n in chain]
             zs = [points[2, device.point_index(n)] for n in chain]
             axes.plot(xs, zs, "-o", color=colour, ms=3, lw=2 if len(chain) > 2 else 1)
+    if hasattr(device, "wheel_contacts_x"):  # the rollator's base on its wheels
+        wheels = np.asarray(device.wheel_contacts_x(p)).ravel()
+        axes.plot(wheels, [0.03, 0.03], "-", color="0.3", lw=3)
+        axes.plot(wheels, [0.03, 0.03], "o", color="0.3", ms=8, mfc="white")
     axes.set_title(f"{title} ({scenario.name}: first, middle, last node)", fontsize=9)
     axes.set_aspect("equal")
     axes.set_xlabel("x [m]")
@@ -183,10 +189,12 @@ def _draw(axes, result: DesignResult, title: str) -> None:
 
 
 def design_figure(initial: DesignResult, optimised: DesignResult) -> Figure:
-    """Fig. 7.8: the initial beside the optimised design, desired support paths in grey."""
+    """Fig. 7.8: the initial beside the optimised design, desired support paths in grey (the
+    rollator's initial design is the reach-restored prototype)."""
     figure = Figure(figsize=(11, 5))
     left, right = figure.subplots(1, 2, sharex=True, sharey=True)
-    _draw(left, initial, "initial design")
+    restored = hasattr(initial.design, "prototype")
+    _draw(left, initial, "restored prototype" if restored else "initial design")
     _draw(right, optimised, "optimised design")
     return figure
 

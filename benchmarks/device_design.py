@@ -3,9 +3,10 @@
 Each case stacks the six percentile subjects' requirements (Fig. 7.2) and solves with one
 shared design: ``nurse`` from the initial design, ``nurse_initial`` with the initial design
 fixed (the effort it needs on the same trajectories), ``nurse_reversed`` with the scenarios in
-reverse order (the same design expected); likewise ``rollator`` and ``rollator_initial``
-(Table 7.3's initial values, which cannot reach every handle position). Target: under 60 s a
-problem.
+reverse order (the same design expected); likewise ``rollator`` (from Table 7.3's prototype
+with Joint 1 and the segments restored to reach every handle position), ``rollator_initial``
+(that restored prototype fixed, without the actuator and tipping constraints, which it
+violates) and ``rollator_reversed``. Target: under 60 s a problem.
 
 The requirements come from a folder (``HUMOC_REQUIREMENTS``, default
 /tmp/humoc-bench-requirements/<level>); a missing folder is filled first by solving the six
@@ -55,9 +56,13 @@ def _case(device: str, fixed: bool, reverse: bool = False) -> dict:
     scenarios = _scenarios(design_class.level)
     if reverse:
         scenarios = scenarios[::-1]
-    result = design_class(scenarios, fixed_design=fixed).solve()
+    design = design_class.fixed_initial(scenarios) if fixed else design_class(scenarios)
+    result = design.solve()
     s = result.solution
-    return {
+    extra = {}
+    if device == "rollator":
+        extra = {"design_effort": result.design_effort, "checks": result.rollator_checks()}
+    return extra | {
         "status": s.status,
         "iterations": s.iterations,
         "solve_s": result.wall_s,
@@ -91,7 +96,18 @@ def rollator_initial() -> dict:
     return _case("rollator", True)
 
 
-CASES = ["nurse", "nurse_initial", "nurse_reversed", "rollator", "rollator_initial"]
+def rollator_reversed() -> dict:
+    return _case("rollator", False, reverse=True)
+
+
+CASES = [
+    "nurse",
+    "nurse_initial",
+    "nurse_reversed",
+    "rollator",
+    "rollator_initial",
+    "rollator_reversed",
+]
 
 if __name__ == "__main__":
     chosen = sys.argv[1:] or [c for c in CASES if c.split("_")[0] in DEVICES]

@@ -459,11 +459,14 @@ def nurse_angles(p, scenario: Scenario) -> np.ndarray:
     return np.vstack([arm[0], arm[1], trunk[0], trunk[1], knee])
 
 
-#: Weights of (7.5a): squared joint torques [1/(N m)^2] and squared lever arms [N^2], chosen
-#: so that a 5 cm lever arm costs as much as a 16 N m torque, the size of the merged joint
-#: torques (the thesis gives no values).
+#: Weights of (7.5a): squared joint torques [1] and squared lever arms [N^2] (the thesis
+#: gives no values). A torque u = f r of an actuator force f weighs as much as the lever arm
+#: term when f = sqrt(beta / alpha) = 100 N: the torques decide where Joint 1 and the segments
+#: go, as §7.4 says, and the lever arms decide the attachment points. (With beta = 1e5 the
+#: lever arms pulled Joint 1 off the torque optimum so far that the restored prototype needed
+#: less squared torque than the optimum.)
 ROLLATOR_ALPHA = 1.0
-ROLLATOR_BETA = 1.0e5
+ROLLATOR_BETA = 1.0e4
 #: Weight of the squared actuator strokes [N^2 m^2 s / m^2] (an addition to (7.5a)): a
 #: shorter actuator is lighter and smaller; without it the strokes and the far attachment
 #: point A are not unique.

@@ -109,9 +109,51 @@ CASES = [
     "rollator_reversed",
 ]
 
+
+def check_rollator(rows: list[dict]) -> list[str]:
+    """The issue's checks on the rollator cases that ran: a line per check, FAIL on a miss."""
+    cases = {row["case"]: row for row in rows if "checks" in row}
+    lines = []
+
+    def check(name, ok, value):
+        lines.append(f"{'PASS' if ok else 'FAIL'} {name}: {value}")
+
+    for case, row in cases.items():
+        if case == "rollator_initial":
+            continue
+        c = row["checks"]
+        check(
+            f"{case} tracking < 1e-8 m",
+            row["max_tracking_error_m"] < 1e-8,
+            row["max_tracking_error_m"],
+        )
+        force = max(c["max_actuator_force_per_side_n"])
+        check(f"{case} force <= 550 N", force <= 550 * (1 + 1e-6), force)
+        check(
+            f"{case} length bounds",
+            min(c["min_length_margin_m"]) >= -1e-7,
+            c["min_length_margin_m"],
+        )
+        check(f"{case} no tipping", min(c["min_wheel_load_n"]) >= 0, c["min_wheel_load_n"])
+        check(f"{case} wall < 60 s", row["wall_s"] < 60, row["wall_s"])
+    if {"rollator", "rollator_reversed"} <= set(cases):
+        a, b = (cases[k]["parameters"] for k in ("rollator", "rollator_reversed"))
+        diff = max(abs(a[k] - b[k]) for k in a)
+        check("order invariance < 1e-6 m", diff < 1e-6, diff)
+    if {"rollator", "rollator_initial"} <= set(cases):
+        o, i = cases["rollator"], cases["rollator_initial"]
+        effort = o["design_effort"] / i["design_effort"]
+        torque = o["squared_torque"] / i["squared_torque"]
+        check("effort (7.5a) optimised / restored prototype < 1", effort < 1, effort)
+        check("squared torque optimised / restored prototype < 1", torque < 1, torque)
+    return lines
+
+
 if __name__ == "__main__":
     chosen = sys.argv[1:] or [c for c in CASES if c.split("_")[0] in DEVICES]
     for case in chosen:  # requirements first, outside the timed cases
         requirements_folder(DEVICES[case.split("_")[0]].level)
     rows = run_cases("device_design", chosen)
     report("device_design", rows, [*SOLVE_COLUMNS, "max_tracking_error_m", "stages"])
+    for line in check_rollator(rows):
+        print(line)

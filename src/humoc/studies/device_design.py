@@ -495,9 +495,12 @@ class RollatorDesign(DeviceDesign):
     ``sin(TRANSMISSION_ANGLE_MIN_RAD)`` of their crank radius, and both wheel pairs of the
     base loaded (it does not tip, 7.5f).
 
-    Table 7.3's prototype (``prototype``) cannot follow the handle paths (§7.3.1), so the
-    default initial design is :func:`reach_restored_design`: the prototype with Joint 1 and
-    the segment lengths moved as little as needed to reach every handle position.
+    Table 7.3's prototype (``prototype``) cannot follow the handle paths (§7.3.1). The
+    initial design it is compared with (:meth:`fixed_initial`) is :func:`reach_restored_design`:
+    the prototype with Joint 1 and the segment lengths moved as little as needed to reach
+    every handle position. The solver starts from that design with its attachment points and
+    strokes moved by :func:`actuator_restored_design` (no actuator passes through zero length
+    or lever arm there).
     ``evaluate=True`` (with ``fixed_design=True``) drops the actuator and tipping
     constraints: the design is only moved along the handle paths, and
     :meth:`DesignResult.rollator_checks` reports what it violates."""
@@ -510,7 +513,8 @@ class RollatorDesign(DeviceDesign):
         self.prototype = np.asarray(TABLE_7_3_INITIAL, float)
         self.evaluate = evaluate
         if initial_design is None:
-            initial_design = reach_restored_design(scenarios, self.prototype)
+            reached = reach_restored_design(scenarios, self.prototype)
+            initial_design = actuator_restored_design(scenarios, reached)
         super().__init__(scenarios, initial_design, **options)
 
     def parameter_bounds(self):
@@ -537,7 +541,8 @@ class RollatorDesign(DeviceDesign):
         """The reach-restored prototype, fixed, moved along the handle paths without the
         actuator and tipping constraints (``evaluate=True``): the prototype's actuators
         cannot drive it, and :meth:`DesignResult.rollator_checks` says by how much."""
-        return cls(scenarios, fixed_design=True, evaluate=True, **options)
+        restored = reach_restored_design(scenarios, TABLE_7_3_INITIAL)
+        return cls(scenarios, restored, fixed_design=True, evaluate=True, **options)
 
     def reach_deficit_m(self, p=None) -> float:
         """How far the levers of ``p`` (default: Table 7.3's prototype) miss the Joint 3
@@ -572,21 +577,15 @@ class RollatorDesign(DeviceDesign):
         signs[signs == 0] = 1.0
         self.lever_arm_signs = signs
         limit = 2.0 * ACTUATOR_FORCE_MAX_N  # merged left and right actuators
-        transmission = math.sin(TRANSMISSION_ANGLE_MIN_RAD)
         if self.evaluate:
             return
 
         def actuators(n):
             p = n.parameters[PARAMETER]
             arms = device.lever_arms(n.q, p) * signs
-            lengths = device.actuator_lengths(n.q, p)
-            strokes = p[12:14]
             tau = n.tau * signs
             return ca.vertcat(
-                arms - LEVER_ARM_MIN_M,
-                arms - transmission * device.crank_radii(p),
-                lengths - strokes - ACTUATOR_HOUSING_M,
-                2 * strokes + ACTUATOR_HOUSING_M - lengths,
+                _kinematic_actuator_rows(device, n.q, p, signs),
                 limit * arms - tau,
                 limit * arms + tau,
             )
@@ -667,6 +666,56 @@ def reach_restored_design(scenarios: Sequence[Scenario], p, margin_m: float = RE
         raise InputError("design", "no Joint 1 and segment lengths reach every handle position")
     restored = p.copy()
     restored[0:4] = np.asarray(found["x"]).ravel()
+    return restored
+
+
+def _kinematic_actuator_rows(device: RollatorDevice, q, p, signs, transmission=True):
+    """The actuator rows of the rollator's constraints that need no forces (all >= 0):
+    lever arm sign and minimum, transmission angle (squared: smooth where a crank radius is
+    0), lengths within the stroke."""
+    arms = device.lever_arms(q, p) * signs
+    lengths = device.actuator_lengths(q, p)
+    strokes = p[12:14]
+    radii2 = ca.vertcat(ca.sumsqr(p[6:8]), ca.sumsqr(p[10:12]))
+    rows = [arms - LEVER_ARM_MIN_M]
+    if transmission:
+        rows.append(arms**2 - math.sin(TRANSMISSION_ANGLE_MIN_RAD) ** 2 * radii2)
+    rows += [lengths - strokes - ACTUATOR_HOUSING_M, 2 * strokes + ACTUATOR_HOUSING_M - lengths]
+    return ca.vertcat(*rows)
+
+
+def actuator_restored_design(scenarios: Sequence[Scenario], p) -> np.ndarray:
+    """The design nearest to ``p`` (least squares, in metres) whose actuators can follow the
+    motion of ``p``'s levers along the handle paths: A-D and the strokes move, Joint 1 and
+    the segments stay, until at every node the lever arms keep the sign they have at the
+    first node and are at least ``LEVER_ARM_MIN_M``, and the lengths lie within
+    ``s + 0.170 .. 2 s + 0.170``. Neither the transmission angle (the restored prototype's
+    Joint 2 swings through more than 100 deg) nor the forces are bounded here: this is the
+    optimisation's starting point, where no actuator length or lever arm passes through 0."""
+    p = np.asarray(p, float)
+    device = RollatorDevice()
+    q = np.hstack([rollator_angles(p, s) for s in scenarios])
+    signs = np.sign(np.asarray(device.lever_arms(q[:, 0], p)).ravel())
+    signs[signs == 0] = 1.0
+    qs, ps = ca.SX.sym("q", 2), ca.SX.sym("p", len(p))
+    rows = ca.Function(
+        "rows", [qs, ps], [_kinematic_actuator_rows(device, qs, ps, signs, transmission=False)]
+    )
+    x = ca.SX.sym("x", 10)
+    full = ca.vertcat(ca.DM(p[0:4]), x)
+    g = ca.vec(rows.map(q.shape[1])(ca.DM(q), ca.repmat(full, 1, q.shape[1])))
+    solver = ca.nlpsol(
+        "actuators",
+        "ipopt",
+        {"x": x, "f": ca.sumsqr(x - p[4:14]), "g": g},
+        {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10}},
+    )
+    low, high = RollatorDesign.parameter_bounds(None)
+    found = solver(x0=p[4:14], lbx=low[4:], ubx=high[4:], lbg=0.0, ubg=np.inf)
+    if not solver.stats()["success"]:
+        raise InputError("design", "no actuator attachments follow the restored prototype")
+    restored = p.copy()
+    restored[4:14] = np.asarray(found["x"]).ravel()
     return restored
 
 
@@ -849,6 +898,7 @@ __all__ = [
     "rollator_angles",
     "reach_deficit_m",
     "reach_restored_design",
+    "actuator_restored_design",
     "Scenario",
     "initial_nurse_design",
     "nurse_angles",

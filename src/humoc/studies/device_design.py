@@ -22,10 +22,11 @@ Objectives: the nurse minimises the integrated squared joint torques (7.3a); the
 ``alpha u^2 + beta r_act^2`` (7.5a), with small terms on the strokes and on the attachment
 points' distance from Table 7.3's, and its actuator constraints (force at most 550 N,
 ``s + 0.170 <= l <= 2 s + 0.170``, transmission angle at least 40 deg) and the base's
-unilateral wheel contacts (it does not tip, 7.5f). The middle joints (AS2, MTS2, Joint 2) are bounded away
-from the stretched and folded configurations (``SINGULARITY_MARGIN_RAD``), where the tracking
-constraint would ask for unbounded velocities, and the branch of each two-lever chain is fixed
-(the middle joint on the upper side of the line from the base joint to the support point).
+unilateral wheel contacts (it does not tip, 7.5f). The middle joints (AS2, MTS2, Joint 2)
+are bounded away from the stretched and folded configurations (``SINGULARITY_MARGIN_RAD``),
+where the tracking constraint would ask for unbounded velocities, and the branch of each
+two-lever chain is fixed (the middle joint on the upper side of the line from the base joint
+to the support point).
 """
 
 from __future__ import annotations

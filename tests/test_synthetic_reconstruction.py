@@ -5,9 +5,8 @@ motion can be held to the true joint angles and its forces to the plates.
 One cohort of three synthetic trials on a 2-worker local cluster: S01 with force plates, S02
 the same walk without plates (validation skipped), S03 cut before its first complete stride
 (the reconstruction fails on its events; the others go on). The grid is coarsened to 40 ms
-nodes (the default is 20 ms) and IPOPT uses the Gauss-Newton Hessian (the same solution as
-the exact one here, in about 100 iterations, with no second derivatives to build), which
-keeps each solve near 20 s on an idle core."""
+nodes (the default is 20 ms), which keeps each solve near 13 s (27 iterations) on an idle
+core."""
 
 from __future__ import annotations
 
@@ -35,7 +34,7 @@ from humoc.report import build_report
 from humoc.studies.gait_reconstruction import ReconstructionSettings
 
 GRAVITY = 9.81
-REDUCED = ReconstructionSettings(node_spacing_s=0.04, hessian="gauss-newton")
+REDUCED = ReconstructionSettings(node_spacing_s=0.04)
 IK_STEP, ANALYSIS_STEP = PIPELINE[0], PIPELINE[1]
 STEPS = (IK_STEP, reconstruction_step(REDUCED))
 
@@ -76,7 +75,7 @@ def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
     assert r["converged"] and r["solver_status"] == "Solve_Succeeded"
     assert r["max_defect"] < 1e-6 and r["pelvis_residual_max"] < 1e-6
     assert r["min_vertical_contact_force_n"] > -1e-3  # unilateral contacts
-    assert r["joint_rms_deg"] < 2.5  # against the IK (measured 1.7 deg)
+    assert r["joint_rms_deg"] < 2.5  # against the IK (measured 2.0 deg)
     # against the joint angles that generated the markers (measured 2.0 deg RMS)
     motion = read_storage(out / "S01/walk/reconstruction/reconstruction.mot")
     truth = read_storage(cohort / "walk_truth.mot")
@@ -93,7 +92,7 @@ def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
 def test_synthetic_plates_carry_the_model_motion_and_the_reconstruction_follows(batch):
     """The plates' total vertical force is m (a_com,z + g) of the walking model (so the IK
     motion reproduces it); the reconstruction is held to the plates per foot, over the stride
-    (measured at 40 ms nodes: r 0.60 / 0.60, RMSE 34 / 37 % body weight)."""
+    (measured at 40 ms nodes: r 0.83 / 0.87, RMSE 21 / 24 % body weight)."""
     cohort, out, _ = batch
     trial = load_trial(cohort / "S01" / "walk.c3d")
     ik = load_ik_result(out / "S01/walk/ik")
@@ -115,8 +114,8 @@ def test_synthetic_plates_carry_the_model_motion_and_the_reconstruction_follows(
         "right",
     }
     for side in ("left", "right"):
-        assert validation["vertical_r"][side] > 0.5
-        assert validation["vertical_rmse_bw"][side] < 0.45
+        assert validation["vertical_r"][side] > 0.75
+        assert validation["vertical_rmse_bw"][side] < 0.3
     states = read_storage(out / "S01/walk/reconstruction/reconstruction.sto")
     total = states.columns["ground_force_r_vz"] + states.columns["ground_force_l_vz"]
     span = states.time_s[-1] - states.time_s[0]

@@ -25,6 +25,7 @@ from humoc.dynamics import ModelFunctions
 from humoc.model import build_gait_model
 from humoc.ocp import (
     Contact,
+    Fatrop,
     Impact,
     Ipopt,
     LeastSquares,
@@ -158,6 +159,11 @@ def implicit_ipopt_exact_codegen_cached_2_threads():
     return _run(Ipopt(hessian="exact"), parallel_threads=2, codegen=True)
 
 
+def implicit_fatrop():
+    """fatrop on the stage-ordered NLP, CasADi's generic derivatives, at most 300 iterations."""
+    return _run(Fatrop(max_iterations=300))
+
+
 def implicit_ipopt_exact_monotone():
     return _run(Ipopt(hessian="exact", options={"mu_strategy": "monotone"}))
 
@@ -182,6 +188,7 @@ CASES = [
     "implicit_ipopt_exact",
     "implicit_ipopt_exact_2_threads",
     "implicit_ipopt_exact_monotone",
+    "implicit_fatrop",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_gauss_newton",
     "implicit_ipopt_generic_hessian",

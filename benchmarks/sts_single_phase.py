@@ -20,6 +20,7 @@ from humoc.anthropometry import preset
 from humoc.dynamics import ModelFunctions
 from humoc.model import build_sts_model
 from humoc.ocp import (
+    Fatrop,
     Formulation,
     Ipopt,
     Lagrange,
@@ -107,6 +108,14 @@ def implicit_bounded_accelerations():
     return _run(Formulation.IMPLICIT, Ipopt(hessian="exact"), acceleration_limit=150.0)
 
 
+def implicit_bounded_accelerations_fatrop():
+    """The same problem with fatrop on the stage-ordered NLP (CasADi's generic SX
+    derivatives, since its fatrop interface takes no user Hessian), at most 300 iterations."""
+    return _run(
+        Formulation.IMPLICIT, Fatrop(max_iterations=300, expand=True), acceleration_limit=150.0
+    )
+
+
 def implicit_ipopt_lbfgs():
     return _run(Formulation.IMPLICIT, Ipopt(hessian="limited-memory"))
 
@@ -140,6 +149,7 @@ CASES = [
     "implicit_simpson_ipopt_exact",
     "implicit_simpson_bounded_accelerations",
     "implicit_bounded_accelerations",
+    "implicit_bounded_accelerations_fatrop",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_generic_hessian",
     "implicit_ipopt_gauss_newton",

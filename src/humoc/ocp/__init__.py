@@ -6,7 +6,7 @@ from humoc.ocp.parameters import SharedParameter
 from humoc.ocp.phase import Contact, ControlInterpolation, ExternalForce, FreeDuration, Phase
 from humoc.ocp.problem import OptimalControlProblem
 from humoc.ocp.solution import PhaseSolution, Solution
-from humoc.ocp.solvers import Ipopt, SolverProgress, Sqp
+from humoc.ocp.solvers import Fatrop, Ipopt, SolverProgress, Sqp
 from humoc.ocp.terms import (
     Lagrange,
     LeastSquares,
@@ -23,6 +23,7 @@ __all__ = [
     "Continuous",
     "ControlInterpolation",
     "ExternalForce",
+    "Fatrop",
     "Formulation",
     "FreeDuration",
     "FreeJump",

@@ -65,8 +65,11 @@ def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, mapper
     return ca.mtimes(a.T, ca.mtimes(diagonal, a))
 
 
-def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function:
-    """A ``hess_lag`` function for ``nlpsol``: (x, p, lam_f, lam_g) -> triu(H)."""
+def lagrangian_hessian(
+    transcription, gauss_newton: bool = False, upper_triangle: bool = True
+) -> ca.Function:
+    """A ``hess_lag`` function for ``nlpsol``: (x, p, lam_f, lam_g) -> triu(H), or the whole
+    symmetric H with ``upper_triangle=False``."""
     nlp = transcription.nlp
     x, g = nlp["x"], nlp["g"]
     lam_f = ca.MX.sym("lam_f")
@@ -114,7 +117,7 @@ def lagrangian_hessian(transcription, gauss_newton: bool = False) -> ca.Function
     return ca.Function(
         "nlp_hess_l",
         [x, p, lam_f, lam_g],
-        [ca.triu(total)],
+        [ca.triu(total) if upper_triangle else total],
         ["x", "p", "lam_f", "lam_g"],
         ["hess_gamma_x_x"],
     )

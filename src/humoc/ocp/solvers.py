@@ -1,6 +1,9 @@
 """NLP solvers for a transcribed problem: IPOPT and CasADi's SQP method.
 
 * :class:`Ipopt`: interior point with MUMPS; ``hessian="exact"`` or ``"limited-memory"``.
+* :class:`Fatrop`: fatrop, an interior point method whose Riccati recursion exploits the
+  stage structure of an optimal control problem; the NLP is reordered stage by stage first
+  (:mod:`humoc.ocp.staging`).
 * :class:`Sqp`: CasADi ``sqpmethod`` with a QP solver (``qrqp`` by default, or ``osqp``,
   ``qpoases``, ``hpipm``); ``hessian="gauss-newton"`` for least-squares objectives (the
   Hessian of the Lagrangian is replaced by ``2 J_r^T J_r`` of the stacked residuals, as
@@ -21,6 +24,7 @@ import numpy as np
 from humoc.errors import InputError
 from humoc.ocp.hessian import constraint_jacobian, lagrangian_hessian
 from humoc.ocp.solution import PhaseSolution, Solution
+from humoc.ocp.staging import stage_order
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,35 @@ class Ipopt:
         }
         ipopt.update(self.options)
         return {"ipopt": ipopt, "print_time": False, "expand": self.expand}
+
+
+@dataclass(frozen=True)
+class Fatrop:
+    """fatrop (CasADi's ``fatrop`` plugin) on the stage-ordered NLP
+    (:mod:`humoc.ocp.staging`), with the exact Hessian. CasADi's fatrop interface takes no
+    user derivative functions, so the derivatives are CasADi's generic ones of the staged NLP
+    (``expand=True`` builds them in SX: slower to set up, faster to evaluate); ``options`` go
+    to fatrop itself (IPOPT-like names: ``mu_init``, ``bound_push``, ``acceptable_tol``)."""
+
+    max_iterations: int = 1000
+    tolerance: float = 1e-8
+    print_level: int = 0
+    expand: bool = False
+    options: dict = field(default_factory=dict)
+
+    name = "fatrop"
+    hessian = "exact"
+
+    def nlpsol_options(self) -> dict:
+        fatrop = {"max_iter": self.max_iterations, "tol": self.tolerance}
+        fatrop["print_level"] = self.print_level
+        fatrop.update(self.options)
+        return {
+            "fatrop": fatrop,
+            "print_time": False,
+            "structure_detection": "manual",
+            "expand": self.expand,
+        }
 
 
 @dataclass(frozen=True)
@@ -178,6 +211,8 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
     ``initial`` is a raw decision vector or a previous :class:`Solution` of the same
     transcription; a solution also warm-starts IPOPT's multipliers. ``progress``, if given,
     is called with a :class:`SolverProgress` at every iteration."""
+    if solver.name == "fatrop":
+        return _solve_staged(transcription, solver, initial, progress)
     started = time.perf_counter()
     nlp = transcription.nlp
     options = solver.nlpsol_options()
@@ -236,6 +271,60 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
     solution.multipliers = {
         "lam_x": np.asarray(result["lam_x"]).ravel(),
         "lam_g": np.asarray(result["lam_g"]).ravel(),
+    }
+    return solution
+
+
+def _solve_staged(transcription, solver, initial, progress) -> Solution:
+    """Solve the stage-ordered form of the NLP with fatrop and map the result back."""
+    started = time.perf_counter()
+    staged = stage_order(transcription)
+    options = solver.nlpsol_options()
+    options.update(N=len(staged.nx) - 1, nx=staged.nx, nu=staged.nu, ng=staged.ng)
+    if isinstance(initial, Solution):
+        x0 = staged.expand(initial.x)
+    elif initial is not None:
+        x0 = staged.expand(np.asarray(initial, dtype=float))
+    else:
+        x0 = staged.x0
+    # IPOPT's gradient-based objective scaling, which fatrop lacks: the largest gradient
+    # entry at the initial point becomes at most 100
+    gradient = ca.Function("gradient", [staged.x], [ca.gradient(staged.f, staged.x)])
+    largest = float(np.max(np.abs(np.asarray(gradient(x0))), initial=0.0))
+    scale = min(1.0, 100.0 / largest) if largest > 0 else 1.0
+    problem = {"x": staged.x, "f": scale * staged.f, "g": staged.g}
+    nlpsol = ca.nlpsol("humoc", "fatrop", problem, options)
+    setup = time.perf_counter() - started
+    started = time.perf_counter()
+    result = nlpsol(x0=x0, lbx=staged.lbx, ubx=staged.ubx, lbg=staged.lbg, ubg=staged.ubg)
+    solve_seconds = time.perf_counter() - started
+    stats = nlpsol.stats()
+    success, returned = bool(stats.get("success", False)), stats.get("return_status", "unknown")
+    x_opt = np.asarray(result["x"]).ravel()[staged.original]
+    g_opt = np.asarray(result["g"]).ravel()[staged.row]
+    solution = extract_solution(
+        transcription,
+        x_opt,
+        g_opt,
+        transcription.nlp,
+        status="Solve_Succeeded" if success else f"fatrop_return_status_{returned}",
+        success=success,
+        iterations=int(stats.get("iter_count", -1)),
+        timings={"build": transcription.build_seconds, "setup": setup, "solve": solve_seconds},
+        solver="fatrop(exact)",
+    )
+    if progress is not None:  # fatrop calls no iteration callback: report the last iterate
+        progress(
+            SolverProgress(
+                solution.iterations,
+                solution.objective,
+                solution.max_constraint_violation,
+                solve_seconds,
+            )
+        )
+    solution.multipliers = {
+        "lam_x": np.asarray(result["lam_x"]).ravel()[staged.original] / scale,
+        "lam_g": np.asarray(result["lam_g"]).ravel()[staged.row] / scale,
     }
     return solution
 

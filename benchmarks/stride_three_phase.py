@@ -32,6 +32,7 @@ from humoc.ocp import (
     NodeConstraint,
     OptimalControlProblem,
     Phase,
+    Sqp,
     guess,
 )
 from humoc.ocp.codegen import cache_folder
@@ -164,6 +165,31 @@ def implicit_fatrop():
     return _run(Fatrop(max_iterations=300))
 
 
+def _sqp_gauss_newton(qp_solver: str, qp_options: dict | None = None):
+    """CasADi's sqpmethod with the Gauss-Newton Hessian of the least-squares objective and
+    the node-structured constraint Jacobian; at most 100 SQP iterations."""
+    options = {"qpsol_options": qp_options} if qp_options else {}
+    return _run(
+        Sqp(hessian="gauss-newton", qp_solver=qp_solver, max_iterations=100, options=options)
+    )
+
+
+def sqp_gauss_newton_qrqp():
+    return _sqp_gauss_newton("qrqp")
+
+
+def sqp_gauss_newton_osqp():
+    return _sqp_gauss_newton("osqp", {"error_on_fail": False, "osqp": {"verbose": False}})
+
+
+def sqp_gauss_newton_qpoases():
+    return _sqp_gauss_newton("qpoases", {"error_on_fail": False, "printLevel": "none"})
+
+
+def sqp_gauss_newton_hpipm():
+    return _sqp_gauss_newton("hpipm", {"error_on_fail": False})
+
+
 def implicit_ipopt_exact_monotone():
     return _run(Ipopt(hessian="exact", options={"mu_strategy": "monotone"}))
 
@@ -189,6 +215,10 @@ CASES = [
     "implicit_ipopt_exact_2_threads",
     "implicit_ipopt_exact_monotone",
     "implicit_fatrop",
+    "sqp_gauss_newton_qrqp",
+    "sqp_gauss_newton_osqp",
+    "sqp_gauss_newton_qpoases",
+    "sqp_gauss_newton_hpipm",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_gauss_newton",
     "implicit_ipopt_generic_hessian",
@@ -196,5 +226,10 @@ CASES = [
 
 if __name__ == "__main__":
     chosen = sys.argv[1:] or CASES
-    rows = run_cases("stride_three_phase", chosen, timeout_s=300)
+    rows = run_cases(
+        "stride_three_phase",
+        chosen,
+        timeout_s=300,
+        timeouts={"implicit_ipopt_exact_codegen_first": 1800},
+    )
     report("stride_three_phase", rows)

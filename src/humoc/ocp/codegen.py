@@ -51,28 +51,62 @@ def _source(function: ca.Function) -> str:
     return generator.dump()
 
 
+def _compile(function: ca.Function, library: Path, source: str | None = None) -> None:
+    """Compile ``function`` into ``library`` (written under a temporary name, then renamed)."""
+    global compilations
+    source = source if source is not None else _source(function)
+    folder = library.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=folder) as work:
+        c_file = Path(work) / f"{function.name()}.c"
+        c_file.write_text(source)
+        target = Path(work) / library.name
+        run = subprocess.run(
+            [_compiler(), *FLAGS, str(c_file), "-o", str(target), "-lm"],
+            capture_output=True,
+            text=True,
+        )
+        if run.returncode != 0:
+            raise RuntimeError(f"compiling {function.name()} failed: {run.stderr[-2000:]}")
+        os.replace(target, library)
+    compilations += 1
+
+
 def compiled(function: ca.Function) -> ca.Function:
     """``function`` as an external function from a compiled (or cached) shared library."""
-    global compilations
     source = _source(function)
     key = hashlib.sha256("\n".join([source, " ".join(FLAGS), ca.__version__]).encode()).hexdigest()[
         :24
     ]
-    folder = cache_folder()
-    library = folder / f"{function.name()}_{key}.so"
+    library = cache_folder() / f"{function.name()}_{key}.so"
     if not library.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as work:
-            c_file = Path(work) / f"{function.name()}.c"
-            c_file.write_text(source)
-            target = Path(work) / library.name
-            run = subprocess.run(
-                [_compiler(), *FLAGS, str(c_file), "-o", str(target), "-lm"],
-                capture_output=True,
-                text=True,
-            )
-            if run.returncode != 0:
-                raise RuntimeError(f"compiling {function.name()} failed: {run.stderr[-2000:]}")
-            os.replace(target, library)
-        compilations += 1
+        _compile(function, library, source)
     return ca.external(function.name(), str(library))
+
+
+#: Derivative functions loaded in this process, by library path.
+_loaded: dict[str, ca.Function] = {}
+
+
+def compiled_derivative(function: ca.Function, kind: str, build) -> ca.Function:
+    """The derivative ``kind`` of ``function`` (a node Hessian, Gauss-Newton Hessian or
+    Jacobian), compiled and cached under the SHA-256 of ``function``'s serialized graph.
+
+    ``build()`` returns the derivative as a CasADi function named ``<name>_<kind>``; it is only
+    called on a cache miss, so a warm cache skips the symbolic differentiation as well as the
+    compilation. Serializing a node function takes milliseconds where generating the C code of
+    its Hessian takes seconds."""
+    name = f"{function.name()}_{kind}"
+    text = "\n".join([function.serialize(), kind, " ".join(FLAGS), ca.__version__])
+    key = hashlib.sha256(text.encode()).hexdigest()[:24]
+    library = cache_folder() / f"{name}_{key}.so"
+    if str(library) in _loaded:
+        return _loaded[str(library)]
+    if not library.exists():
+        derivative = build()
+        if derivative.name() != name:
+            raise ValueError(f"derivative named {derivative.name()!r}, expected {name!r}")
+        _compile(derivative, library)
+    loaded = ca.external(name, str(library))
+    _loaded[str(library)] = loaded
+    return loaded

@@ -22,6 +22,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from humoc.ocp.codegen import compiled_derivative
+
 
 def _node_hessian(function: ca.Function, gauss_newton: bool) -> ca.Function:
     """(z_1, ..., z_m, mu) -> d2/dz2 mu^T F(z), or 2 J^T J for Gauss-Newton (mu ignored)."""
@@ -34,7 +36,15 @@ def _node_hessian(function: ca.Function, gauss_newton: bool) -> ca.Function:
         hessian = 2 * ca.mtimes(jacobian.T, jacobian)
     else:
         hessian, _ = ca.hessian(ca.dot(mu, value), z)
-    return ca.Function(f"{function.name()}_hessian", [*inputs, mu], [hessian])
+    kind = "gauss_newton" if gauss_newton else "hessian"
+    return ca.Function(f"{function.name()}_{kind}", [*inputs, mu], [hessian])
+
+
+def _derivative(transcription, function: ca.Function, kind: str, build) -> ca.Function:
+    """``build()``, or with code generation its compiled library, cached by ``function``."""
+    if getattr(transcription, "codegen", False):
+        return compiled_derivative(function, kind, build)
+    return build()
 
 
 def _stacked(term) -> ca.MX:
@@ -51,12 +61,18 @@ def _linear_map(term, x: ca.MX):
     return ca.DM(jacobian(np.zeros(x.numel())))
 
 
-def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, mapper):
+def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, transcription):
     """A^T blockdiag(H_k) A for one node term with per-column multipliers (n_out x count)."""
     a = _linear_map(term, x)
     if a is None:
         return None
-    hessian = mapper(_node_hessian(term.function, gauss_newton), term.count, derivative=True)
+    node = _derivative(
+        transcription,
+        term.function,
+        "gauss_newton" if gauss_newton else "hessian",
+        lambda: _node_hessian(term.function, gauss_newton),
+    )
+    hessian = transcription.map_over_nodes(node, term.count)
     blocks = hessian(*term.args, multipliers)
     size = blocks.shape[0]
     if size == 0:
@@ -84,9 +100,7 @@ def lagrangian_hessian(
             part = None
             if block.term is not None:
                 shaped = ca.reshape(multipliers, block.term.function.numel_out(0), block.term.count)
-                part = _contribution(
-                    block.term, shaped, x, gauss_newton, transcription.map_over_nodes
-                )
+                part = _contribution(block.term, shaped, x, gauss_newton, transcription)
             if part is None:
                 if ca.is_linear(block.expression, x):
                     continue
@@ -99,16 +113,14 @@ def lagrangian_hessian(
             term = objective.residual
             weight = lam_f * objective.weight
             rows = term.function.numel_out(0)
-            part = _contribution(
-                term, ca.MX.zeros(rows, term.count), x, True, transcription.map_over_nodes
-            )
+            part = _contribution(term, ca.MX.zeros(rows, term.count), x, True, transcription)
             if part is None:
                 raise ValueError("Gauss-Newton needs residuals linear in their arguments")
             total = total + weight * part
             continue
         term = objective.node
         multipliers = ca.repmat(lam_f * objective.weight, 1, term.count)
-        part = _contribution(term, multipliers, x, False, transcription.map_over_nodes)
+        part = _contribution(term, multipliers, x, False, transcription)
         if part is None:
             stacked = ca.sum2(transcription.map_over_nodes(term.function, term.count)(*term.args))
             part, _ = ca.hessian(lam_f * objective.weight * stacked, x)
@@ -143,9 +155,10 @@ def constraint_jacobian(transcription) -> ca.Function:
         if a is None:
             rows.append(ca.jacobian(block.expression, x))
             continue
-        jacobians = transcription.map_over_nodes(
-            _node_jacobian(term.function), term.count, derivative=True
-        )(*term.args)
+        node = _derivative(
+            transcription, term.function, "jacobian", lambda f=term.function: _node_jacobian(f)
+        )
+        jacobians = transcription.map_over_nodes(node, term.count)(*term.args)
         n_out = term.function.numel_out(0)
         nz = jacobians.shape[1] // term.count if term.count else 0
         if n_out == 0:

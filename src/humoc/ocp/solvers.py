@@ -232,6 +232,16 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
         options["hess_lag"] = lagrangian_hessian(transcription)
     if solver.name == "ipopt" and getattr(solver, "structured_hessian", False):
         options["jac_g"] = constraint_jacobian(transcription)
+    if solver.name == "sqpmethod" and getattr(solver, "structured_hessian", False):
+        x, p = nlp["x"], ca.MX.sym("p", 0)
+        g, jacobian = constraint_jacobian(transcription)(x, p)
+        options["jac_fg"] = ca.Function(
+            "nlp_jac_fg",
+            [x, p],
+            [nlp["f"], ca.gradient(nlp["f"], x), g, jacobian],
+            ["x", "p"],
+            ["f", "grad_f_x", "g", "jac_g_x"],
+        )
     if isinstance(initial, Solution) and initial.multipliers and solver.name == "ipopt":
         options["ipopt"].update(
             warm_start_init_point="yes",
@@ -275,18 +285,21 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
     return solution
 
 
+def _staged_start(staged, initial) -> np.ndarray:
+    if isinstance(initial, Solution):
+        return staged.expand(initial.x)
+    if initial is not None:
+        return staged.expand(np.asarray(initial, dtype=float))
+    return staged.x0
+
+
 def _solve_staged(transcription, solver, initial, progress) -> Solution:
     """Solve the stage-ordered form of the NLP with fatrop and map the result back."""
     started = time.perf_counter()
     staged = stage_order(transcription)
     options = solver.nlpsol_options()
     options.update(N=len(staged.nx) - 1, nx=staged.nx, nu=staged.nu, ng=staged.ng)
-    if isinstance(initial, Solution):
-        x0 = staged.expand(initial.x)
-    elif initial is not None:
-        x0 = staged.expand(np.asarray(initial, dtype=float))
-    else:
-        x0 = staged.x0
+    x0 = _staged_start(staged, initial)
     # IPOPT's gradient-based objective scaling, which fatrop lacks: the largest gradient
     # entry at the initial point becomes at most 100
     gradient = ca.Function("gradient", [staged.x], [ca.gradient(staged.f, staged.x)])

@@ -174,8 +174,16 @@ def _sqp_gauss_newton(qp_solver: str, qp_options: dict | None = None):
     )
 
 
+QUIET = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+
+
 def sqp_gauss_newton_qrqp():
     return _sqp_gauss_newton("qrqp")
+
+
+def sqp_gauss_newton_ipqp():
+    """CasADi's sparse interior-point QP solver with MUMPS for each Gauss-Newton QP."""
+    return _sqp_gauss_newton("ipqp", {**QUIET, "linear_solver": "mumps"})
 
 
 def sqp_gauss_newton_osqp():
@@ -216,6 +224,7 @@ CASES = [
     "implicit_ipopt_exact_monotone",
     "implicit_fatrop",
     "sqp_gauss_newton_qrqp",
+    "sqp_gauss_newton_ipqp",
     "sqp_gauss_newton_osqp",
     "sqp_gauss_newton_qpoases",
     "sqp_gauss_newton_hpipm",

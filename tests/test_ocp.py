@@ -425,6 +425,16 @@ def test_code_generation_gives_the_same_solution_and_is_cached(tmp_path, monkeyp
     first = mass_design_problem().solve(Ipopt(), formulation="implicit_simpson", codegen=True)
     compiled_now = codegen.compilations - before
     assert compiled_now > 0 and len(list(tmp_path.glob("*.so"))) == compiled_now
+    # as in a new process: a warm cache neither compiles nor differentiates symbolically
+    from humoc.ocp import hessian
+
+    monkeypatch.setattr(codegen, "_loaded", {})
+
+    def refuse(*args):
+        raise AssertionError("a cached derivative was built again")
+
+    monkeypatch.setattr(hessian, "_node_hessian", refuse)
+    monkeypatch.setattr(hessian, "_node_jacobian", refuse)
     second = mass_design_problem().solve(Ipopt(), formulation="implicit_simpson", codegen=True)
     assert codegen.compilations - before == compiled_now  # nothing compiled the second time
     for solution in (first, second):

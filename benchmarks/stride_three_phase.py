@@ -239,6 +239,9 @@ if __name__ == "__main__":
         "stride_three_phase",
         chosen,
         timeout_s=300,
-        timeouts={"implicit_ipopt_exact_codegen_first": 1800},
+        timeouts={
+            "implicit_ipopt_exact_codegen_first": 1800,
+            **{case: 200 for case in CASES if case.startswith("sqp_")},
+        },
     )
     report("stride_three_phase", rows)

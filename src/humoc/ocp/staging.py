@@ -23,11 +23,13 @@ reordering here is generic, built from the node structure:
   never more;
 * the state ``x_k`` of stage ``k`` holds the variables ``Y_k`` of stage ``k`` that the terms of
   stage ``k - 1`` touch, and a copy ``G_k`` of the globals (``G_0`` are the globals
-  themselves); the control ``u_k`` holds the rest of stage ``k``'s variables and a copy
-  ``W_k`` of ``Y_{k+1}``;
-* the gap rows are ``[Y_{k+1}; G_{k+1}] - [W_k; G_k] = 0``, and every term of stage ``k``
-  reads ``W_k`` for ``Y_{k+1}`` and ``G_k`` for the globals, so that the Hessian is block
-  diagonal by stage.
+  themselves). A row ``y - F(...)`` with coefficient exactly 1 on one such ``y`` that no other
+  row reads (the position and velocity rows of continuity) is a gap row as it stands; every
+  other variable of ``Y_{k+1}`` (the next node's acceleration, a post-impact velocity) gets a
+  copy ``W_k`` among the controls ``u_k`` (with the rest of stage ``k``'s variables), with the
+  gap row ``y - w = 0``; the globals have the gap rows ``G_{k+1} - G_k = 0``;
+* every term of stage ``k`` reads ``W_k`` for the copied variables and ``G_k`` for the
+  globals, so that the Hessian is block diagonal by stage.
 
 Each copy costs one variable and one linear equality; the copies are exactly equal to their
 originals at a feasible point, so the solution maps back by reading the originals. Node terms
@@ -159,14 +161,14 @@ def _triplets(matrix: ca.DM):
     return np.asarray(rows, dtype=int), np.asarray(cols, dtype=int), np.asarray(matrix.nonzeros())
 
 
-def _dynamic_rows(transcription, row_stage, stage, is_global, constraint_touched, touched, nlp):
+def _dynamic_rows(transcription, row_stage, stage, is_global, objective_touched, nlp):
     """Rows of the form ``y - F(...)`` for one variable ``y`` of the next stage (coefficient
     exactly 1 at two points, no other row reading ``y``): they are fatrop's gap rows as they
     stand, and ``y`` needs no copy. Returns, per stage k, those rows (gaps into stage k) and
     their variables, in the same order."""
     from humoc.ocp.hessian import constraint_jacobian
 
-    n_stages = len(touched)
+    n_stages = len(objective_touched)
     empty = [np.zeros(0, int) for _ in range(n_stages)]
     if row_stage.size == 0:
         return empty, [e.copy() for e in empty]
@@ -188,13 +190,13 @@ def _dynamic_rows(transcription, row_stage, stage, is_global, constraint_touched
     for r, c, a, b, s_ in zip(rows[nxt], cols[nxt], v0[nxt], v1[nxt], k[nxt], strict=True):
         if a != 1.0 or b != 1.0 or readers[c] != 1 or r in used_rows:
             continue
-        if c in touched[s_ + 1] - constraint_touched[s_ + 1]:
+        if c in objective_touched[s_ + 1]:
             continue  # an objective term of the previous stage reads it too
         used_rows.add(int(r))
         dynamic_rows[s_ + 1].append(int(r))
         dynamic[s_ + 1].append(int(c))
-    # a row with a dynamic variable must read no other next-stage variable as its own state:
-    # guaranteed, since every next-stage variable it reads is read by it alone or copied
+    # no other row reads a dynamic variable, so every other next-stage variable a dynamic row
+    # reads is a copy, and the row is x_{k+1} - F(x_k, u_k) as fatrop requires
     return (
         [np.asarray(r, dtype=int) for r in dynamic_rows],
         [np.asarray(d, dtype=int) for d in dynamic],
@@ -233,12 +235,14 @@ def stage_order(transcription) -> StagedNLP:
     jobs = []  # (kind, item, affine map, per-row or per-column stage)
     touched = [set() for _ in range(n_stages + 1)]  # Y_k: stage-k variables read at stage k-1
 
-    def note(a: ca.DM, row_stage: np.ndarray):
+    def note(a: ca.DM, row_stage: np.ndarray, also=None):
         rows, cols, _ = _triplets(a)
         k = row_stage[rows]
         later = (~is_global[cols]) & (stage[cols] == k + 1)
         for s, c in zip(k[later], cols[later], strict=True):
             touched[s + 1].add(int(c))
+            if also is not None:
+                also[s + 1].add(int(c))
 
     original_row_stage = []
     for block in transcription.constraint_blocks:
@@ -262,7 +266,7 @@ def stage_order(transcription) -> StagedNLP:
     original_row_stage = (
         np.concatenate(original_row_stage) if original_row_stage else np.zeros(0, int)
     )
-    constraint_touched = [set(t) for t in touched]
+    objective_touched = [set() for _ in range(n_stages + 1)]
     objective_jobs = []
     for part in transcription.objective_parts:
         stages_of = []
@@ -277,14 +281,14 @@ def stage_order(transcription) -> StagedNLP:
                 )
             size = sum(a.shape[0] for a in term.args)
             first = column_stages(affine[0], size, term.count, "objective")
-            note(affine[0], np.repeat(first, size))
+            note(affine[0], np.repeat(first, size), objective_touched)
             stages_of.append((affine, first, size))
         objective_jobs.append((part, stages_of))
 
     # --- the stage-ordered variables ------------------------------------------------------
     own = [np.flatnonzero(stage == k) for k in range(n_stages)]
     dynamic_rows, dynamic = _dynamic_rows(
-        transcription, original_row_stage, stage, is_global, constraint_touched, touched, nlp
+        transcription, original_row_stage, stage, is_global, objective_touched, nlp
     )
     copied = [
         np.array(sorted(touched[k] - set(dynamic[k].tolist())), dtype=int) for k in range(n_stages)

@@ -190,6 +190,14 @@ def sqp_gauss_newton_osqp():
     return _sqp_gauss_newton("osqp", {"error_on_fail": False, "osqp": {"verbose": False}})
 
 
+def sqp_gauss_newton_osqp_tight():
+    """OSQP with tight tolerances and solution polishing for each QP."""
+    settings = {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True}
+    return _sqp_gauss_newton(
+        "osqp", {"error_on_fail": False, "osqp": {**settings, "max_iter": 20000}}
+    )
+
+
 def sqp_gauss_newton_qpoases():
     return _sqp_gauss_newton("qpoases", {"error_on_fail": False, "printLevel": "none"})
 
@@ -226,6 +234,7 @@ CASES = [
     "sqp_gauss_newton_qrqp",
     "sqp_gauss_newton_ipqp",
     "sqp_gauss_newton_osqp",
+    "sqp_gauss_newton_osqp_tight",
     "sqp_gauss_newton_qpoases",
     "sqp_gauss_newton_hpipm",
     "implicit_ipopt_lbfgs",

@@ -25,12 +25,14 @@ from humoc.dynamics import ModelFunctions
 from humoc.model import build_gait_model
 from humoc.ocp import (
     Contact,
+    Fatrop,
     Impact,
     Ipopt,
     LeastSquares,
     NodeConstraint,
     OptimalControlProblem,
     Phase,
+    Sqp,
     guess,
 )
 from humoc.ocp.codegen import cache_folder
@@ -158,6 +160,52 @@ def implicit_ipopt_exact_codegen_cached_2_threads():
     return _run(Ipopt(hessian="exact"), parallel_threads=2, codegen=True)
 
 
+def implicit_fatrop():
+    """fatrop on the stage-ordered NLP, CasADi's generic derivatives, at most 300 iterations."""
+    return _run(Fatrop(max_iterations=300))
+
+
+def _sqp_gauss_newton(qp_solver: str, qp_options: dict | None = None):
+    """CasADi's sqpmethod with the Gauss-Newton Hessian of the least-squares objective and
+    the node-structured constraint Jacobian; at most 100 SQP iterations."""
+    options = {"qpsol_options": qp_options} if qp_options else {}
+    return _run(
+        Sqp(hessian="gauss-newton", qp_solver=qp_solver, max_iterations=100, options=options)
+    )
+
+
+QUIET = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+
+
+def sqp_gauss_newton_qrqp():
+    return _sqp_gauss_newton("qrqp")
+
+
+def sqp_gauss_newton_ipqp():
+    """CasADi's sparse interior-point QP solver with MUMPS for each Gauss-Newton QP."""
+    return _sqp_gauss_newton("ipqp", {**QUIET, "linear_solver": "mumps"})
+
+
+def sqp_gauss_newton_osqp():
+    return _sqp_gauss_newton("osqp", {"error_on_fail": False, "osqp": {"verbose": False}})
+
+
+def sqp_gauss_newton_osqp_tight():
+    """OSQP with tight tolerances and solution polishing for each QP."""
+    settings = {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True}
+    return _sqp_gauss_newton(
+        "osqp", {"error_on_fail": False, "osqp": {**settings, "max_iter": 20000}}
+    )
+
+
+def sqp_gauss_newton_qpoases():
+    return _sqp_gauss_newton("qpoases", {"error_on_fail": False, "printLevel": "none"})
+
+
+def sqp_gauss_newton_hpipm():
+    return _sqp_gauss_newton("hpipm", {"error_on_fail": False})
+
+
 def implicit_ipopt_exact_monotone():
     return _run(Ipopt(hessian="exact", options={"mu_strategy": "monotone"}))
 
@@ -182,6 +230,13 @@ CASES = [
     "implicit_ipopt_exact",
     "implicit_ipopt_exact_2_threads",
     "implicit_ipopt_exact_monotone",
+    "implicit_fatrop",
+    "sqp_gauss_newton_qrqp",
+    "sqp_gauss_newton_ipqp",
+    "sqp_gauss_newton_osqp",
+    "sqp_gauss_newton_osqp_tight",
+    "sqp_gauss_newton_qpoases",
+    "sqp_gauss_newton_hpipm",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_gauss_newton",
     "implicit_ipopt_generic_hessian",
@@ -189,5 +244,13 @@ CASES = [
 
 if __name__ == "__main__":
     chosen = sys.argv[1:] or CASES
-    rows = run_cases("stride_three_phase", chosen, timeout_s=300)
+    rows = run_cases(
+        "stride_three_phase",
+        chosen,
+        timeout_s=300,
+        timeouts={
+            "implicit_ipopt_exact_codegen_first": 1800,
+            **{case: 200 for case in CASES if case.startswith("sqp_")},
+        },
+    )
     report("stride_three_phase", rows)

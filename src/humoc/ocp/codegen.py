@@ -57,6 +57,7 @@ def _key(*texts: str) -> str:
 
 
 def _compile(function: ca.Function, library: Path, source: str | None = None) -> None:
+    """Compile ``function`` into ``library`` (written under a temporary name, then renamed)."""
     global compilations
     source = source if source is not None else _source(function)
     folder = library.parent
@@ -85,16 +86,27 @@ def compiled(function: ca.Function) -> ca.Function:
     return ca.external(function.name(), str(library))
 
 
+#: Derivative functions loaded in this process, by library path.
+_loaded: dict[str, ca.Function] = {}
+
+
 def compiled_derivative(function: ca.Function, kind: str, build) -> ca.Function:
-    """``build(function)`` (a node Hessian or Jacobian named ``<function name>_<kind>``),
-    compiled and cached under the serialization of ``function`` itself: a cached library is
-    loaded without building the derivative or generating its code, which for the 34-DoF
-    node functions costs more than loading."""
+    """The derivative ``kind`` of ``function`` (a node Hessian, Gauss-Newton Hessian or
+    Jacobian), compiled and cached under the SHA-256 of ``function``'s serialized graph.
+
+    ``build(function)`` returns the derivative as a CasADi function named ``<name>_<kind>``;
+    it is only called on a cache miss, so a warm cache skips the symbolic differentiation as
+    well as the compilation. Serializing a node function takes milliseconds where generating
+    the C code of its Hessian takes seconds."""
     name = f"{function.name()}_{kind}"
     library = cache_folder() / f"{name}_{_key(kind, function.serialize())}.so"
+    if str(library) in _loaded:
+        return _loaded[str(library)]
     if not library.exists():
         derivative = build(function)
         if derivative.name() != name:
             raise ValueError(f"derivative named {derivative.name()!r}, expected {name!r}")
         _compile(derivative, library)
-    return ca.external(name, str(library))
+    loaded = ca.external(name, str(library))
+    _loaded[str(library)] = loaded
+    return loaded

@@ -383,8 +383,8 @@ def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
 def test_plug_in_gait_stride_against_its_plates(pig):
     """The whole stride (8 phases, 4 impacts) with the plates' force not in the objective:
     converged, within 2 deg of IK, defects under 1e-6, unilateral forces, and the vertical
-    force of each foot where its plate carries it within r >= 0.9 (measured 0.93 / 0.92) and
-    RMSE <= 13 / 16 % body weight (measured 12.4 / 15.6 %); the 10 % target is not met."""
+    force of each foot where its plate carries it within r >= 0.9 (measured 0.96 / 0.94) and
+    RMSE <= 10 % body weight (measured 9.2 / 9.4 %), and joint RMS 1.21 deg."""
     trial = pig["trial"]
     study = GaitReconstruction(
         pig["model"],
@@ -405,8 +405,8 @@ def test_plug_in_gait_stride_against_its_plates(pig):
     validation = grf_validation(result, trial.force_plates)
     assert validation["vertical_r"]["right"] >= 0.9
     assert validation["vertical_r"]["left"] >= 0.9
-    assert validation["vertical_rmse_bw"]["right"] <= 0.13
-    assert validation["vertical_rmse_bw"]["left"] <= 0.16
+    assert validation["vertical_rmse_bw"]["right"] <= 0.10
+    assert validation["vertical_rmse_bw"]["left"] <= 0.10
     # the switches stay at the plates' events within their 5 ms
     events = {e.kind.value + "_" + str(e.side): e.time_s for e in result.reconstructed_events()}
     assert events["toe_off_right"] == pytest.approx(3.144, abs=0.0051)

@@ -52,11 +52,14 @@ leaving its end untracked).
   (``REFERENCE_TERMS`` terms) fitted to the frames of the stride +-50 ms, within 0.3 degrees
   RMS of them on the Plug-in-Gait walk (tests).
 * *Weights.* Rotations in radians with weight 1, pelvis translations with
-  ``TRANSLATION_WEIGHT`` per metre (1 cm counts as 0.05 rad, 2.9 degrees); a pull of the
+  ``TRANSLATION_WEIGHT`` per metre (1 cm counts as 0.4 rad); a pull of the
   accelerations toward the reference's (``ACCELERATION_REGULARISATION``, same DoF weights):
   positions tracked at 20 ms nodes leave accelerations, hence forces, nearly free (1 mm over
   20 ms is 5 m/s^2), and without it the single-support force oscillated node to node between
-  0.2 and 2 body weights; and small regularisations of the squared torques
+  0.2 and 2 body weights. With the force-rate term below, a weak pull (3e-6) and the pelvis
+  held close to its recorded path (40 per m instead of 5) brought the vertical force RMSE of
+  the Plug-in-Gait walk from 12.4 / 15.6 to 9.2 / 9.4 % body weight (docs/reconstruction.md,
+  the trials); and small regularisations of the squared torques
   (``TORQUE_REGULARISATION`` per N m squared) and contact forces (per body weight squared),
   which decide the split of the ground force between the feet in double support (the tracking
   leaves it free). All enter one stacked least-squares term per phase.
@@ -65,7 +68,7 @@ leaving its end untracked).
   smoothly between the feet in double support; without it the optimiser unloaded the
   trailing forefoot within one node of the heel strike and let the stance force jump at the
   switches (vertical force against the plates r 0.80 -> 0.93, RMSE 28 -> 12 % body weight on
-  the Plug-in-Gait walk, with the two items below).
+  the Plug-in-Gait walk, with the two items below, before the weights above were changed).
 * *Events.* The file's own events replace the kinematic ones where it has them
   (:func:`reconstruction_events`), and switches timed by a plate stay within 5 ms of it.
 * *Several strides* (``strides=N``) are one problem: the stages of each stride in turn, the
@@ -140,10 +143,10 @@ EVENT_TOLERANCE_S = {"force_plate": 0.005, "file": 0.03, "kinematics": 0.05, "ik
 NODE_SPACING_S = 0.02
 
 REFERENCE_TERMS = 40
-TRANSLATION_WEIGHT = 5.0
+TRANSLATION_WEIGHT = 40.0
 TORQUE_REGULARISATION = 1e-6
 FORCE_REGULARISATION = 1e-3
-ACCELERATION_REGULARISATION = 1e-4
+ACCELERATION_REGULARISATION = 3e-6
 #: Weight of the squared rate of change of each foot's ground force, integrated over the
 #: stride, per (body weight per second)^2 s; the rate runs across phase switches. Load passes
 #: smoothly from foot to foot in double support (soft tissue and shoe, and the trailing foot's

@@ -75,8 +75,9 @@ def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
     assert r["converged"] and r["solver_status"] == "Solve_Succeeded"
     assert r["max_defect"] < 1e-6 and r["pelvis_residual_max"] < 1e-6
     assert r["min_vertical_contact_force_n"] > -1e-3  # unilateral contacts
-    assert r["joint_rms_deg"] < 2.5  # against the IK (measured 2.0 deg)
-    # against the joint angles that generated the markers (measured 2.0 deg RMS)
+    assert r["joint_rms_deg"] < 2.5  # against the IK (2.15 deg at 40 ms nodes, noise-free IK)
+    # against the joint angles that generated the markers (2.3 deg RMS at 20 ms nodes,
+    # noise-free IK)
     motion = read_storage(out / "S01/walk/reconstruction/reconstruction.mot")
     truth = read_storage(cohort / "walk_truth.mot")
     errors = [
@@ -92,7 +93,7 @@ def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
 def test_synthetic_plates_carry_the_model_motion_and_the_reconstruction_follows(batch):
     """The plates' total vertical force is m (a_com,z + g) of the walking model (so the IK
     motion reproduces it); the reconstruction is held to the plates per foot, over the stride
-    (measured at 40 ms nodes: r 0.83 / 0.87, RMSE 21 / 24 % body weight)."""
+    (40 ms nodes, noise-free IK: r 0.85 / 0.87, RMSE 20 / 21 % body weight)."""
     cohort, out, _ = batch
     trial = load_trial(cohort / "S01" / "walk.c3d")
     ik = load_ik_result(out / "S01/walk/ik")

@@ -298,7 +298,8 @@ def test_shared_parameter_reaches_its_analytic_value(mass_1d):
     assert solution.parameters["via"][0] == pytest.approx(2 / 9, abs=1e-8)
 
 
-def test_least_squares_tracking_with_gauss_newton_sqp_matches_ipopt(mass_1d):
+@pytest.mark.parametrize("qp_solver", ["qrqp", "ipopt"])
+def test_least_squares_tracking_with_gauss_newton_sqp_matches_ipopt(mass_1d, qp_solver):
     def build():
         problem = OptimalControlProblem()
         problem.add_phase(Phase("track", mass_1d, intervals=25, duration=1.0))
@@ -308,12 +309,34 @@ def test_least_squares_tracking_with_gauss_newton_sqp_matches_ipopt(mass_1d):
         problem.add_objective("effort", LeastSquares(lambda n: 0.01 * n.tau, "track"))
         return problem
 
-    gauss_newton = build().solve(Sqp(hessian="gauss-newton"))
+    gauss_newton = build().solve(Sqp(hessian="gauss-newton", qp_solver=qp_solver))
     interior = build().solve(Ipopt())
     assert gauss_newton.success and interior.success
     assert gauss_newton.objective == pytest.approx(interior.objective, rel=1e-6)
     assert np.allclose(gauss_newton.phase("track").q, interior.phase("track").q, atol=1e-6)
     assert gauss_newton.iterations < 20
+
+
+def test_gauss_newton_sqp_with_ipopt_qps_tracks_a_pendulum_at_its_torque_limit():
+    """Nonlinear dynamics and an active torque bound: the Gauss-Newton SQP, each QP solved by
+    IPOPT, reaches IPOPT's solution of the whole NLP."""
+
+    def build():
+        problem = OptimalControlProblem()
+        problem.add_phase(Phase("swing", pendulum(torque_limit=4.0), intervals=30, duration=2.0))
+        target = lambda n: n.q - ca.sin(ca.pi * n.t / 2.0)  # noqa: E731
+        problem.add_objective("track", LeastSquares(target, "swing"))
+        problem.add_objective("effort", LeastSquares(lambda n: 0.05 * n.tau, "swing"))
+        return problem
+
+    sqp = build().solve(Sqp(hessian="gauss-newton", qp_solver="ipopt", max_iterations=50))
+    interior = build().solve(Ipopt())
+    assert sqp.success and interior.success
+    # holding 1 rad needs m g l sin(1) = 8.3 N m: the 4 N m bound is active
+    assert np.abs(interior.phase("swing").tau).max() == pytest.approx(4.0, abs=1e-6)
+    assert sqp.objective == pytest.approx(interior.objective, rel=1e-8)
+    assert np.allclose(sqp.phase("swing").q, interior.phase("swing").q, atol=1e-6)
+    assert np.allclose(sqp.phase("swing").tau, interior.phase("swing").tau, atol=1e-5)
 
 
 def test_non_convergence_is_reported_with_the_last_iterate(mass_1d):

@@ -96,8 +96,31 @@ class Fatrop:
         }
 
 
+#: IPOPT's settings for one SQP subproblem: a convex QP, so its Hessian and Jacobian are
+#: constant and it is solved to a tolerance below the SQP's.
+QP_IPOPT = {
+    "print_level": 0,
+    "sb": "yes",
+    "linear_solver": "mumps",
+    "tol": 1e-10,
+    "mu_strategy": "adaptive",
+    "hessian_constant": "yes",
+    "jac_c_constant": "yes",
+    "jac_d_constant": "yes",
+    "max_iter": 500,
+}
+
+
 @dataclass(frozen=True)
 class Sqp:
+    """CasADi's ``sqpmethod`` (line search on the l1 merit function). ``hessian``:
+    ``"gauss-newton"`` (least-squares objectives only; the QP Hessian is ``2 J_r^T J_r``, as
+    MUSCOD-II uses for tracking problems), ``"exact"`` (node-structured) or
+    ``"limited-memory"``. ``qp_solver`` names a CasADi QP plugin (``"qrqp"``, ``"osqp"``,
+    ...) or ``"ipopt"``: each sparse QP solved by IPOPT with MUMPS (CasADi's ``nlpsol`` QP
+    plugin with :data:`QP_IPOPT`, updated by ``qp_options``). ``options`` go to
+    ``sqpmethod`` itself (``max_iter_ls``, ``second_order_corrections``, ...)."""
+
     hessian: str = "gauss-newton"
     qp_solver: str = "qrqp"
     max_iterations: int = 200
@@ -105,6 +128,7 @@ class Sqp:
     tolerance: float = 1e-8
     verbose: bool = False
     options: dict = field(default_factory=dict)
+    qp_options: dict = field(default_factory=dict)
 
     name = "sqpmethod"
 
@@ -115,18 +139,19 @@ class Sqp:
                 f"unknown SQP Hessian {self.hessian!r}",
                 "use 'gauss-newton', 'exact' or 'limited-memory'",
             )
-        qp_options = (
-            {
-                "print_iter": False,
-                "print_header": False,
-                "print_info": False,
+        qpsol, qp_options = self.qp_solver, dict(self.qp_options)
+        if qpsol == "qrqp":
+            quiet = {"print_iter": False, "print_header": False, "print_info": False}
+            qp_options = {**quiet, "error_on_fail": False, **qp_options}
+        elif qpsol == "ipopt":
+            qpsol = "nlpsol"
+            qp_options = {
+                "nlpsol": "ipopt",
                 "error_on_fail": False,
+                "nlpsol_options": {"ipopt": {**QP_IPOPT, **qp_options}, "print_time": False},
             }
-            if self.qp_solver == "qrqp"
-            else {}
-        )
         options = {
-            "qpsol": self.qp_solver,
+            "qpsol": qpsol,
             "qpsol_options": qp_options,
             "max_iter": self.max_iterations,
             "tol_pr": self.tolerance,
@@ -220,6 +245,8 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
     if progress is not None:
         callback = _IterationCallback(nlp["x"].numel(), nlp["lbg"], nlp["ubg"], progress)
         options["iteration_callback"] = callback
+    # IPOPT reads the upper triangle; sqpmethod wants the whole symmetric matrix
+    triangle = solver.name != "sqpmethod"
     if solver.hessian == "gauss-newton":
         if not transcription.is_least_squares:
             raise InputError(
@@ -227,9 +254,11 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
                 "Gauss-Newton needs every objective to be LeastSquares",
                 "use hessian='exact' or 'limited-memory'",
             )
-        options["hess_lag"] = lagrangian_hessian(transcription, gauss_newton=True)
+        options["hess_lag"] = lagrangian_hessian(
+            transcription, gauss_newton=True, upper_triangle=triangle
+        )
     elif solver.hessian == "exact" and getattr(solver, "structured_hessian", False):
-        options["hess_lag"] = lagrangian_hessian(transcription)
+        options["hess_lag"] = lagrangian_hessian(transcription, upper_triangle=triangle)
     if solver.name == "ipopt" and getattr(solver, "structured_hessian", False):
         options["jac_g"] = constraint_jacobian(transcription)
     if solver.name == "sqpmethod" and getattr(solver, "structured_hessian", False):

@@ -206,6 +206,17 @@ def sqp_gauss_newton_hpipm():
     return _sqp_gauss_newton("hpipm", {"error_on_fail": False})
 
 
+def sqp_gauss_newton_ipopt_qp():
+    """Each Gauss-Newton QP solved by IPOPT with MUMPS (``qp_solver="ipopt"``)."""
+    return _run(Sqp(hessian="gauss-newton", qp_solver="ipopt", max_iterations=100))
+
+
+def sqp_gauss_newton_ipopt_qp_soc():
+    """The same with second-order corrections and up to 10 line-search trials."""
+    options = {"second_order_corrections": True, "max_iter_ls": 10}
+    return _run(Sqp(hessian="gauss-newton", qp_solver="ipopt", max_iterations=100, options=options))
+
+
 def implicit_ipopt_exact_monotone():
     return _run(Ipopt(hessian="exact", options={"mu_strategy": "monotone"}))
 
@@ -237,6 +248,8 @@ CASES = [
     "sqp_gauss_newton_osqp_tight",
     "sqp_gauss_newton_qpoases",
     "sqp_gauss_newton_hpipm",
+    "sqp_gauss_newton_ipopt_qp",
+    "sqp_gauss_newton_ipopt_qp_soc",
     "implicit_ipopt_lbfgs",
     "implicit_ipopt_gauss_newton",
     "implicit_ipopt_generic_hessian",
@@ -251,6 +264,8 @@ if __name__ == "__main__":
         timeouts={
             "implicit_ipopt_exact_codegen_first": 1800,
             **{case: 200 for case in CASES if case.startswith("sqp_")},
+            "sqp_gauss_newton_ipopt_qp": 300,
+            "sqp_gauss_newton_ipopt_qp_soc": 400,
         },
     )
     report("stride_three_phase", rows)

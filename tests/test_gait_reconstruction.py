@@ -12,7 +12,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.cli.main import EXIT_BAD_INPUT, EXIT_FAILURE, main
+from humoc.cli.reconstruct import prosthetic_model_and_q, reconstruction_folder
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap import (
@@ -463,3 +465,72 @@ def test_two_strides_are_one_problem(rch):
     with pytest.raises(InputError, match="complete stride") as error:
         GaitReconstruction(rch["model"], rch["ik"].time_s, rch["ik"].q, rch["events"], strides=3)
     assert error.value.field == "strides"
+
+
+def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
+    """§5.1's prosthetic model (Table 5.3 shank on the left, head and shoulders rigid, elbows
+    free: 25 DoFs) built from the scaled Plug-in-Gait subject, through the CLI's folder path
+    on a coarse grid (0.04 s) with the plates' force not in the objective: converged (measured
+    35 iterations), defects under 1e-6, no pelvis actuation, unilateral forces, joint RMS 1.63
+    deg, vertical force r 0.96 / 0.95 and RMSE 10.2 / 8.9 % body weight (right / left)."""
+    shank = PROSTHETIC_SHANKS["transfem-gen1"]
+    model, q = prosthetic_model_and_q(
+        pig["model"], pig["ik"].q, "transfem-gen1", "left", elbows_free=True
+    )
+    assert model.nq == 25 and q.shape == (pig["ik"].q.shape[0], 25)
+    assert "elbow_left_rotY" in model.dof_names and "head_rotY" not in model.dof_names
+    left = model.tree.segment("shank_left")
+    assert left.mass_kg == shank.mass_kg
+    assert left.com == (0.0, 0.0, -shank.com_m)
+    assert left.inertia == pytest.approx(shank.inertia_kgm2)
+    assert model.tree.segment("shank_right") == pig["model"].tree.segment("shank_right")
+    column = pig["model"].dof_names.index("knee_left_rotY")
+    np.testing.assert_array_equal(
+        q[:, model.dof_names.index("knee_left_rotY")], pig["ik"].q[:, column]
+    )
+
+    out = tmp_path / "prosthetic"
+    out.mkdir()
+    results = reconstruction_folder(
+        PIG_MOTION,
+        pig["folder"],
+        out,
+        ReconstructionSettings(node_spacing_s=0.04, grf_weight=0.0),
+        prosthesis="transfem-gen1",
+        elbows_free=True,
+    )
+    assert results["converged"]
+    assert results["model_dofs"] == 25
+    assert len(results["joint_rms_by_dof_deg"]) == 25 - 3  # the rotations
+    assert results["max_defect"] <= 1e-6
+    assert results["pelvis_residual_max"] <= 1e-6
+    assert results["min_vertical_contact_force_n"] >= -1e-3
+    assert results["joint_rms_deg"] <= 2.0
+    validation = results["grf_validation"]
+    # the body weight is the prosthetic model's: the table's shank replaces the subject's
+    scaled_mass = pig["model"].tree.total_mass_kg
+    expected = scaled_mass - pig["model"].tree.segment("shank_left").mass_kg + shank.mass_kg
+    assert validation["body_weight_n"] == pytest.approx(9.81 * expected, rel=1e-9)
+    assert expected < scaled_mass - 0.3
+    for foot in ("right", "left"):
+        assert validation["vertical_r"][foot] >= 0.9
+        assert validation["vertical_rmse_bw"][foot] <= 0.11
+
+
+def test_unknown_prosthesis_is_an_input_error(pig, tmp_path, capsys):
+    status = main(
+        [
+            "reconstruct",
+            str(PIG_MOTION),
+            "--ik",
+            str(pig["folder"]),
+            "--prosthesis",
+            "wooden-leg",
+            "--out",
+            str(tmp_path / "bad"),
+        ]
+    )
+    assert status == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "--prosthesis" in err and "wooden-leg" in err
+    assert all(name in err for name in PROSTHETIC_SHANKS)

@@ -14,6 +14,7 @@ import resource
 import time
 from pathlib import Path
 
+from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.cli import ik as ik_command
 from humoc.cli.analyze import results_of, write_gait_parameters, write_orbital_energy
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
@@ -21,6 +22,7 @@ from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.figures import save_figure
 from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.model import PROSTHETIC_RIGID_JOINTS, prosthetic_variant
 from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
@@ -96,6 +98,24 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--grf-weight", type=float, default=0.0, help="extra vertical GRF tracking weight [1/BW]"
     )
+    parser.add_argument(
+        "--prosthesis",
+        metavar="NAME",
+        help="reconstruct with the prosthetic variant of §5.1: one shank with the measured "
+        f"parameters of Table 5.3 ({', '.join(sorted(PROSTHETIC_SHANKS))}), head, shoulders "
+        "and elbows rigid (23 DoFs)",
+    )
+    parser.add_argument(
+        "--prosthesis-side",
+        choices=("left", "right"),
+        default="left",
+        help="the prosthetic side (default left, the thesis's)",
+    )
+    parser.add_argument(
+        "--elbows-free",
+        action="store_true",
+        help="with --prosthesis: keep the elbows free (25 DoFs, the thesis's count)",
+    )
     parser.add_argument("--max-iterations", type=int, default=500, help="IPOPT iterations")
     parser.add_argument("--threads", type=int, default=1, help="threads for node functions")
     parser.add_argument(
@@ -150,6 +170,38 @@ def _stride_starts(
     return starts
 
 
+def _check_prosthesis(name: str | None) -> None:
+    if name is not None and name not in PROSTHETIC_SHANKS:
+        raise InputError(
+            "--prosthesis",
+            f"unknown prosthesis {name!r}",
+            "use one of " + ", ".join(sorted(PROSTHETIC_SHANKS)),
+        )
+
+
+def prosthetic_model_and_q(model, q, name: str, side: str = "left", elbows_free: bool = False):
+    """The prosthetic variant (:func:`humoc.model.prosthetic_variant`) of a scaled gait model
+    with the shank ``PROSTHETIC_SHANKS[name]`` on ``side``, and the columns of the IK ``q``
+    (n, model.nq) of its remaining DoFs, taken by name."""
+    if name not in PROSTHETIC_SHANKS:
+        raise InputError(
+            "--prosthesis",
+            f"unknown prosthesis {name!r}",
+            "use one of " + ", ".join(sorted(PROSTHETIC_SHANKS)),
+        )
+    rigid = tuple(j for j in PROSTHETIC_RIGID_JOINTS if not (elbows_free and j == "elbow"))
+    variant = prosthetic_variant(model, PROSTHETIC_SHANKS[name], side=side, rigid_joints=rigid)
+    missing = [n for n in variant.dof_names if n not in model.dof_names]
+    if missing:
+        raise InputError(
+            "--prosthesis",
+            f"the IK model has no DoF {', '.join(missing)}",
+            "use an IK folder of the 34-DoF gait model",
+        )
+    columns = [model.dof_names.index(n) for n in variant.dof_names]
+    return variant, q[:, columns]
+
+
 def _settings(args) -> ReconstructionSettings:
     return ReconstructionSettings(
         sequence=args.sequence,
@@ -200,6 +252,9 @@ def reconstruction_folder(
     one_by_one: bool = False,
     marker_map: str | None = None,
     forces: Path | None = None,
+    prosthesis: str | None = None,
+    prosthesis_side: str = "left",
+    elbows_free: bool = False,
     reporter: Reporter | None = None,
 ) -> dict:
     """Reconstruct the strides of a trial from its IK folder into ``out`` (an existing
@@ -213,14 +268,20 @@ def reconstruction_folder(
         strides: consecutive strides, solved as one problem, or with ``one_by_one`` each on
             its own (``out/stride_<n>`` when > 1).
         start_s: first toe off [s] (default: the stride with the most plate events).
+        prosthesis: a key of ``PROSTHETIC_SHANKS``: reconstruct with the prosthetic variant of
+            the scaled model on ``prosthesis_side`` (23 DoFs; 25 with ``elbows_free``).
     Raises:
         InputError: an unreadable trial or IK folder, missing or out-of-order events, too
-            few strides.
+            few strides, an unknown prosthesis.
     """
     reporter = reporter or Reporter(echo=False)
     settings = settings or ReconstructionSettings()
     trial = load_trial(trial_path, marker_map, forces)
     ik = load_ik_result(ik_path)
+    model, ik_q = ik.model, ik.result.q
+    if prosthesis is not None:
+        model, ik_q = prosthetic_model_and_q(model, ik_q, prosthesis, prosthesis_side, elbows_free)
+        reporter.progress(f"prosthetic model: {'; '.join(model.notes[-2:])}, {model.nq} DoFs")
     events = reconstruction_events(trial)
     starts = _stride_starts(events, strides, start_s, one_by_one, trial.source)
     joint = 1 if one_by_one else strides
@@ -229,9 +290,9 @@ def reconstruction_folder(
     for index, start in enumerate(starts):
         started = time.perf_counter()
         study = GaitReconstruction(
-            ik.model,
+            model,
             ik.result.time_s,
-            ik.result.q,
+            ik_q,
             events,
             settings,
             start_s=start,
@@ -268,7 +329,15 @@ def reconstruction_folder(
             f"{entry['wall_s']:.1f} s; joint RMS {entry['joint_rms_deg']:.2f} deg, max defect "
             f"{entry['max_defect']:.1e}; {vertical}"
         )
-    results = {"trial": trial.source, "ik": str(ik_path), **entries[0]}
+    results = {
+        "trial": trial.source,
+        "ik": str(ik_path),
+        "model_dofs": model.nq,
+        "prosthesis": None
+        if prosthesis is None
+        else {"name": prosthesis, "side": prosthesis_side, "elbows_free": elbows_free},
+        **entries[0],
+    }
     if len(entries) > 1:
         results["strides"] = entries
         results["converged"] = converged
@@ -280,6 +349,7 @@ def reconstruction_folder(
 def run(args, reporter: Reporter) -> int:
     out = prepare_output_folder(args.out, args.force)
     load_trial(args.trial, args.marker_map)  # a bad trial is refused before the IK runs
+    _check_prosthesis(args.prosthesis)
     if args.ik is None:
         _ik(args, out, reporter)
     results = reconstruction_folder(
@@ -291,6 +361,9 @@ def run(args, reporter: Reporter) -> int:
         start_s=args.start,
         one_by_one=args.one_by_one,
         marker_map=args.marker_map,
+        prosthesis=args.prosthesis,
+        prosthesis_side=args.prosthesis_side,
+        elbows_free=args.elbows_free,
         reporter=reporter,
     )
     return EXIT_OK if results["converged"] else EXIT_FAILURE

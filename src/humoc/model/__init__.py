@@ -6,6 +6,7 @@ from humoc.model.gait3d import (
     TABLE_B1,
     build_gait_model,
     build_prosthetic_model,
+    prosthetic_variant,
 )
 from humoc.model.human import BodyProportions, HumanModel, ModelKind
 from humoc.model.plug_in_gait import PLUG_IN_GAIT_FULL_BODY
@@ -37,6 +38,7 @@ __all__ = [
     "biomod_text",
     "build_gait_model",
     "build_prosthetic_model",
+    "prosthetic_variant",
     "build_sts_model",
     "write_biomod",
 ]

@@ -21,6 +21,7 @@ lies under the ankle at the foot height, the hallux at the foot length ahead of 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Mapping
 
 from humoc.anthropometry import SegmentParameters, SegmentTable, Subject, segment_table
@@ -346,3 +347,56 @@ def build_prosthetic_model(
 def _check_positive(field: str, value: float) -> None:
     if not value > 0:
         raise InputError(field, f"must be positive, got {value!r}")
+
+
+def prosthetic_variant(
+    model: HumanModel,
+    prosthetic_shank: SegmentParameters,
+    *,
+    side: str = "left",
+    rigid_joints: Iterable[str] = PROSTHETIC_RIGID_JOINTS,
+) -> HumanModel:
+    """The §5.1 prosthetic variant of an already built (e.g. scaled) 34-DoF gait model.
+
+    As :func:`build_prosthetic_model`, but from ``model``'s own tree: the DoFs of
+    ``rigid_joints`` are removed (those joints frozen at q = 0) and the ``side`` shank takes the
+    mass, COM distance from the knee and inertia of ``prosthetic_shank`` (Table 5.3). The joint
+    positions, markers and contact points stay those of ``model``: the knee-ankle distance is
+    the subject's (the prosthesis is fitted to the leg's length), not the table's 0.41 m.
+    """
+    if side not in SIDES:
+        raise InputError("side", f"unknown side {side!r}", "use 'left' or 'right'")
+    if not isinstance(prosthetic_shank, SegmentParameters):
+        prosthetic_shank = SegmentParameters.from_mapping(prosthetic_shank, "prosthetic shank")
+    rigid = frozenset(rigid_joints)
+    known = {_joint_kind(j) for j in _JOINT_SEGMENT} | set(_JOINT_SEGMENT)
+    unknown = sorted(rigid - known)
+    if unknown or "pelvis" in rigid:
+        raise InputError(
+            "rigid_joints",
+            f"cannot make {', '.join(unknown) or 'pelvis'} rigid",
+            f"use joint kinds among {', '.join(sorted(known - {'pelvis'}))}",
+        )
+    frozen = {
+        segment
+        for joint, segment in _JOINT_SEGMENT.items()
+        if joint in rigid or _joint_kind(joint) in rigid
+    }
+    shank = f"shank_{side}"
+    mass, com, inertia = _along_z(prosthetic_shank, -1)
+    segments = []
+    for segment in model.tree.segments:
+        if segment.name in frozen:
+            segment = dataclasses.replace(segment, dofs=())
+        if segment.name == shank:
+            segment = dataclasses.replace(segment, mass_kg=mass, com=com, inertia=inertia)
+        segments.append(segment)
+    tree = dataclasses.replace(model.tree, segments=tuple(segments))
+    notes = (
+        f"{side} shank inertia replaced by measured parameters "
+        f"(mass {prosthetic_shank.mass_kg} kg, COM {prosthetic_shank.com_m} m below the knee)",
+        f"rigid joints: {', '.join(sorted(rigid))}",
+    )
+    return dataclasses.replace(
+        model, kind=ModelKind.PROSTHETIC3D, tree=tree, notes=model.notes + notes
+    )

@@ -16,6 +16,7 @@ from humoc.model import (
     biomod_text,
     build_gait_model,
     build_prosthetic_model,
+    prosthetic_variant,
 )
 
 RNG = np.random.default_rng(20261213)
@@ -120,6 +121,30 @@ def test_prosthetic_variant(prosthetic_model):
         )
     with pytest.raises(InputError, match="com_m"):
         build_prosthetic_model(preset("adult-female-prosthetic"), {"length_m": 0.4})
+
+
+def test_prosthetic_variant_of_a_built_model_is_the_builders_tree():
+    """With the table's shank geometry on that side, the variant of the 34-DoF model is the
+    tree :func:`build_prosthetic_model` builds; otherwise the built model's geometry stays."""
+    subject = preset("adult-female-prosthetic")
+    shank = PROSTHETIC_SHANKS["transfem-gen2"]
+    for side, rigid in (("left", ("head", "shoulder", "elbow")), ("right", ("head", "shoulder"))):
+        built = build_prosthetic_model(subject, shank, side=side, rigid_joints=rigid)
+        intact = build_gait_model(subject, side_segments={(side, "shank"): shank})
+        variant = prosthetic_variant(intact, shank, side=side, rigid_joints=rigid)
+        assert variant.tree == built.tree
+        assert variant.nq == (23 if "elbow" in rigid else 25)
+    plain = build_gait_model(subject)
+    variant = prosthetic_variant(plain, shank)
+    assert variant.tree.segment("foot_left").joint_position == (
+        plain.tree.segment("foot_left").joint_position
+    )
+    removed = plain.tree.segment("shank_left").mass_kg - shank.mass_kg
+    assert variant.tree.total_mass_kg == pytest.approx(plain.tree.total_mass_kg - removed)
+    with pytest.raises(InputError, match="rigid_joints"):
+        prosthetic_variant(plain, shank, rigid_joints=("pelvis",))
+    with pytest.raises(InputError, match="side"):
+        prosthetic_variant(plain, shank, side="middle")
 
 
 def test_sts_model_structure(sts_model):

@@ -293,6 +293,26 @@ def build_gait_model(
     return HumanModel(ModelKind.GAIT3D, subject, table, tree, proportions)
 
 
+def _prosthesis_arguments(
+    side: str, prosthetic_shank, rigid_joints: Iterable[str]
+) -> tuple[SegmentParameters, frozenset[str]]:
+    """The checked side, shank parameters and rigid joints of a prosthetic variant."""
+    if side not in SIDES:
+        raise InputError("side", f"unknown side {side!r}", "use 'left' or 'right'")
+    if not isinstance(prosthetic_shank, SegmentParameters):
+        prosthetic_shank = SegmentParameters.from_mapping(prosthetic_shank, "prosthetic shank")
+    rigid = frozenset(rigid_joints)
+    known = {_joint_kind(j) for j in _JOINT_SEGMENT} | set(_JOINT_SEGMENT)
+    unknown = sorted(rigid - known)
+    if unknown or "pelvis" in rigid:
+        raise InputError(
+            "rigid_joints",
+            f"cannot make {', '.join(unknown) or 'pelvis'} rigid",
+            f"use joint kinds among {', '.join(sorted(known - {'pelvis'}))}",
+        )
+    return prosthetic_shank, rigid
+
+
 def build_prosthetic_model(
     subject: Subject,
     prosthetic_shank: SegmentParameters,
@@ -318,19 +338,7 @@ def build_prosthetic_model(
         rigid_joints: joint kinds (``head``, ``shoulder``, ``elbow``, ``hip``, ...) or joint names
             (``elbow_left``) to make rigid.
     """
-    if side not in SIDES:
-        raise InputError("side", f"unknown side {side!r}", "use 'left' or 'right'")
-    if not isinstance(prosthetic_shank, SegmentParameters):
-        prosthetic_shank = SegmentParameters.from_mapping(prosthetic_shank, "prosthetic shank")
-    rigid = frozenset(rigid_joints)
-    known = {_joint_kind(j) for j in _JOINT_SEGMENT} | set(_JOINT_SEGMENT)
-    unknown = sorted(rigid - known)
-    if unknown or "pelvis" in rigid:
-        raise InputError(
-            "rigid_joints",
-            f"cannot make {', '.join(unknown) or 'pelvis'} rigid",
-            f"use joint kinds among {', '.join(sorted(known - {'pelvis'}))}",
-        )
+    prosthetic_shank, rigid = _prosthesis_arguments(side, prosthetic_shank, rigid_joints)
     _check_positive("torque_limit_nm", torque_limit_nm)
     table = table or segment_table(subject)
     proportions = proportions or BodyProportions()
@@ -364,19 +372,7 @@ def prosthetic_variant(
     positions, markers and contact points stay those of ``model``: the knee-ankle distance is
     the subject's (the prosthesis is fitted to the leg's length), not the table's 0.41 m.
     """
-    if side not in SIDES:
-        raise InputError("side", f"unknown side {side!r}", "use 'left' or 'right'")
-    if not isinstance(prosthetic_shank, SegmentParameters):
-        prosthetic_shank = SegmentParameters.from_mapping(prosthetic_shank, "prosthetic shank")
-    rigid = frozenset(rigid_joints)
-    known = {_joint_kind(j) for j in _JOINT_SEGMENT} | set(_JOINT_SEGMENT)
-    unknown = sorted(rigid - known)
-    if unknown or "pelvis" in rigid:
-        raise InputError(
-            "rigid_joints",
-            f"cannot make {', '.join(unknown) or 'pelvis'} rigid",
-            f"use joint kinds among {', '.join(sorted(known - {'pelvis'}))}",
-        )
+    prosthetic_shank, rigid = _prosthesis_arguments(side, prosthetic_shank, rigid_joints)
     frozen = {
         segment
         for joint, segment in _JOINT_SEGMENT.items()

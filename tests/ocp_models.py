@@ -153,3 +153,37 @@ class MassAsParameter:
     def axis_rows(self, point_axes):
         rows = self.unit.axis_rows(point_axes)
         return lambda q, qdot, p: rows(q, qdot)
+
+
+def pendulum_swing_up_problem():
+    """Minimum time and effort swing-up of a torque-limited pendulum (4 N m) from hanging at
+    rest to upright at rest, free duration in [0.5, 8] s, 80 intervals, linear guess."""
+    import casadi as ca
+    import numpy as np
+
+    from humoc.ocp import (
+        FreeDuration,
+        Lagrange,
+        Mayer,
+        NodeConstraint,
+        OptimalControlProblem,
+        Phase,
+        guess,
+    )
+
+    problem = OptimalControlProblem()
+    problem.add_phase(
+        Phase(
+            "swing", pendulum(torque_limit=4.0), intervals=80, duration=FreeDuration(3.0, 0.5, 8.0)
+        )
+    )
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)), weight=1e-2)
+    problem.add_objective("time", Mayer(lambda n: n.duration, "swing"))
+    problem.add_constraint(
+        "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "swing", "start")
+    )
+    problem.add_constraint(
+        "upright", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
+    )
+    problem.set_initial_guess("swing", "q", guess.linear([0.0], [np.pi]))
+    return problem

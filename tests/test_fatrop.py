@@ -15,17 +15,15 @@ from humoc.ocp import (
     Impact,
     Ipopt,
     Lagrange,
-    Mayer,
     NodeConstraint,
     OptimalControlProblem,
     Phase,
     SharedParameter,
-    guess,
 )
 from humoc.ocp.staging import stage_order
 from test_ocp import mass_design_problem, rest_to_rest
 
-from ocp_models import pendulum, point_mass_1d, point_mass_2d
+from ocp_models import pendulum_swing_up_problem, point_mass_1d, point_mass_2d
 
 
 @pytest.fixture(scope="module")
@@ -63,23 +61,7 @@ def test_double_integrator_matches_ipopt_and_the_closed_form(mass_1d, formulatio
 
 
 def test_pendulum_swing_up_with_free_duration_matches_ipopt():
-    def build():
-        problem = OptimalControlProblem()
-        problem.add_phase(
-            Phase("swing", pendulum(torque_limit=4.0), 80, FreeDuration(3.0, 0.5, 8.0))
-        )
-        problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)), weight=1e-2)
-        problem.add_objective("time", Mayer(lambda n: n.duration, "swing"))
-        problem.add_constraint(
-            "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "swing", "start")
-        )
-        problem.add_constraint(
-            "upright", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
-        )
-        problem.set_initial_guess("swing", "q", guess.linear([0.0], [np.pi]))
-        return problem
-
-    interior, structured = both(build)
+    interior, structured = both(pendulum_swing_up_problem)
     assert structured.durations["swing"] == pytest.approx(interior.durations["swing"], abs=1e-5)
     assert structured.objective == pytest.approx(interior.objective, rel=1e-6)
     assert np.allclose(structured.phase("swing").q, interior.phase("swing").q, atol=1e-4)

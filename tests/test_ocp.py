@@ -28,7 +28,13 @@ from humoc.ocp import (
     guess,
 )
 
-from ocp_models import MassAsParameter, pendulum, point_mass_1d, point_mass_2d
+from ocp_models import (
+    MassAsParameter,
+    pendulum,
+    pendulum_swing_up_problem,
+    point_mass_1d,
+    point_mass_2d,
+)
 
 FORMULATIONS = ["implicit", "explicit_rk4"]
 CONTROLS = ["piecewise_linear", "piecewise_constant"]
@@ -138,18 +144,7 @@ def test_both_formulations_agree_exactly_on_the_double_integrator(mass_1d):
 
 
 def test_pendulum_swing_up_reaches_the_target_and_the_dynamics_hold():
-    model = pendulum(torque_limit=4.0)
-    problem = OptimalControlProblem()
-    problem.add_phase(Phase("swing", model, intervals=80, duration=FreeDuration(3.0, 0.5, 8.0)))
-    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)), weight=1e-2)
-    problem.add_objective("time", Mayer(lambda n: n.duration, "swing"))
-    problem.add_constraint(
-        "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "swing", "start")
-    )
-    problem.add_constraint(
-        "upright", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
-    )
-    problem.set_initial_guess("swing", "q", guess.linear([0.0], [np.pi]))
+    problem = pendulum_swing_up_problem()
     solution = problem.solve(Ipopt())
     assert solution.success
     phase = solution.phase("swing")

@@ -83,7 +83,8 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "--sequence",
         choices=sorted(SEQUENCES),
         default="thesis",
-        help="thesis: the 12 stages of Fig. 5.2 (default); flat: flat feet only (6 stages)",
+        help="thesis: the 12 stages of Fig. 5.2 (default); hallux-push-off: the same with each "
+        "trailing foot pushing off on its hallux point alone; flat: flat feet only (6 stages)",
     )
     parser.add_argument(
         "--torque-limit",

@@ -25,6 +25,9 @@ An impact is the engine's :class:`~humoc.ocp.Impact` transition (2.27, restituti
 two phases, so the twelve stages are eight phases and four impacts. ``STAGES_FLAT`` is the
 reduced sequence with flat feet only: B flat; impact A flat; double support; B's toe off; A
 flat; impact B flat; double support; A's toe off (four phases, two impacts).
+``STAGES_HALLUX_PUSH_OFF`` (``sequence="hallux-push-off"``) is Fig. 5.2 with stages 6 and 12
+changed: the trailing foot pushes off on its hallux point alone (x y z), free to roll over
+the first metatarsal head, as the recorded foot does once its lateral forefoot unloads.
 
 **Events.** Toe offs and heel strikes come from :func:`humoc.mocap.detect_gait_events` (force
 plates first, kinematics where no plate carries the foot). Heel off and foot flat, which no
@@ -120,6 +123,7 @@ FOOT_CONTACTS: dict[str, tuple[tuple[str, str], ...]] = {
     "flat": (("heel", "xyz"), ("hallux", "yz"), ("meta5", "z")),
     "forefoot": (("hallux", "xyz"), ("meta5", "yz")),
     "heel": (("heel", "xyz"),),
+    "hallux": (("hallux", "xyz"),),
 }
 FOOT_POINTS = ("heel", "hallux", "meta5")
 
@@ -161,7 +165,7 @@ LOADED_N = 20.0
 
 @dataclass(frozen=True)
 class StageSpec:
-    """One stage of a sequence: each foot's contact ('flat', 'forefoot', 'heel' or None) by
+    """One stage of a sequence: each foot's contact (a key of ``FOOT_CONTACTS`` or None) by
     role ('A' swings first, 'B' stands first), whether an impact begins it, and the events
     bounding it (names of :func:`stride_events` keys)."""
 
@@ -188,6 +192,18 @@ STAGES_THESIS: tuple[StageSpec, ...] = (
     _stage("A_forefoot_B_flat", "forefoot", "flat", True, "foot_flat_B", "toe_off_A_end"),
 )
 
+#: Fig. 5.2 with the trailing foot's push-off on its hallux point alone: in the double support
+#: before each toe off (stages 6 and 12) the trailing foot touches the floor at the first
+#: metatarsal head only, free to roll over it, and Meta5's force vanishes at the other foot's
+#: foot flat. In recorded push-off the lateral forefoot unloads first and the foot rolls
+#: toward the big toe, which the two-point forefoot line cannot do (docs/reconstruction.md).
+STAGES_HALLUX_PUSH_OFF: tuple[StageSpec, ...] = (
+    *STAGES_THESIS[:3],
+    _stage("B_hallux_A_flat", "flat", "hallux", True, "foot_flat_A", "toe_off_B"),
+    *STAGES_THESIS[4:7],
+    _stage("A_hallux_B_flat", "hallux", "flat", True, "foot_flat_B", "toe_off_A_end"),
+)
+
 #: The reduced sequence: flat feet only, heel-strike impacts onto the flat foot.
 STAGES_FLAT: tuple[StageSpec, ...] = (
     _stage("B_flat", None, "flat", False, "toe_off_A", "heel_strike_A"),
@@ -196,7 +212,11 @@ STAGES_FLAT: tuple[StageSpec, ...] = (
     _stage("double_B_front", "flat", "flat", True, "heel_strike_B", "toe_off_A_end"),
 )
 
-SEQUENCES = {"thesis": STAGES_THESIS, "flat": STAGES_FLAT}
+SEQUENCES = {
+    "thesis": STAGES_THESIS,
+    "hallux-push-off": STAGES_HALLUX_PUSH_OFF,
+    "flat": STAGES_FLAT,
+}
 
 
 # --- events ---------------------------------------------------------------------------------
@@ -448,7 +468,7 @@ class Stage:
     bounds [s], and the number of intervals."""
 
     spec: StageSpec
-    support: dict  # Side -> 'flat' | 'forefoot' | 'heel' | None
+    support: dict  # Side -> a key of FOOT_CONTACTS, or None
     start_s: float
     end_s: float
     lower_s: float
@@ -579,7 +599,7 @@ def build_stages(
     node_spacing_s: float = NODE_SPACING_S,
     forefoot: dict | None = None,
 ) -> tuple[Stage, ...]:
-    """The stages of ``sequence`` ('thesis' or 'flat') with their initial times from the
+    """The stages of ``sequence`` (a key of ``SEQUENCES``) with their initial times from the
     stride's events and the contact times of :func:`contact_times`."""
     if sequence not in SEQUENCES:
         raise InputError("sequence", f"unknown {sequence!r}", f"use one of {', '.join(SEQUENCES)}")

@@ -148,6 +148,33 @@ def test_thesis_sequence_of_fig_5_2(study):
     assert 3.053 < times["foot_flat_A"] < 3.144
 
 
+def test_hallux_push_off_sequence(pig):
+    """hallux-push-off: Fig. 5.2 but stages 6 and 12 with the trailing foot on its hallux
+    alone (x y z); Meta5's normal force vanishes at the end of the stage before (the other
+    foot's foot flat), and Meta5 is a free point (kept above the floor) through stage 6."""
+    study = GaitReconstruction(
+        pig["model"],
+        pig["ik"].time_s,
+        pig["ik"].q,
+        pig["events"],
+        ReconstructionSettings(sequence="hallux-push-off"),
+    )
+    stages = study.stages
+    assert [s.name for s in stages][3::4] == ["B_hallux_A_flat", "A_hallux_B_flat"]
+    assert dict(stages[3].support) == {R: "hallux", L: "flat"}
+    assert dict(stages[7].support) == {R: "flat", L: "hallux"}
+    assert [sum(len(c.axes) for c in s.contacts()) for s in stages] == [6, 5, 8, 9, 6, 5, 8, 9]
+    assert [(c.point, c.axes) for c in stages[3].contacts() if c.point.endswith("_right")] == [
+        ("hallux_right", ("x", "y", "z"))
+    ]
+    assert "meta5_right" in stages[3].free_points()
+    # the end of stage 3 (right forefoot, left heel): the right Meta5 force is zero there
+    rows, lower, upper = study._end_rows(2)
+    problem_rows = {c.point for c in stages[2].contacts()} - {c.point for c in stages[3].contacts()}
+    assert problem_rows == {"meta5_right"}
+    assert len(rows) >= 1 and (lower[0], upper[0]) == (0.0, 0.0)
+
+
 def test_flat_sequence_and_constraints(pig):
     flat = GaitReconstruction(
         pig["model"],
@@ -465,6 +492,35 @@ def test_two_strides_are_one_problem(rch):
     with pytest.raises(InputError, match="complete stride") as error:
         GaitReconstruction(rch["model"], rch["ik"].time_s, rch["ik"].q, rch["events"], strides=3)
     assert error.value.field == "strides"
+
+
+def test_multistride_walk_with_hallux_push_off(rch):
+    """A stride of the multi-stride walk (lower-body markers, 48.8 kg) with the hallux
+    push-off: converged, within 2 deg of its IK (measured 1.87 deg; the thesis sequence 2.29,
+    docs/reconstruction.md), defects under 1e-6, unilateral forces, and the vertical forces
+    against the plates within r >= 0.9 and RMSE <= 10 % body weight (measured r 0.945 / 0.978,
+    8.7 / 8.2 %)."""
+    trial = rch["trial"]
+    study = GaitReconstruction(
+        rch["model"],
+        rch["ik"].time_s,
+        rch["ik"].q,
+        rch["events"],
+        ReconstructionSettings(sequence="hallux-push-off"),
+        start_s=6.543,
+        plates=trial.force_plates,
+    )
+    result = study.solve()
+    summary = result.summary()
+    assert result.converged
+    assert summary["joint_rms_deg"] <= 2.0
+    assert summary["max_defect"] <= 1e-6
+    assert summary["min_vertical_contact_force_n"] >= -1e-3
+    assert summary["pelvis_residual_max"] <= 1e-6
+    validation = grf_validation(result, trial.force_plates)
+    for side in ("right", "left"):
+        assert validation["vertical_r"][side] >= 0.9
+        assert validation["vertical_rmse_bw"][side] <= 0.10
 
 
 def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):

@@ -13,6 +13,13 @@ over the full decision vector, which for the 34-DoF model costs about 1.5 s per 
 against tens of milliseconds here. Blocks whose arguments are not linear in ``x`` (the
 explicit formulation) fall back to the generic Hessian of their own part only.
 
+The products ``A^T D A`` (and ``D A`` for the constraint Jacobian) are not formed at every
+evaluation: each nonzero of the result is a fixed linear combination of the node blocks'
+nonzeros, so one constant sparse matrix maps the stacked block nonzeros to the result's
+(:class:`_Assembly`). On the gait reconstruction this took the Hessian from 164 to 89 ms per
+evaluation, the products and sums of sparse MX matrices having cost more than the node
+Hessians themselves.
+
 The Gauss-Newton variant replaces the Lagrangian's Hessian by ``2 sum w J_r^T J_r`` of the
 least-squares residuals, built the same way.
 """
@@ -21,6 +28,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import scipy.sparse
 
 from humoc.ocp.codegen import compiled_derivative
 
@@ -59,18 +67,102 @@ def _node_hessian(function: ca.Function, gauss_newton: bool) -> ca.Function:
     return ca.Function(f"{function.name()}_{kind}", [*inputs, mu], [hessian])
 
 
+class _Assembly:
+    """A sparse MX matrix assembled from node blocks by one constant sparse map.
+
+    Each added ``blocks`` (the mapped node derivatives, node after node) contributes
+    ``L^T blockdiag_k(B_k) R`` with constant sparse ``L`` and ``R`` (rows: the blocks' rows and
+    columns, node after node). Every nonzero of the result is a fixed linear combination of the
+    blocks' nonzeros, so :meth:`matrix` evaluates the whole sum as ``M @ nz(blocks)`` with M
+    computed here once, instead of sparse products and sums of MX matrices at every call (on the
+    gait reconstruction those took 60 % of a Hessian evaluation)."""
+
+    def __init__(self, shape: tuple[int, int]):
+        self.shape = shape
+        self.values: list[ca.MX] = []
+        self.offset = 0
+        self.rows: list[np.ndarray] = []
+        self.cols: list[np.ndarray] = []
+        self.coefficients: list[np.ndarray] = []
+        self.sources: list[np.ndarray] = []
+        self.extra = ca.MX(*shape)
+
+    def add(self, blocks: ca.MX, count: int, left, right) -> None:
+        """``left`` (rows of blocks x shape[0]) and ``right`` (columns x shape[1]) as scipy
+        CSR matrices."""
+        if count == 0 or blocks.nnz() == 0:
+            return
+        block_rows, block_cols = (
+            np.asarray(v, dtype=np.int64) for v in blocks.sparsity().get_triplet()
+        )
+        width = blocks.shape[1] // count
+        p = (block_cols // width) * blocks.shape[0] + block_rows  # row of blockdiag
+        q = block_cols  # column of blockdiag
+        source = self.offset + np.arange(block_rows.size)
+        first, i, left_values = _expand(left, p)
+        second, j, right_values = _expand(right, q[first])
+        self.rows.append(i[second])
+        self.cols.append(j)
+        self.coefficients.append(left_values[second] * right_values)
+        self.sources.append(source[first[second]])
+        self.values.append(ca.vec(blocks.nz[:]))
+        self.offset += block_rows.size
+
+    def add_matrix(self, matrix: ca.MX) -> None:
+        self.extra = self.extra + matrix
+
+    def matrix(self, upper_triangle: bool = False) -> ca.MX:
+        extra = ca.triu(self.extra) if upper_triangle else self.extra
+        if not self.values:
+            return extra
+        rows, cols = np.concatenate(self.rows), np.concatenate(self.cols)
+        coefficients, sources = np.concatenate(self.coefficients), np.concatenate(self.sources)
+        if upper_triangle:
+            keep = rows <= cols
+            rows, cols, coefficients, sources = (
+                v[keep] for v in (rows, cols, coefficients, sources)
+            )
+        n_rows = self.shape[0]
+        keys, position = np.unique(cols * n_rows + rows, return_inverse=True)
+        sparsity = ca.Sparsity.triplet(
+            n_rows, self.shape[1], (keys % n_rows).tolist(), (keys // n_rows).tolist()
+        )
+        weights = scipy.sparse.csc_matrix(
+            (coefficients, (position, sources)), shape=(keys.size, self.offset)
+        )
+        weights.sum_duplicates()
+        constant = ca.DM(
+            ca.Sparsity(keys.size, self.offset, weights.indptr.tolist(), weights.indices.tolist()),
+            weights.data,
+        )
+        nonzeros = ca.mtimes(constant, ca.vertcat(*self.values))
+        return ca.MX(sparsity, nonzeros) + extra
+
+
+def _expand(matrix, rows: np.ndarray):
+    """For each entry of ``rows``, every nonzero of that row of the CSR ``matrix``: (index of
+    the entry, column, value), entry after entry."""
+    starts = matrix.indptr[rows]
+    counts = matrix.indptr[rows + 1] - starts
+    entry = np.repeat(np.arange(rows.size), counts)
+    within = np.arange(entry.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    positions = starts[entry] + within
+    return entry, matrix.indices[positions], matrix.data[positions]
+
+
 def _stacked(term) -> ca.MX:
     """The arguments of every column stacked node after node: [z_1; z_2; ...]."""
     return ca.vec(ca.vertcat(*term.args)) if term.args else ca.MX(0, 1)
 
 
 def _linear_map(term, x: ca.MX):
-    """A = dz/dx as a constant sparse DM if the stacked arguments are linear in x, else None."""
+    """A = dz/dx as a constant scipy CSR matrix if the stacked arguments are linear in x, else
+    None."""
     stacked = _stacked(term)
     if stacked.numel() and not ca.is_linear(stacked, x):
         return None
     jacobian = ca.Function("argument_map", [x], [ca.jacobian(stacked, x)])
-    return ca.DM(jacobian(np.zeros(x.numel())))
+    return scipy.sparse.csr_matrix(ca.DM(jacobian(np.zeros(x.numel()))).sparse())
 
 
 def _argument_offsets(term) -> list[int]:
@@ -89,39 +181,34 @@ def _part_args(term, part) -> list:
     return [term.args[i][list(rows), :] for i, rows in part.inputs]
 
 
-def _parts_contribution(term, multipliers, a, transcription, cache: dict):
+def _parts_contribution(term, multipliers, a, transcription, cache: dict, assembly) -> None:
     """sum over parts of A_p^T blockdiag(H_p,k) A_p, each part's node Hessian built once."""
-    total = ca.MX(a.shape[1], a.shape[1])
     for part in term.parts:
         hessian = _derivative(transcription, part.function, "hessian", cache)
         mapped = transcription.map_over_nodes(hessian, term.count)
         blocks = mapped(*_part_args(term, part), multipliers[list(part.outputs), :])
-        size = blocks.shape[0]
-        if size == 0 or blocks.nnz() == 0:
-            continue
-        diagonal = ca.diagcat(*ca.horzsplit(blocks, list(range(0, size * term.count + 1, size))))
-        rows = a[_part_rows(term, part).tolist(), :]
-        total = total + ca.mtimes(rows.T, ca.mtimes(diagonal, rows))
-    return total
+        rows = a[_part_rows(term, part)]
+        assembly.add(blocks, term.count, rows, rows)
 
 
-def _contribution(term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, transcription, cache):
-    """A^T blockdiag(H_k) A for one node term with per-column multipliers (n_out x count)."""
+def _contribution(
+    term, multipliers: ca.MX, x: ca.MX, gauss_newton: bool, transcription, cache, assembly, scale=1
+) -> bool:
+    """Add A^T blockdiag(H_k) A of one node term with per-column multipliers (n_out x count)
+    to ``assembly`` (Gauss-Newton: ``scale`` times its 2 J^T J blocks, which take no
+    multipliers); False, adding nothing, if its arguments are not linear in x."""
     a = _linear_map(term, x)
     if a is None:
-        return None
+        return False
     if term.parts and not gauss_newton:
-        return _parts_contribution(term, multipliers, a, transcription, cache)
+        _parts_contribution(term, multipliers, a, transcription, cache, assembly)
+        return True
     kind = "gauss_newton" if gauss_newton else "hessian"
     hessian = transcription.map_over_nodes(
         _derivative(transcription, term.function, kind, cache), term.count
     )
-    blocks = hessian(*term.args, multipliers)
-    size = blocks.shape[0]
-    if size == 0:
-        return ca.MX(x.numel(), x.numel())
-    diagonal = ca.diagcat(*ca.horzsplit(blocks, list(range(0, size * term.count + 1, size))))
-    return ca.mtimes(a.T, ca.mtimes(diagonal, a))
+    assembly.add(scale * hessian(*term.args, multipliers), term.count, a, a)
+    return True
 
 
 def lagrangian_hessian(
@@ -133,47 +220,47 @@ def lagrangian_hessian(
     x, g = nlp["x"], nlp["g"]
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", g.numel())
-    total = ca.MX(x.numel(), x.numel())
     cache: dict = {}  # node Hessians of shared parts, by function
+    assembly = _Assembly((x.numel(), x.numel()))
     if not gauss_newton:
         offset = 0
         for block in transcription.constraint_blocks:
             size = block.expression.numel()
             multipliers = lam_g[offset : offset + size]
             offset += size
-            part = None
             if block.term is not None:
                 shaped = ca.reshape(multipliers, block.term.function.numel_out(0), block.term.count)
-                part = _contribution(block.term, shaped, x, gauss_newton, transcription, cache)
-            if part is None:
-                if ca.is_linear(block.expression, x):
+                if _contribution(
+                    block.term, shaped, x, gauss_newton, transcription, cache, assembly
+                ):
                     continue
-                part, _ = ca.hessian(ca.dot(multipliers, block.expression), x)
-            total = total + part
+            if ca.is_linear(block.expression, x):
+                continue
+            part, _ = ca.hessian(ca.dot(multipliers, block.expression), x)
+            assembly.add_matrix(part)
     for objective in transcription.objective_parts:
         if gauss_newton:
             if objective.residual is None:
                 continue
             term = objective.residual
-            weight = lam_f * objective.weight
             rows = term.function.numel_out(0)
-            part = _contribution(term, ca.MX.zeros(rows, term.count), x, True, transcription, cache)
-            if part is None:
+            zeros = ca.MX.zeros(rows, term.count)
+            scale = lam_f * objective.weight
+            if not _contribution(term, zeros, x, True, transcription, cache, assembly, scale):
                 raise ValueError("Gauss-Newton needs residuals linear in their arguments")
-            total = total + weight * part
             continue
         term = objective.node
         multipliers = ca.repmat(lam_f * objective.weight, 1, term.count)
-        part = _contribution(term, multipliers, x, False, transcription, cache)
-        if part is None:
-            stacked = ca.sum2(transcription.map_over_nodes(term.function, term.count)(*term.args))
-            part, _ = ca.hessian(lam_f * objective.weight * stacked, x)
-        total = total + part
+        if _contribution(term, multipliers, x, False, transcription, cache, assembly):
+            continue
+        stacked = ca.sum2(transcription.map_over_nodes(term.function, term.count)(*term.args))
+        part, _ = ca.hessian(lam_f * objective.weight * stacked, x)
+        assembly.add_matrix(part)
     p = ca.MX.sym("p", 0)
     return ca.Function(
         "nlp_hess_l",
         [x, p, lam_f, lam_g],
-        [ca.triu(total) if upper_triangle else total],
+        [assembly.matrix(upper_triangle)],
         ["x", "p", "lam_f", "lam_g"],
         ["hess_gamma_x_x"],
     )
@@ -187,29 +274,26 @@ def _node_jacobian(function: ca.Function) -> ca.Function:
     )
 
 
-def _parts_jacobian(term, a, transcription, cache: dict):
-    """sum over parts of R_p^T blockdiag(dF_p/dz_p) A_p, with R_p placing the part's output
-    rows among the term's (node after node)."""
+def _placement(rows: int, placed: np.ndarray):
+    """The CSR matrix (placed.size x rows) with a one at (k, placed[k])."""
+    return scipy.sparse.csr_matrix(
+        (np.ones(placed.size), (np.arange(placed.size), placed)), shape=(placed.size, rows)
+    )
+
+
+def _parts_jacobian(term, a, transcription, cache: dict, assembly) -> None:
+    """sum over parts of P_p blockdiag(dF_p/dz_p) A_p, with P_p placing the part's output rows
+    among the term's (node after node)."""
     n_out = term.function.numel_out(0)
-    total = ca.MX(n_out * term.count, a.shape[1])
     for part in term.parts:
         jacobian = _derivative(transcription, part.function, "jacobian", cache)
         blocks = transcription.map_over_nodes(jacobian, term.count)(*_part_args(term, part))
         outputs = np.asarray(part.outputs, dtype=int)
-        nz = blocks.shape[1] // term.count if term.count else 0
-        if nz == 0 or outputs.size == 0:
+        if outputs.size == 0:
             continue
-        pieces = ca.horzsplit(blocks, list(range(0, nz * term.count + 1, nz)))
         placed = (np.arange(term.count)[:, None] * n_out + outputs[None, :]).ravel()
-        scatter = ca.DM(
-            ca.Sparsity.triplet(
-                n_out * term.count, placed.size, placed.tolist(), list(range(placed.size))
-            ),
-            1.0,
-        )
-        rows = a[_part_rows(term, part).tolist(), :]
-        total = total + ca.mtimes(scatter, ca.mtimes(ca.diagcat(*pieces), rows))
-    return total
+        rows = a[_part_rows(term, part)]
+        assembly.add(blocks, term.count, _placement(n_out * term.count, placed), rows)
 
 
 def constraint_jacobian(transcription) -> ca.Function:
@@ -225,23 +309,17 @@ def constraint_jacobian(transcription) -> ca.Function:
         if a is None:
             rows.append(ca.jacobian(block.expression, x))
             continue
-        if term.parts:
-            rows.append(_parts_jacobian(term, a, transcription, cache))
-            continue
-        jacobians = transcription.map_over_nodes(
-            _derivative(transcription, term.function, "jacobian", cache), term.count
-        )(*term.args)
         n_out = term.function.numel_out(0)
-        nz = jacobians.shape[1] // term.count if term.count else 0
-        if n_out == 0:
-            rows.append(ca.MX(0, x.numel()))
-            continue
-        pieces = (
-            ca.horzsplit(jacobians, list(range(0, nz * term.count + 1, nz)))
-            if nz
-            else [ca.MX(n_out, 0)] * term.count
-        )
-        rows.append(ca.mtimes(ca.diagcat(*pieces), a))
+        assembly = _Assembly((n_out * term.count, x.numel()))
+        if term.parts:
+            _parts_jacobian(term, a, transcription, cache, assembly)
+        else:
+            jacobians = transcription.map_over_nodes(
+                _derivative(transcription, term.function, "jacobian", cache), term.count
+            )(*term.args)
+            identity = _placement(n_out * term.count, np.arange(n_out * term.count))
+            assembly.add(jacobians, term.count, identity, a)
+        rows.append(assembly.matrix())
     jacobian = ca.vertcat(*rows) if rows else ca.MX(0, x.numel())
     p = ca.MX.sym("p", 0)
     return ca.Function("nlp_jac_g", [x, p], [nlp["g"], jacobian], ["x", "p"], ["g", "jac_g_x"])

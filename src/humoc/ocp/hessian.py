@@ -157,12 +157,17 @@ def _stacked(term) -> ca.MX:
 
 def _linear_map(term, x: ca.MX):
     """A = dz/dx as a constant scipy CSR matrix if the stacked arguments are linear in x, else
-    None."""
-    stacked = _stacked(term)
-    if stacked.numel() and not ca.is_linear(stacked, x):
-        return None
-    jacobian = ca.Function("argument_map", [x], [ca.jacobian(stacked, x)])
-    return scipy.sparse.csr_matrix(ca.DM(jacobian(np.zeros(x.numel()))).sparse())
+    None; computed once per term (the Hessian and the Jacobian both need it)."""
+    if term.argument_map is None:
+        stacked = _stacked(term)
+        if stacked.numel() and not ca.is_linear(stacked, x):
+            term.argument_map = False
+        else:
+            jacobian = ca.Function("argument_map", [x], [ca.jacobian(stacked, x)])
+            term.argument_map = scipy.sparse.csr_matrix(
+                ca.DM(jacobian(np.zeros(x.numel()))).sparse()
+            )
+    return term.argument_map if term.argument_map is not False else None
 
 
 def _argument_offsets(term) -> list[int]:

@@ -107,6 +107,8 @@ class _NodeTerm:
     args: list
     count: int
     parts: tuple = ()
+    #: d(args)/dx once computed (:func:`humoc.ocp.hessian._linear_map`; False: not linear).
+    argument_map: object = field(default=None, repr=False, compare=False)
 
 
 @dataclass

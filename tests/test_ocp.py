@@ -460,6 +460,28 @@ def test_code_generation_gives_the_same_solution_and_is_cached(tmp_path, monkeyp
         assert np.allclose(solution.x, reference.x, atol=1e-10)
 
 
+def test_node_derivatives_compile_in_parallel_before_the_solve(tmp_path, monkeypatch):
+    """``derivative_requests`` lists every node derivative the Hessian and the Jacobian ask
+    for: after ``compile_derivatives`` (two compilers at a time) building both compiles
+    nothing more, and a second call finds nothing missing."""
+    from humoc.ocp import codegen, hessian
+
+    monkeypatch.setenv("HUMOC_CACHE", str(tmp_path))
+    monkeypatch.setattr(codegen, "_loaded", {})
+    transcription = mass_design_problem().transcribe("implicit_simpson", codegen=True)
+    requests = hessian.derivative_requests(transcription, {"hessian", "jacobian"})
+    kinds = {kind for _, kind, _ in requests}
+    assert kinds == {"hessian", "jacobian"}
+    compiled = codegen.compile_derivatives(requests, workers=2)
+    assert compiled == len({str(codegen.library_path(f, k)) for f, k, _ in requests})
+    assert len(list(tmp_path.glob("*.so"))) == compiled
+    before = codegen.compilations
+    hessian.lagrangian_hessian(transcription)
+    hessian.constraint_jacobian(transcription)
+    assert codegen.compilations == before
+    assert codegen.compile_derivatives(requests) == 0
+
+
 def test_solver_progress_reports_every_iterate(mass_1d):
     seen = []
     solution = rest_to_rest(mass_1d, 0.0, 1.0).solve(Ipopt(), progress=seen.append)

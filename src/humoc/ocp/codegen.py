@@ -1,12 +1,15 @@
-"""C code generation of node functions, with a cache keyed by the generated code.
+"""C code generation of node derivatives, with a cache keyed by the functions they differentiate.
 
-Every node function of a transcription (dynamics, continuity, terms, and their node Hessians
-and Jacobians) is a small CasADi SX function. :func:`compiled` writes its C code with
-CasADi's code generator, compiles it with the system C compiler into a shared library and
-loads it back as an external function. The library's file name is the SHA-256 of the code,
-the compiler flags and the CasADi version, so the same structure with the same numbers is
-compiled once and every later transcription, in any process, loads it at once. A model with
-other segment parameters gives other code and compiles anew.
+The node Hessians and Jacobians of a transcription (:mod:`humoc.ocp.hessian`) are small CasADi
+SX functions that IPOPT evaluates at every iteration without differentiating them further.
+:func:`compiled_derivative` writes one with CasADi's code generator, compiles it with the
+system C compiler into a shared library and loads it back as an external function. The
+library's file name is the SHA-256 of the serialized node function it differentiates, the kind
+of derivative, the compiler flags and the CasADi version, so the same structure with the same
+numbers is differentiated and compiled once and every later transcription, in any process,
+loads it at once. A model with other segment parameters gives other functions and compiles
+anew. :func:`compile_derivatives` compiles the missing libraries of a whole transcription in
+parallel, one compiler process per core.
 
 The cache folder is ``$HUMOC_CACHE`` or ``~/.cache/humoc/codegen``; it may be deleted at any
 time. Libraries are written to a temporary name and renamed, so concurrent processes never
@@ -20,6 +23,8 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
@@ -30,6 +35,7 @@ FLAGS = ("-O1", "-shared", "-fPIC")
 
 #: Number of libraries compiled by this process (the rest came from the cache).
 compilations = 0
+_count_lock = threading.Lock()
 
 
 def cache_folder() -> Path:
@@ -56,14 +62,13 @@ def _key(*texts: str) -> str:
     return hashlib.sha256(joined.encode()).hexdigest()[:24]
 
 
-def _compile(function: ca.Function, library: Path, source: str | None = None) -> None:
-    """Compile ``function`` into ``library`` (written under a temporary name, then renamed)."""
+def _compile(name: str, source: str, library: Path) -> None:
+    """Compile C ``source`` into ``library`` (written under a temporary name, then renamed)."""
     global compilations
-    source = source if source is not None else _source(function)
     folder = library.parent
     folder.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=folder) as work:
-        c_file = Path(work) / f"{function.name()}.c"
+        c_file = Path(work) / f"{name}.c"
         c_file.write_text(source)
         target = Path(work) / library.name
         run = subprocess.run(
@@ -72,18 +77,24 @@ def _compile(function: ca.Function, library: Path, source: str | None = None) ->
             text=True,
         )
         if run.returncode != 0:
-            raise RuntimeError(f"compiling {function.name()} failed: {run.stderr[-2000:]}")
+            raise RuntimeError(f"compiling {name} failed: {run.stderr[-2000:]}")
         os.replace(target, library)
-    compilations += 1
+    with _count_lock:
+        compilations += 1
 
 
-def compiled(function: ca.Function) -> ca.Function:
-    """``function`` as an external function from a compiled (or cached) shared library."""
-    source = _source(function)
-    library = cache_folder() / f"{function.name()}_{_key(source)}.so"
-    if not library.exists():
-        _compile(function, library, source)
-    return ca.external(function.name(), str(library))
+def library_path(function: ca.Function, kind: str) -> Path:
+    """Where the derivative ``kind`` of ``function`` is cached."""
+    name = f"{function.name()}_{kind}"
+    return cache_folder() / f"{name}_{_key(kind, function.serialize())}.so"
+
+
+def _built(function: ca.Function, kind: str, build) -> ca.Function:
+    derivative = build(function)
+    name = f"{function.name()}_{kind}"
+    if derivative.name() != name:
+        raise ValueError(f"derivative named {derivative.name()!r}, expected {name!r}")
+    return derivative
 
 
 #: Derivative functions loaded in this process, by library path.
@@ -98,15 +109,35 @@ def compiled_derivative(function: ca.Function, kind: str, build) -> ca.Function:
     it is only called on a cache miss, so a warm cache skips the symbolic differentiation as
     well as the compilation. Serializing a node function takes milliseconds where generating
     the C code of its Hessian takes seconds."""
-    name = f"{function.name()}_{kind}"
-    library = cache_folder() / f"{name}_{_key(kind, function.serialize())}.so"
+    library = library_path(function, kind)
     if str(library) in _loaded:
         return _loaded[str(library)]
     if not library.exists():
-        derivative = build(function)
-        if derivative.name() != name:
-            raise ValueError(f"derivative named {derivative.name()!r}, expected {name!r}")
-        _compile(derivative, library)
-    loaded = ca.external(name, str(library))
+        derivative = _built(function, kind, build)
+        _compile(derivative.name(), _source(derivative), library)
+    loaded = ca.external(f"{function.name()}_{kind}", str(library))
     _loaded[str(library)] = loaded
     return loaded
+
+
+def compile_derivatives(requests, workers: int | None = None) -> int:
+    """Compile every library of ``requests`` ((function, kind, build) as for
+    :func:`compiled_derivative`) that the cache lacks, ``workers`` compiler processes at a time
+    (default: one per core). The derivatives are built and their C code generated here, in
+    turn, while earlier ones compile. Returns the number compiled."""
+    missing: dict[str, tuple] = {}
+    for function, kind, build in requests:
+        library = library_path(function, kind)
+        if str(library) not in missing and not library.exists():
+            missing[str(library)] = (function, kind, build, library)
+    if not missing:
+        return 0
+    workers = workers or os.cpu_count() or 1
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        jobs = []
+        for function, kind, build, library in missing.values():
+            derivative = _built(function, kind, build)
+            jobs.append(pool.submit(_compile, derivative.name(), _source(derivative), library))
+        for job in jobs:
+            job.result()
+    return len(missing)

@@ -32,6 +32,13 @@ import scipy.sparse
 
 from humoc.ocp.codegen import compiled_derivative
 
+#: How each kind of node derivative is built (looked up at call time).
+BUILDERS = {
+    "hessian": lambda f: _node_hessian(f, False),
+    "gauss_newton": lambda f: _node_hessian(f, True),
+    "jacobian": lambda f: _node_jacobian(f),
+}
+
 
 def _derivative(transcription, function: ca.Function, kind: str, cache: dict) -> ca.Function:
     """The node ``kind`` ('hessian', 'gauss_newton' or 'jacobian') of ``function``, built once
@@ -39,17 +46,38 @@ def _derivative(transcription, function: ca.Function, kind: str, cache: dict) ->
     (:func:`humoc.ocp.codegen.compiled_derivative`), so a cached one is never rebuilt."""
     key = (id(function), kind)
     if key not in cache:
-        build = {
-            "hessian": lambda f: _node_hessian(f, False),
-            "gauss_newton": lambda f: _node_hessian(f, True),
-            "jacobian": _node_jacobian,
-        }[kind]
+        build = BUILDERS[kind]
         if getattr(transcription, "codegen", False):
             derivative = compiled_derivative(function, kind, build)
         else:
             derivative = build(function)
         cache[key] = (function, derivative)
     return cache[key][1]
+
+
+def derivative_requests(transcription, kinds: set[str]) -> list[tuple]:
+    """The (function, kind, build) of every node derivative that :func:`lagrangian_hessian`
+    (kinds 'hessian' or 'gauss_newton') and :func:`constraint_jacobian` ('jacobian') of
+    ``transcription`` will ask for, for :func:`humoc.ocp.codegen.compile_derivatives`."""
+    x = transcription.nlp["x"]
+    out = []
+
+    def add(term, kind):
+        if term is None or _linear_map(term, x) is None:
+            return
+        parts = term.parts if kind != "gauss_newton" else ()
+        for function in [p.function for p in parts] or [term.function]:
+            out.append((function, kind, BUILDERS[kind]))
+
+    for block in transcription.constraint_blocks:
+        for kind in kinds & {"jacobian", "hessian"}:
+            add(block.term, kind)
+    for objective in transcription.objective_parts:
+        if "hessian" in kinds:
+            add(objective.node, "hessian")
+        if "gauss_newton" in kinds:
+            add(objective.residual, "gauss_newton")
+    return out
 
 
 def _node_hessian(function: ca.Function, gauss_newton: bool) -> ca.Function:

@@ -175,7 +175,7 @@ class OptimalControlProblem:
         """The NLP of this problem (see :class:`humoc.ocp.transcription.Transcription`).
 
         ``parallel_threads`` evaluates the node functions in that many threads; ``codegen``
-        compiles them to C, cached by their code (:mod:`humoc.ocp.codegen`).
+        compiles their node derivatives to C, cached (:mod:`humoc.ocp.codegen`).
         """
         if not self.phases:
             raise InputError("problem", "has no phase", "add at least one Phase")

@@ -22,7 +22,8 @@ import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
-from humoc.ocp.hessian import constraint_jacobian, lagrangian_hessian
+from humoc.ocp.codegen import compile_derivatives
+from humoc.ocp.hessian import constraint_jacobian, derivative_requests, lagrangian_hessian
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.ocp.staging import stage_order
 
@@ -247,6 +248,8 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
         options["iteration_callback"] = callback
     # IPOPT reads the upper triangle; sqpmethod wants the whole symmetric matrix
     triangle = solver.name != "sqpmethod"
+    if transcription.codegen:
+        _compile_node_derivatives(transcription, solver)
     if solver.hessian == "gauss-newton":
         if not transcription.is_least_squares:
             raise InputError(
@@ -312,6 +315,20 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
         "lam_g": np.asarray(result["lam_g"]).ravel(),
     }
     return solution
+
+
+def _compile_node_derivatives(transcription, solver) -> None:
+    """Compile the node derivatives this solve will use that the cache lacks, all at once
+    and in parallel (one compiler per core), before the Hessian and Jacobian are built."""
+    structured = getattr(solver, "structured_hessian", False)
+    kinds = set()
+    if solver.hessian == "gauss-newton":
+        kinds.add("gauss_newton")
+    elif solver.hessian == "exact" and structured:
+        kinds.add("hessian")
+    if structured and solver.name in ("ipopt", "sqpmethod"):
+        kinds.add("jacobian")
+    compile_derivatives(derivative_requests(transcription, kinds))
 
 
 def _staged_start(staged, initial) -> np.ndarray:

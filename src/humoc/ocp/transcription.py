@@ -53,7 +53,6 @@ import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
-from humoc.ocp.codegen import compiled
 from humoc.ocp.phase import ControlInterpolation, Phase, bind_parameters
 from humoc.ocp.solvers import Ipopt, solve_transcription
 from humoc.ocp.terms import Lagrange, LeastSquares, Mayer, NodeConstraint, NodeView, select_nodes
@@ -171,7 +170,6 @@ class Transcription:
     impulses: dict[int, ca.MX] = field(default_factory=dict)
     parameter_symbols: dict[str, ca.MX] = field(default_factory=dict)
     build_seconds: float = 0.0
-    _compiled: dict = field(default_factory=dict, repr=False)
     _parts: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -504,21 +502,8 @@ class Transcription:
             return ca.MX(0, phase.n_nodes)
         return ca.horzcat(controls, controls[:, -1])
 
-    def map_over_nodes(
-        self, function: ca.Function, count: int, derivative: bool = False
-    ) -> ca.Function:
-        """``function`` mapped over ``count`` columns, in threads if the transcription asks.
-
-        A ``derivative`` function (a node Hessian or Jacobian, which IPOPT evaluates without
-        differentiating further) is compiled to C first if the transcription asks for code
-        generation (:mod:`humoc.ocp.codegen`); values and gradients stay in CasADi's virtual
-        machine, which can differentiate them.
-        """
-        if self.codegen and derivative:
-            key = id(function)
-            if key not in self._compiled:
-                self._compiled[key] = (function, compiled(function))
-            function = self._compiled[key][1]
+    def map_over_nodes(self, function: ca.Function, count: int) -> ca.Function:
+        """``function`` mapped over ``count`` columns, in threads if the transcription asks."""
         if self.parallel_threads > 1:
             return function.map(count, "thread", self.parallel_threads)
         return function.map(count)

@@ -409,6 +409,25 @@ def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
     assert objective == pytest.approx(fit + total, rel=1e-9)
 
 
+def _solved_within_the_targets(study, plates):
+    """Solve ``study`` (no plate force in its objective) and check the targets of a recorded
+    stride: converged, joint RMS <= 2 deg against the IK, defects <= 1e-6, unilateral forces,
+    an unactuated pelvis, and per foot vertical r >= 0.9 and RMSE <= 10 % body weight."""
+    assert not any(name.startswith("grf_") for name in study.problem.objectives)
+    result = study.solve()
+    summary = result.summary()
+    assert result.converged
+    assert summary["joint_rms_deg"] <= 2.0
+    assert summary["max_defect"] <= 1e-6
+    assert summary["min_vertical_contact_force_n"] >= -1e-3
+    assert summary["pelvis_residual_max"] <= 1e-6
+    validation = grf_validation(result, plates)
+    for side in ("right", "left"):
+        assert validation["vertical_r"][side] >= 0.9
+        assert validation["vertical_rmse_bw"][side] <= 0.10
+    return result
+
+
 def test_plug_in_gait_stride_against_its_plates(pig):
     """The whole stride (8 phases, 4 impacts) with the plates' force not in the objective:
     converged, within 2 deg of IK, defects under 1e-6, unilateral forces, and the vertical
@@ -423,19 +442,7 @@ def test_plug_in_gait_stride_against_its_plates(pig):
         ReconstructionSettings(grf_weight=0.0),
         plates=trial.force_plates,
     )
-    result = study.solve()
-    summary = result.summary()
-    assert result.converged
-    assert summary["joint_rms_deg"] <= 2.0
-    assert summary["max_defect"] <= 1e-6
-    assert summary["min_vertical_contact_force_n"] >= -1e-3
-    assert summary["pelvis_residual_max"] <= 1e-6
-    assert not any(name.startswith("grf_") for name in study.problem.objectives)
-    validation = grf_validation(result, trial.force_plates)
-    assert validation["vertical_r"]["right"] >= 0.9
-    assert validation["vertical_r"]["left"] >= 0.9
-    assert validation["vertical_rmse_bw"]["right"] <= 0.10
-    assert validation["vertical_rmse_bw"]["left"] <= 0.10
+    result = _solved_within_the_targets(study, trial.force_plates)
     # the switches stay at the plates' events within their 5 ms
     events = {e.kind.value + "_" + str(e.side): e.time_s for e in result.reconstructed_events()}
     assert events["toe_off_right"] == pytest.approx(3.144, abs=0.0051)
@@ -496,10 +503,10 @@ def test_two_strides_are_one_problem(rch):
 
 def test_multistride_walk_with_hallux_push_off(rch):
     """A stride of the multi-stride walk (lower-body markers, 48.8 kg) with the hallux
-    push-off: converged, within 2 deg of its IK (measured 1.87 deg; the thesis sequence 2.29,
+    push-off: converged, within 2 deg of its IK (measured 1.89 deg; the thesis sequence 2.29,
     docs/reconstruction.md), defects under 1e-6, unilateral forces, and the vertical forces
-    against the plates within r >= 0.9 and RMSE <= 10 % body weight (measured r 0.945 / 0.978,
-    8.7 / 8.2 %)."""
+    against the plates within r >= 0.9 and RMSE <= 10 % body weight (measured r 0.941 / 0.978,
+    8.9 / 8.2 %)."""
     trial = rch["trial"]
     study = GaitReconstruction(
         rch["model"],
@@ -510,17 +517,7 @@ def test_multistride_walk_with_hallux_push_off(rch):
         start_s=6.543,
         plates=trial.force_plates,
     )
-    result = study.solve()
-    summary = result.summary()
-    assert result.converged
-    assert summary["joint_rms_deg"] <= 2.0
-    assert summary["max_defect"] <= 1e-6
-    assert summary["min_vertical_contact_force_n"] >= -1e-3
-    assert summary["pelvis_residual_max"] <= 1e-6
-    validation = grf_validation(result, trial.force_plates)
-    for side in ("right", "left"):
-        assert validation["vertical_r"][side] >= 0.9
-        assert validation["vertical_rmse_bw"][side] <= 0.10
+    _solved_within_the_targets(study, trial.force_plates)
 
 
 def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):

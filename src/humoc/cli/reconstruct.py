@@ -22,7 +22,12 @@ from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.figures import save_figure
 from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
-from humoc.model import PROSTHETIC_RIGID_JOINTS, prosthetic_variant
+from humoc.model import (
+    PROSTHETIC_RIGID_JOINTS,
+    joints_without_observed_dofs,
+    prosthetic_variant,
+    with_rigid_joints,
+)
 from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
@@ -192,15 +197,30 @@ def prosthetic_model_and_q(model, q, name: str, side: str = "left", elbows_free:
         )
     rigid = tuple(j for j in PROSTHETIC_RIGID_JOINTS if not (elbows_free and j == "elbow"))
     variant = prosthetic_variant(model, PROSTHETIC_SHANKS[name], side=side, rigid_joints=rigid)
+    return variant, _columns_of(variant, model, q, "--prosthesis")
+
+
+def observed_model_and_q(model, q, locked_dofs) -> tuple:
+    """``model`` with the joints rigid that no marker of the IK saw
+    (:func:`humoc.model.joints_without_observed_dofs`: the arms and head of a lower-body
+    recording, thesis §5.1), the IK ``q`` columns of its remaining DoFs, and those joints."""
+    rigid = joints_without_observed_dofs(model, locked_dofs)
+    if not rigid:
+        return model, q, ()
+    variant = with_rigid_joints(model, rigid)
+    return variant, _columns_of(variant, model, q, "ik"), rigid
+
+
+def _columns_of(variant, model, q, field: str):
+    """The columns of ``q`` (n, model.nq) of ``variant``'s DoFs, by name."""
     missing = [n for n in variant.dof_names if n not in model.dof_names]
     if missing:
         raise InputError(
-            "--prosthesis",
+            field,
             f"the IK model has no DoF {', '.join(missing)}",
             "use an IK folder of the 34-DoF gait model",
         )
-    columns = [model.dof_names.index(n) for n in variant.dof_names]
-    return variant, q[:, columns]
+    return q[:, [model.dof_names.index(n) for n in variant.dof_names]]
 
 
 def _settings(args) -> ReconstructionSettings:
@@ -283,6 +303,11 @@ def reconstruction_folder(
     if prosthesis is not None:
         model, ik_q = prosthetic_model_and_q(model, ik_q, prosthesis, prosthesis_side, elbows_free)
         reporter.progress(f"prosthetic model: {'; '.join(model.notes[-2:])}, {model.nq} DoFs")
+    model, ik_q, unobserved = observed_model_and_q(model, ik_q, ik.result.locked_dofs)
+    if unobserved:
+        reporter.progress(
+            f"joints no marker sees made rigid: {', '.join(unobserved)} ({model.nq} DoFs)"
+        )
     events = reconstruction_events(trial)
     starts = _stride_starts(events, strides, start_s, one_by_one, trial.source)
     joint = 1 if one_by_one else strides
@@ -337,6 +362,7 @@ def reconstruction_folder(
         "prosthesis": None
         if prosthesis is None
         else {"name": prosthesis, "side": prosthesis_side, "elbows_free": elbows_free},
+        "rigid_unobserved_joints": list(unobserved),
         **entries[0],
     }
     if len(entries) > 1:

@@ -102,7 +102,8 @@ def write_ik_folder(folder: str | Path, result: InverseKinematicsResult, model: 
 
 def load_ik_result(folder: str | Path) -> InverseKinematicsOutput:
     """Read an IK output folder (``humoc ik --out DIR``) back: joint angles in radians and
-    metres, per-frame residuals and the model.
+    metres, per-frame residuals, the model, and the DoFs the IK held (``locked_dofs`` of the
+    folder's results.json, where there is one).
 
     Raises:
         InputError: naming the missing or inconsistent file.
@@ -138,6 +139,10 @@ def load_ik_result(folder: str | Path) -> InverseKinematicsOutput:
         stored = read_storage(folder / RESIDUALS_FILE)
         marker_names = tuple(stored.columns)
         residuals = np.column_stack([stored.columns[n] for n in marker_names])
+    locked: tuple[str, ...] = ()
+    if (folder / "results.json").is_file():  # humoc ik's summary names the held DoFs
+        summary = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+        locked = tuple(d for d in summary.get("locked_dofs", ()) if d in model.dof_names)
     result = InverseKinematicsResult(
         time_s=np.asarray(motion.time_s, dtype=float),
         q=q,
@@ -145,6 +150,7 @@ def load_ik_result(folder: str | Path) -> InverseKinematicsOutput:
         marker_names=marker_names,
         residuals_m=residuals,
         iterations=np.zeros(len(motion.time_s), dtype=int),
+        locked_dofs=locked,
     )
     return InverseKinematicsOutput(result=result, model=model, folder=folder)
 

@@ -6,7 +6,9 @@ from humoc.model.gait3d import (
     TABLE_B1,
     build_gait_model,
     build_prosthetic_model,
+    joints_without_observed_dofs,
     prosthetic_variant,
+    with_rigid_joints,
 )
 from humoc.model.human import BodyProportions, HumanModel, ModelKind
 from humoc.model.plug_in_gait import PLUG_IN_GAIT_FULL_BODY
@@ -38,7 +40,9 @@ __all__ = [
     "biomod_text",
     "build_gait_model",
     "build_prosthetic_model",
+    "joints_without_observed_dofs",
     "prosthetic_variant",
+    "with_rigid_joints",
     "build_sts_model",
     "write_biomod",
 ]

@@ -301,6 +301,10 @@ def _prosthesis_arguments(
         raise InputError("side", f"unknown side {side!r}", "use 'left' or 'right'")
     if not isinstance(prosthetic_shank, SegmentParameters):
         prosthetic_shank = SegmentParameters.from_mapping(prosthetic_shank, "prosthetic shank")
+    return prosthetic_shank, _checked_rigid_joints(rigid_joints)
+
+
+def _checked_rigid_joints(rigid_joints: Iterable[str]) -> frozenset[str]:
     rigid = frozenset(rigid_joints)
     known = {_joint_kind(j) for j in _JOINT_SEGMENT} | set(_JOINT_SEGMENT)
     unknown = sorted(rigid - known)
@@ -310,7 +314,44 @@ def _prosthesis_arguments(
             f"cannot make {', '.join(unknown) or 'pelvis'} rigid",
             f"use joint kinds among {', '.join(sorted(known - {'pelvis'}))}",
         )
-    return prosthetic_shank, rigid
+    return rigid
+
+
+def _frozen_segments(rigid: frozenset[str]) -> set[str]:
+    return {
+        segment
+        for joint, segment in _JOINT_SEGMENT.items()
+        if joint in rigid or _joint_kind(joint) in rigid
+    }
+
+
+def joints_without_observed_dofs(model: HumanModel, locked_dofs: Iterable[str]) -> tuple[str, ...]:
+    """The joints of ``model`` (not the pelvis) all of whose DoFs are in ``locked_dofs``, the
+    DoFs an inverse kinematics held because no marker sees them (``locked_dofs`` of
+    :class:`humoc.mocap.InverseKinematicsResult`): the joints to make rigid."""
+    locked = set(locked_dofs)
+    by_segment = {s.name: s for s in model.tree.segments}
+    out = []
+    for joint, segment in _JOINT_SEGMENT.items():
+        dofs = by_segment[segment].dofs if segment in by_segment else ()
+        if joint != "pelvis" and dofs and all(d.name in locked for d in dofs):
+            out.append(joint)
+    return tuple(out)
+
+
+def with_rigid_joints(model: HumanModel, rigid_joints: Iterable[str]) -> HumanModel:
+    """``model`` (a 34-DoF gait model or a variant of it) with the DoFs of ``rigid_joints``
+    removed: those joints frozen at q = 0, everything else unchanged. ``rigid_joints``: joint
+    kinds (``head``, ``shoulder``, ``elbow``, ...) or joint names (``elbow_left``); not the
+    pelvis. For a recording without arm and head markers (thesis §5.1: arms and head rigid)."""
+    rigid = _checked_rigid_joints(rigid_joints)
+    frozen = _frozen_segments(rigid)
+    segments = tuple(
+        dataclasses.replace(s, dofs=()) if s.name in frozen else s for s in model.tree.segments
+    )
+    tree = dataclasses.replace(model.tree, segments=segments)
+    notes = (f"rigid joints: {', '.join(sorted(rigid))}",)
+    return dataclasses.replace(model, tree=tree, notes=model.notes + notes)
 
 
 def build_prosthetic_model(
@@ -373,26 +414,20 @@ def prosthetic_variant(
     the subject's (the prosthesis is fitted to the leg's length), not the table's 0.41 m.
     """
     prosthetic_shank, rigid = _prosthesis_arguments(side, prosthetic_shank, rigid_joints)
-    frozen = {
-        segment
-        for joint, segment in _JOINT_SEGMENT.items()
-        if joint in rigid or _joint_kind(joint) in rigid
-    }
     shank = f"shank_{side}"
     mass, com, inertia = _along_z(prosthetic_shank, -1)
-    segments = []
-    for segment in model.tree.segments:
-        if segment.name in frozen:
-            segment = dataclasses.replace(segment, dofs=())
-        if segment.name == shank:
-            segment = dataclasses.replace(segment, mass_kg=mass, com=com, inertia=inertia)
-        segments.append(segment)
-    tree = dataclasses.replace(model.tree, segments=tuple(segments))
-    notes = (
-        f"{side} shank inertia replaced by measured parameters "
-        f"(mass {prosthetic_shank.mass_kg} kg, COM {prosthetic_shank.com_m} m below the knee)",
-        f"rigid joints: {', '.join(sorted(rigid))}",
+    segments = tuple(
+        dataclasses.replace(s, mass_kg=mass, com=com, inertia=inertia) if s.name == shank else s
+        for s in model.tree.segments
     )
-    return dataclasses.replace(
-        model, kind=ModelKind.PROSTHETIC3D, tree=tree, notes=model.notes + notes
+    replaced = dataclasses.replace(
+        model,
+        kind=ModelKind.PROSTHETIC3D,
+        tree=dataclasses.replace(model.tree, segments=segments),
+        notes=model.notes
+        + (
+            f"{side} shank inertia replaced by measured parameters "
+            f"(mass {prosthetic_shank.mass_kg} kg, COM {prosthetic_shank.com_m} m below the knee)",
+        ),
     )
+    return with_rigid_joints(replaced, rigid)

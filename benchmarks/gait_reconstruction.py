@@ -94,7 +94,7 @@ def thesis_12_stages():
 
 def prepare_codegen_cache() -> None:
     """Fill the code-generation cache (``$HUMOC_CACHE``) before the cached cases: into an
-    empty cache this compiles about 100 libraries (10-20 minutes on two cores); untimed."""
+    empty cache this compiles 104 libraries (about 2.5 minutes on two cores); untimed."""
     _run("thesis", max_iterations=0, codegen=True)
 
 

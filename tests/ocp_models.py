@@ -187,3 +187,30 @@ def pendulum_swing_up_problem():
     )
     problem.set_initial_guess("swing", "q", guess.linear([0.0], [np.pi]))
     return problem
+
+
+def falling_ball_problem(restitution: float):
+    """The ball of :func:`point_mass_2d` dropped from 1 m with 2 m/s forward speed: falling
+    for sqrt(2/g) s (10 intervals), an impact of its foot on the ground with ``restitution``,
+    then 0.2 s of flight (10 intervals)."""
+    import casadi as ca
+    import numpy as np
+
+    from humoc.ocp import Contact, Impact, NodeConstraint, OptimalControlProblem, Phase
+
+    model = point_mass_2d()
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase("fall", model, intervals=10, duration=np.sqrt(2 * 1.0 / 9.81)))
+    problem.add_phase(
+        Phase("rise", model, intervals=10, duration=0.2),
+        transition=Impact(restitution, contacts=(Contact("foot", "z"),)),
+    )
+    problem.add_constraint(
+        "drop",
+        NodeConstraint(
+            lambda n: ca.vertcat(n.q - ca.DM([0.0, 1.0]), n.qdot - ca.DM([2.0, 0.0])),
+            "fall",
+            "start",
+        ),
+    )
+    return problem

@@ -8,11 +8,9 @@ import pytest
 from scipy.optimize import brentq
 
 from humoc.ocp import (
-    Contact,
     Fatrop,
     FreeDuration,
     FreeJump,
-    Impact,
     Ipopt,
     Lagrange,
     NodeConstraint,
@@ -23,7 +21,7 @@ from humoc.ocp import (
 from humoc.ocp.staging import stage_order
 from test_ocp import mass_design_problem, rest_to_rest
 
-from ocp_models import pendulum_swing_up_problem, point_mass_1d, point_mass_2d
+from ocp_models import falling_ball_problem, pendulum_swing_up_problem, point_mass_1d
 
 
 @pytest.fixture(scope="module")
@@ -72,24 +70,7 @@ def test_impact_transition_matches_ipopt_and_newtons_law():
     """A ball dropped from 1 m at 2 m/s hits the ground: restitution 0.5, impulse 1.5 m v."""
     g, fall = 9.81, np.sqrt(2 / 9.81)
 
-    def build():
-        problem = OptimalControlProblem()
-        problem.add_phase(Phase("fall", point_mass_2d(), intervals=10, duration=fall))
-        problem.add_phase(
-            Phase("rise", point_mass_2d(), intervals=10, duration=0.2),
-            transition=Impact(0.5, contacts=(Contact("foot", "z"),)),
-        )
-        problem.add_constraint(
-            "drop",
-            NodeConstraint(
-                lambda n: ca.vertcat(n.q - ca.DM([0.0, 1.0]), n.qdot - ca.DM([2.0, 0.0])),
-                "fall",
-                "start",
-            ),
-        )
-        return problem
-
-    interior, structured = both(build)
+    interior, structured = both(lambda: falling_ball_problem(0.5))
     after = structured.phase("rise").qdot[:, 0]
     assert after == pytest.approx([2.0, 0.5 * g * fall], rel=1e-9)
     assert structured.impulses["fall->rise"][0] == pytest.approx(1.5 * g * fall, rel=1e-9)

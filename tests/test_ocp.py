@@ -30,10 +30,10 @@ from humoc.ocp import (
 
 from ocp_models import (
     MassAsParameter,
+    falling_ball_problem,
     pendulum,
     pendulum_swing_up_problem,
     point_mass_1d,
-    point_mass_2d,
 )
 
 FORMULATIONS = ["implicit", "explicit_rk4"]
@@ -165,24 +165,9 @@ def test_pendulum_swing_up_reaches_the_target_and_the_dynamics_hold():
 @pytest.mark.parametrize("restitution", [0.0, 0.5, 1.0])
 def test_bouncing_ball_restitution_and_tangential_momentum(restitution):
     """A ball dropped from 1 m with 2 m/s forward speed hits the ground at t = sqrt(2/g)."""
-    model = point_mass_2d()
     g = 9.81
     fall = np.sqrt(2 * 1.0 / g)
-    problem = OptimalControlProblem()
-    problem.add_phase(Phase("fall", model, intervals=10, duration=fall))
-    problem.add_phase(
-        Phase("rise", model, intervals=10, duration=0.2),
-        transition=Impact(restitution, contacts=(Contact("foot", "z"),)),
-    )
-    problem.add_constraint(
-        "drop",
-        NodeConstraint(
-            lambda n: ca.vertcat(n.q - ca.DM([0.0, 1.0]), n.qdot - ca.DM([2.0, 0.0])),
-            "fall",
-            "start",
-        ),
-    )
-    solution = problem.solve(Ipopt())
+    solution = falling_ball_problem(restitution).solve(Ipopt())
     assert solution.success and solution.max_constraint_violation < 1e-9
     before = solution.phase("fall").qdot[:, -1]
     after = solution.phase("rise").qdot[:, 0]

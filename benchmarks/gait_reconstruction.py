@@ -92,6 +92,15 @@ def thesis_12_stages():
     return _run("thesis")
 
 
+def thesis_12_stages_hinge():
+    """The forefoot on hinges fitted at the metatarsophalangeal joints."""
+    return _run("thesis", forefoot_contact="hinge")
+
+
+def hallux_push_off_hinge():
+    return _run("hallux-push-off", forefoot_contact="hinge")
+
+
 def prepare_codegen_cache() -> None:
     """Fill the code-generation cache (``$HUMOC_CACHE``) before the cached cases: into an
     empty cache this compiles 104 libraries (about 2.5 minutes on two cores); untimed."""
@@ -121,6 +130,8 @@ def flat_6_stages_2_threads():
 
 CASES = [
     "thesis_12_stages",
+    "thesis_12_stages_hinge",
+    "hallux_push_off_hinge",
     "thesis_12_stages_2_threads",
     "thesis_12_stages_codegen_cached",
     "thesis_12_stages_codegen_cached_2_threads",

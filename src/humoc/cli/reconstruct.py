@@ -31,6 +31,7 @@ from humoc.model import (
 from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
+    FOREFOOT_CONTACTS,
     SEQUENCES,
     GaitReconstruction,
     ReconstructionResult,
@@ -90,6 +91,14 @@ def add_parser(commands) -> argparse.ArgumentParser:
         default="thesis",
         help="thesis: the 12 stages of Fig. 5.2 (default); hallux-push-off: the same with each "
         "trailing foot pushing off on its hallux point alone; flat: flat feet only (6 stages)",
+    )
+    parser.add_argument(
+        "--forefoot",
+        choices=FOREFOOT_CONTACTS,
+        default="sole",
+        help="how the stance foot touches the floor once its heel is off: sole (default): its "
+        "hallux and Meta5 points at the metatarsal heads; hinge: about its metatarsophalangeal "
+        "joints, fitted to the inverse kinematics (toes flat on the floor)",
     )
     parser.add_argument(
         "--torque-limit",
@@ -226,6 +235,7 @@ def _columns_of(variant, model, q, field: str):
 def _settings(args) -> ReconstructionSettings:
     return ReconstructionSettings(
         sequence=args.sequence,
+        forefoot_contact=args.forefoot,
         torque_limit_nm=args.torque_limit,
         marker_weight=args.marker_weight,
         grf_weight=args.grf_weight,

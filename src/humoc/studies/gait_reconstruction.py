@@ -98,7 +98,7 @@ from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap import EventKind, GaitEvent, Side, detect_gait_events
 from humoc.mocap.events import MERGE_WINDOW_S
-from humoc.model import HumanModel
+from humoc.model import ContactPoint, HumanModel
 from humoc.ocp import (
     Contact,
     Formulation,
@@ -126,6 +126,21 @@ FOOT_CONTACTS: dict[str, tuple[tuple[str, str], ...]] = {
     "hallux": (("hallux", "xyz"),),
 }
 FOOT_POINTS = ("heel", "hallux", "meta5")
+
+#: How the stance foot touches the floor once its heel is off (``ReconstructionSettings.
+#: forefoot_contact``): ``"sole"`` on the hallux and Meta5 points of the sole (the thesis's
+#: rigid foot rolling about its metatarsal heads); ``"hinge"`` about the foot's
+#: metatarsophalangeal joints, points ``mtp1_{side}`` and ``mtp5_{side}`` fitted to the
+#: inverse kinematics (:func:`fit_forefoot_hinges`), as with massless toes flat on the floor
+#: and a free joint between them and the foot.
+FOREFOOT_CONTACTS = ("sole", "hinge")
+#: The hinge point that takes over each sole point's load at heel off (``"hinge"``).
+HINGE_OF = {"hallux": "mtp1", "meta5": "mtp5"}
+#: Bounds of a fitted hinge in the foot frame, relative to the sole point it replaces [m]:
+#: along the foot (x) and above the sole (z). An IK whose foot never rolls cannot place the
+#: hinge; the fit is then clipped to these and says so.
+HINGE_X_RANGE_M = (-0.04, 0.08)
+HINGE_Z_RANGE_M = (0.0, 0.06)
 
 #: Height above the floor [m] within which a contact point counts as on the ground when heel
 #: off and foot flat are read from the inverse kinematics.
@@ -460,6 +475,7 @@ class ReconstructionSettings:
     codegen: bool = False  # compile the node derivatives to C, cached (humoc.ocp.codegen)
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
+    forefoot_contact: str = "sole"  # a FOREFOOT_CONTACTS key
 
 
 @dataclass(frozen=True)
@@ -521,17 +537,89 @@ def hallux_at_metatarsals(model: HumanModel) -> HumanModel:
     return dataclasses.replace(model, tree=tree)
 
 
-def forefoot_contact_axes(functions: ModelFunctions, side: Side) -> tuple[tuple[str, str], ...]:
-    """The non-redundant forefoot set: hallux x y z and Meta5 z plus the horizontal axis
-    that best stops the foot turning about the hallux (the one most perpendicular to the
-    hallux-Meta5 line at q = 0)."""
+def fit_forefoot_hinges(
+    model: HumanModel,
+    q: np.ndarray,
+    time_s: np.ndarray,
+    windows: dict[Side, Sequence[tuple[float, float]]],
+    flat_windows: dict[Side, tuple[float, float]],
+) -> tuple[HumanModel, dict[str, dict]]:
+    """Add to each foot the points ``mtp1_{side}`` and ``mtp5_{side}`` about which its
+    inverse kinematics turns between heel off and toe off (``windows``: the forefoot
+    intervals of that foot, (start, end) [s]).
+
+    With the foot frame (R_k, o_k) at the frames k of the windows, the point p of the foot
+    (its y fixed at the hallux's, resp. Meta5's) and the place c on the ground that minimise
+    sum_k |R_k p + o_k - c|^2 are a linear least-squares fit: the foot's hinge line where
+    it is most nearly still. Its x and z are clipped to ``HINGE_X_RANGE_M`` and
+    ``HINGE_Z_RANGE_M`` relative to the sole point.
+
+    Returns the model with the points added and, per point: ``position_m`` (foot frame),
+    ``spread_m`` (RMS distance of the fitted point from c over the windows),
+    ``ground_height_m`` (its median height over ``flat_windows``: where it stands when the
+    foot is flat), ``clipped`` and ``frames``.
+    """
+    functions = ModelFunctions(model)
+    segments = [seg.name for seg in model.tree.segments]
+    points = {p.name: p for p in model.tree.contact_points}
+    n = len(time_s)
+    frames = np.asarray(functions.segment_frames.map(n)(q.T)).reshape(len(segments), 4, n, 4)
+    added, report = [], {}
+    for side in (Side.RIGHT, Side.LEFT):
+        if f"heel_{side}" not in points or not windows.get(side):
+            continue
+        segment = points[f"heel_{side}"].segment
+        frame = frames[segments.index(segment)]  # (4, n, 4): rows, frame, columns
+        inside = np.zeros(n, dtype=bool)
+        for start, end in windows[side]:
+            inside |= (time_s >= start) & (time_s <= end)
+        rotation = np.moveaxis(frame[:3, inside, :3], 1, 0)  # (k, 3, 3)
+        origin = frame[:3, inside, 3].T  # (k, 3)
+        flat = (time_s >= flat_windows[side][0]) & (time_s <= flat_windows[side][1])
+        for sole, hinge in HINGE_OF.items():
+            base = np.array(points[f"{sole}_{side}"].position)
+            k = rotation.shape[0]
+            # unknowns: p_x, p_z, c (3); rows: R p + o - c = 0 with p_y = base y
+            a = np.concatenate([rotation[:, :, [0, 2]], -np.broadcast_to(np.eye(3), (k, 3, 3))], 2)
+            b = -(origin + rotation[:, :, 1] * base[1])
+            solution = np.linalg.lstsq(a.reshape(-1, 5), b.reshape(-1), rcond=None)[0]
+            x = float(np.clip(solution[0], *(base[0] + np.array(HINGE_X_RANGE_M))))
+            z = float(np.clip(solution[1], *(base[2] + np.array(HINGE_Z_RANGE_M))))
+            clipped = abs(x - solution[0]) > 1e-12 or abs(z - solution[1]) > 1e-12
+            position = np.array([x, base[1], z])
+            world = np.einsum("kij,j->ki", rotation, position) + origin
+            spread = float(np.sqrt(np.mean(np.sum((world - world.mean(0)) ** 2, axis=1))))
+            flat_world = (
+                np.einsum("ijk,k->ji", frame[:3, flat, :3], position) + frame[:3, flat, 3].T
+            )
+            name = f"{hinge}_{side}"
+            added.append(ContactPoint(name, segment, tuple(position)))
+            report[name] = {
+                "position_m": position.tolist(),
+                "spread_m": spread,
+                "ground_height_m": float(np.median(flat_world[:, 2])) if flat.any() else 0.0,
+                "clipped": bool(clipped),
+                "frames": int(k),
+            }
+    tree = dataclasses.replace(
+        model.tree, contact_points=tuple(model.tree.contact_points) + tuple(added)
+    )
+    return dataclasses.replace(model, tree=tree), report
+
+
+def forefoot_contact_axes(
+    functions: ModelFunctions, side: Side, medial: str = "hallux", lateral: str = "meta5"
+) -> tuple[tuple[str, str], ...]:
+    """The non-redundant forefoot set: the medial point (hallux) x y z and the lateral one
+    (Meta5) z plus the horizontal axis that best stops the foot turning about the medial
+    point (the one most perpendicular to the line between them at q = 0)."""
     q = np.zeros(functions.nq)
     d = (
-        np.asarray(functions.point_position(q, f"meta5_{side}")).ravel()
-        - np.asarray(functions.point_position(q, f"hallux_{side}")).ravel()
+        np.asarray(functions.point_position(q, f"{lateral}_{side}")).ravel()
+        - np.asarray(functions.point_position(q, f"{medial}_{side}")).ravel()
     )
     axis = "x" if abs(d[1]) > abs(d[0]) else "y"
-    return (("hallux", "xyz"), ("meta5", "".join(sorted(axis + "z"))))
+    return ((medial, "xyz"), (lateral, "".join(sorted(axis + "z"))))
 
 
 def _duration_bounds(d: float) -> tuple[float, float]:
@@ -590,6 +678,19 @@ def flat_foot_windows(events: dict[str, GaitEvent]) -> dict[Side, tuple[float, f
         start = events["toe_off_A"].time_s
         windows[b] = (start, start + 0.25 * (to_b - start))
     return windows
+
+
+def forefoot_windows(
+    stride_event_sets: Sequence[dict[str, GaitEvent]], stride_contact_times: Sequence[dict]
+) -> dict[Side, list[tuple[float, float]]]:
+    """Each foot's intervals from heel off to toe off within the strides (the contact times
+    of :func:`contact_times`)."""
+    out: dict[Side, list[tuple[float, float]]] = {Side.RIGHT: [], Side.LEFT: []}
+    for events, times in zip(stride_event_sets, stride_contact_times, strict=True):
+        a = events["toe_off_A"].side
+        out[_other(a)].append((times["heel_off_B"], events["toe_off_B"].time_s))
+        out[a].append((times["heel_off_A"], events["toe_off_A_end"].time_s))
+    return out
 
 
 def build_stages(
@@ -692,7 +793,29 @@ class GaitReconstruction:
             for e in self.stride_event_sets
         ]
         self.contact_times_s = self.stride_contact_times_s[0]
-        forefoot = {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)}
+        self.hinges: dict[str, dict] = {}
+        if self.settings.forefoot_contact not in FOREFOOT_CONTACTS:
+            raise InputError(
+                "forefoot contact",
+                f"unknown {self.settings.forefoot_contact!r}",
+                f"use one of {', '.join(FOREFOOT_CONTACTS)}",
+            )
+        if self.settings.forefoot_contact == "hinge":
+            model, self.hinges = fit_forefoot_hinges(
+                self.model,
+                self.ik_q,
+                self.ik_time_s,
+                forefoot_windows(self.stride_event_sets, self.stride_contact_times_s),
+                flat_foot_windows(self.events),
+            )
+            self.model = model
+            self.functions = ModelFunctions(self.model)
+            forefoot = {
+                "forefoot": forefoot_contact_axes(self.functions, Side.RIGHT, "mtp1", "mtp5"),
+                "hallux": (("mtp1", "xyz"),),
+            }
+        else:
+            forefoot = {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)}
         self.stages = ()
         for index, (e, times) in enumerate(
             zip(self.stride_event_sets, self.stride_contact_times_s, strict=True)
@@ -855,10 +978,14 @@ class GaitReconstruction:
         stages = self.stages
         first = problem.phases[0]
         a = self.events["toe_off_A"].side
-        # stage 1: the stance foot on the floor at rest, A's hallux on the floor
+        # stage 1: the stance foot on the floor at rest, A's hallux on the floor (with hinged
+        # forefeet: A's first metatarsophalangeal joint where it stands on its toes)
         problem.add_constraint("start/contacts", contact_start(first))
+        toe = f"mtp1_{a}" if self.hinges else f"hallux_{a}"
+        height = self.hinges.get(toe, {}).get("ground_height_m", 0.0)
         problem.add_constraint(
-            "start/toe_off", NodeConstraint(self._height(f"hallux_{a}"), first.name, "start")
+            "start/toe_off",
+            NodeConstraint(self._height(toe), first.name, "start", lower=height, upper=height),
         )
         for index, stage in enumerate(stages):
             free = stage.free_points()
@@ -908,7 +1035,9 @@ class GaitReconstruction:
             a = self.events["toe_off_A"].side
             kept = {c.point for c in stage.contacts() if not c.point.endswith(f"_{a}")}
         for contact in stage.contacts():
-            if contact.point not in kept:
+            kind, side = contact.point.rsplit("_", 1)
+            hinge = f"{HINGE_OF[kind]}_{side}" if kind in HINGE_OF else None
+            if contact.point not in kept and hinge not in kept:  # a hinge takes a sole's load
                 add(lambda n, p=contact.point: n.contact_force(p, "z"), 0.0, 0.0)
         if after is not None and after.spec.impact:
             touching = {d.point for d in stage.contacts()}
@@ -1118,8 +1247,11 @@ class ReconstructionResult:
         return {s: np.vstack(v) for s, v in out.items()}
 
     def foot_centre_of_pressure_m(self) -> dict[Side, np.ndarray]:
-        """Each foot's centre of pressure (the vertical-force-weighted mean of its contact
-        points), (nodes, 3) [m]; NaN where its vertical force is under 20 N."""
+        """Each foot's centre of pressure on the floor z = 0, (nodes, 3) [m]: where the
+        resultant of its contact forces crosses the floor, sum_i (f_iz p_i - p_iz f_i) /
+        sum_i f_iz over its contact points i (the vertical-force-weighted mean of the points
+        where they are on the floor; a hinge above the floor shifts it by its horizontal
+        force). NaN where the foot's vertical force is under 20 N."""
         functions = self.study.functions
         out = {s: [] for s in (Side.RIGHT, Side.LEFT)}
         for phase in self.solution.phases:
@@ -1128,13 +1260,19 @@ class ReconstructionResult:
             for side in out:
                 weighted, total = np.zeros((n, 3)), np.zeros(n)
                 for row, (point, axis) in enumerate(phase.contact_axes):
-                    if point.endswith(f"_{side}") and axis == "z":
-                        fz = phase.contact_forces[row]
-                        weighted += fz[:, None] * points[:, :, functions.point_index(point)].T
-                        total += fz
+                    if not point.endswith(f"_{side}"):
+                        continue
+                    place = points[:, :, functions.point_index(point)].T  # (n, 3)
+                    force = phase.contact_forces[row]
+                    if axis == "z":
+                        weighted += force[:, None] * place
+                        total += force
+                    else:  # a horizontal force at height z moves the crossing by -z f / f_z
+                        weighted[:, _axis(axis)] -= place[:, 2] * force
                 cop = np.full((n, 3), np.nan)
                 loaded = total > 20.0
                 cop[loaded] = weighted[loaded] / total[loaded, None]
+                cop[loaded, 2] = 0.0
                 out[side].append(cop)
         return {s: np.vstack(v) for s, v in out.items()}
 
@@ -1197,6 +1335,8 @@ class ReconstructionResult:
                 str(k): np.asarray(v).ravel().tolist() for k, v in solution.impulses.items()
             },
             "contact_point_shifts_m": study.contact_shifts_m,
+            "forefoot_contact": study.settings.forefoot_contact,
+            "forefoot_hinges": study.hinges,
             "bounds": {
                 "torque_limit_nm": study.settings.torque_limit_nm,
                 "velocity_limit": float(max(abs(b) for d in dofs for b in d.velocity_bounds)),

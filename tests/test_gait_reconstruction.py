@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -38,12 +39,14 @@ from humoc.ocp import Continuous, Impact
 from humoc.studies.gait_reconstruction import (
     FOOT_CONTACTS,
     GaitReconstruction,
+    ReconstructionResult,
     ReconstructionSettings,
     Reference,
     fit_contact_points,
     flat_foot_windows,
     grf_validation,
     reconstruction_events,
+    still_point,
     stride_events,
 )
 
@@ -80,10 +83,14 @@ def pig(tmp_path_factory):
     }
 
 
+THESIS = ReconstructionSettings(sequence="thesis", forefoot_contact="sole")
+
+
 @pytest.fixture(scope="module")
 def study(pig):
+    """The thesis's formulation: Fig. 5.2 as drawn, the forefoot on its sole points."""
     return GaitReconstruction(
-        pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"], source=str(PIG_MOTION)
+        pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"], THESIS, source=str(PIG_MOTION)
     )
 
 
@@ -162,7 +169,7 @@ def test_hallux_push_off_sequence(pig):
         pig["ik"].time_s,
         pig["ik"].q,
         pig["events"],
-        ReconstructionSettings(sequence="hallux-push-off"),
+        ReconstructionSettings(sequence="hallux-push-off", forefoot_contact="sole"),
     )
     stages = study.stages
     assert [s.name for s in stages][3::4] == ["B_hallux_A_flat", "A_hallux_B_flat"]
@@ -178,6 +185,107 @@ def test_hallux_push_off_sequence(pig):
     problem_rows = {c.point for c in stages[2].contacts()} - {c.point for c in stages[3].contacts()}
     assert problem_rows == {"meta5_right"}
     assert len(rows) >= 1 and (lower[0], upper[0]) == (0.0, 0.0)
+
+
+def test_still_point_recovers_a_hinge():
+    """A body turning about a fixed axis through p (along its y) in two windows, placed
+    elsewhere in each: the fitted x, z are p's and the places are where p stands; with
+    the frames' origins jittered by 1 mm the point moves by under 2 mm."""
+    rng = np.random.default_rng(3)
+    hinge = np.array([0.15, 0.01, -0.03])
+    places = np.array([[0.2, 0.1, 0.02], [1.4, -0.1, 0.02]])
+    rotations, origins, windows = [], [], []
+    for w, place in enumerate(places):
+        for angle in np.linspace(0.0, 0.7, 20):
+            yaw = 0.2 * w  # a different heading in each window
+            rotation = _rotation_z(yaw) @ _rotation_y(angle) @ _rotation_x(0.1 * angle)
+            rotations.append(rotation)
+            origins.append(place - rotation @ hinge)
+            windows.append(w)
+    rotations, origins, windows = np.array(rotations), np.array(origins), np.array(windows)
+    x, z, fitted = still_point(rotations, origins, windows, hinge[1])
+    assert (x, z) == pytest.approx((hinge[0], hinge[2]), abs=1e-9)
+    np.testing.assert_allclose(fitted, places, atol=1e-9)
+    jittered = origins + rng.normal(0.0, 0.001, origins.shape)
+    x, z, _ = still_point(rotations, jittered, windows, hinge[1])
+    assert np.hypot(x - hinge[0], z - hinge[2]) < 0.002
+
+
+def _rotation_x(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rotation_y(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _rotation_z(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def test_forefoot_on_fitted_hinges(pig):
+    """The default forefoot contact: hinge points mtp1 / mtp5 fitted to the IK of each
+    foot's forefoot intervals, above the sole and forward of Meta5 on this walk; the
+    forefoot stages stand on them (mtp1 x y z, mtp5 x z, the push-off on mtp1 alone); at
+    heel off only the heel's force vanishes (the sole points hand their load to the
+    hinges); A's mtp1 starts the stride at its flat-foot height."""
+    study = GaitReconstruction(pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"])
+    assert study.settings.forefoot_contact == "hinge"
+    assert set(study.hinges) == {f"mtp{i}_{s}" for i in (1, 5) for s in ("right", "left")}
+    points = {p.name: p.position for p in study.model.tree.contact_points}
+    for name, fit in study.hinges.items():
+        side = name.rsplit("_", 1)[1]
+        sole = points[("hallux_" if name.startswith("mtp1") else "meta5_") + side]
+        assert tuple(fit["position_m"]) == points[name]
+        assert 0.005 < points[name][2] - sole[2] < 0.06  # above the sole
+        assert fit["spread_m"] < 0.01  # the IK keeps it within a centimetre
+        assert 0.0 < fit["ground_height_m"] < 0.04
+        assert not fit["clipped"]
+    stages = study.stages
+    assert [(c.point, c.axes) for c in stages[1].contacts()] == [
+        ("mtp1_right", ("x", "y", "z")),
+        ("mtp5_right", ("x", "z")),
+    ]
+    assert [c.point for c in stages[3].contacts() if c.point.endswith("_right")] == ["mtp1_right"]
+    assert {"hallux_right", "meta5_right", "heel_right"} <= set(stages[1].free_points())
+    rows, lower, upper = study._end_rows(0)  # B's heel off: heel z force, then the window
+    assert len(rows) == 2 and (lower[0], upper[0]) == (0.0, 0.0)
+    transcription = study.problem.transcribe()
+    block = next(b for b in transcription.constraint_blocks if b.name.endswith("start/toe_off"))
+    height = study.hinges["mtp1_left"]["ground_height_m"]
+    assert block.lower == pytest.approx([height]) and block.upper == pytest.approx([height])
+    with pytest.raises(InputError, match="forefoot contact"):
+        GaitReconstruction(
+            pig["model"],
+            pig["ik"].time_s,
+            pig["ik"].q,
+            pig["events"],
+            ReconstructionSettings(forefoot_contact="toes"),
+        )
+
+
+def test_centre_of_pressure_of_a_force_above_the_floor(study):
+    """A force (f_x, 0, f_z) at a point h above the floor crosses the floor at
+    x - h f_x / f_z; on the floor the centre of pressure is the point itself."""
+    functions = study.functions
+    q = study.ik_q[study.ik_q.shape[0] // 2].copy()
+    heel = functions.point_position(q, "heel_right")
+    phase = SimpleNamespace(
+        q=np.column_stack([q, q]),
+        contact_axes=(("heel_right", "x"), ("heel_right", "z")),
+        contact_forces=np.array([[30.0, 0.0], [300.0, 300.0]]),
+    )
+    result = ReconstructionResult.__new__(ReconstructionResult)
+    result.study = study
+    result.solution = SimpleNamespace(phases=[phase])
+    cop = result.foot_centre_of_pressure_m()[R]
+    assert cop[0, 0] == pytest.approx(heel[0] - heel[2] * 30.0 / 300.0, abs=1e-12)
+    assert cop[1, :2] == pytest.approx(heel[:2], abs=1e-12)
+    assert (cop[:, 2] == 0.0).all()
+    assert np.isnan(result.foot_centre_of_pressure_m()[L]).all()
 
 
 def test_flat_sequence_and_constraints(pig):
@@ -434,18 +542,25 @@ def _solved_within_the_targets(study, plates, joint_rms_deg=2.0):
     return result
 
 
-def test_plug_in_gait_stride_against_its_plates(pig):
-    """The whole stride (8 phases, 4 impacts) with the plates' force not in the objective:
-    converged, within 2 deg of IK, defects under 1e-6, unilateral forces, and the vertical
-    force of each foot where its plate carries it within r >= 0.9 (measured 0.96 / 0.94) and
-    RMSE <= 10 % body weight (measured 9.2 / 9.4 %), and joint RMS 1.21 deg."""
+@pytest.mark.parametrize(
+    "settings",
+    [ReconstructionSettings(grf_weight=0.0), dataclasses.replace(THESIS, grf_weight=0.0)],
+    ids=["default", "thesis"],
+)
+def test_plug_in_gait_stride_against_its_plates(pig, settings):
+    """The whole stride (8 phases, 4 impacts) with the plates' force not in the objective,
+    by default (hinged forefoot, hallux push-off) and as the thesis draws it (sole points):
+    converged, within 2 deg of IK (measured 1.00 / 1.21 deg), defects under 1e-6, unilateral
+    forces, and the vertical force of each foot where its plate carries it within r >= 0.9
+    (measured 0.96 / 0.94 both) and RMSE <= 10 % body weight (measured 9.2 / 9.1 % and
+    9.2 / 9.4 %)."""
     trial = pig["trial"]
     study = GaitReconstruction(
         pig["model"],
         pig["ik"].time_s,
         pig["ik"].q,
         pig["file_events"],
-        ReconstructionSettings(grf_weight=0.0),
+        settings,
         plates=trial.force_plates,
     )
     result = _solved_within_the_targets(study, trial.force_plates)
@@ -512,7 +627,7 @@ def test_two_strides_are_one_problem(rch):
     assert [s.name for s in study.stages[8:]] == [f"{s.name}_2" for s in study.stages[:8]]
     assert not study.stages[8].spec.impact
     names = [p.name for p in study.problem.phases]
-    assert names[7:9] == ["A_forefoot_B_flat", "B_flat_2"]
+    assert names[7:9] == ["A_hallux_B_flat", "B_flat_2"]
     assert isinstance(study.problem.transitions[7], Continuous)
     assert isinstance(study.problem.transitions[2], Impact)
     rows, lower, upper = study._end_rows(7)
@@ -531,31 +646,30 @@ def test_two_strides_are_one_problem(rch):
     assert error.value.field == "strides"
 
 
-def test_multistride_walk_with_hallux_push_off(rch):
+def test_multistride_walk_within_the_targets(rch):
     """A stride of the multi-stride walk (lower-body markers, 48.8 kg, arms and head rigid)
-    with the hallux push-off: converged, defects under 1e-6, unilateral forces, the vertical
-    forces against the plates within r >= 0.9 and RMSE <= 10 % body weight, and the joint
-    angles within 2.5 deg RMS of the IK. That is above the issue's 2 deg: this foot's push-off
-    leaves the rigid foot (docs/reconstruction.md)."""
+    with the default settings: converged, defects under 1e-6, unilateral forces, the joint
+    angles within 2 deg RMS of the IK (measured 1.49 deg; 2.85 deg with the thesis's sole
+    points and sequence), and the vertical forces against the plates within r >= 0.9 and
+    RMSE <= 10 % body weight (measured r 0.96 / 0.97, 7.5 / 8.6 %)."""
     trial = rch["trial"]
     study = GaitReconstruction(
         rch["model"],
         rch["ik"].time_s,
         rch["ik"].q,
         rch["events"],
-        ReconstructionSettings(sequence="hallux-push-off"),
         start_s=6.543,
         plates=trial.force_plates,
     )
-    _solved_within_the_targets(study, trial.force_plates, joint_rms_deg=2.5)
+    _solved_within_the_targets(study, trial.force_plates, joint_rms_deg=2.0)
 
 
 def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
     """§5.1's prosthetic model (Table 5.3 shank on the left, head and shoulders rigid, elbows
     free: 25 DoFs) built from the scaled Plug-in-Gait subject, through the CLI's folder path
     on a coarse grid (0.04 s) with the plates' force not in the objective: converged (measured
-    35 iterations), defects under 1e-6, no pelvis actuation, unilateral forces, joint RMS 1.63
-    deg, vertical force r 0.96 / 0.95 and RMSE 10.2 / 8.9 % body weight (right / left)."""
+    41 iterations), defects under 1e-6, no pelvis actuation, unilateral forces, joint RMS 1.42
+    deg, vertical force r 0.96 / 0.95 and RMSE 10.4 / 8.4 % body weight (right / left)."""
     shank = PROSTHETIC_SHANKS["transfem-gen1"]
     model, q = prosthetic_model_and_q(
         pig["model"], pig["ik"].q, "transfem-gen1", "left", elbows_free=True

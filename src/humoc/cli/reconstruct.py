@@ -88,17 +88,18 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--sequence",
         choices=sorted(SEQUENCES),
-        default="thesis",
-        help="thesis: the 12 stages of Fig. 5.2 (default); hallux-push-off: the same with each "
-        "trailing foot pushing off on its hallux point alone; flat: flat feet only (6 stages)",
+        default=ReconstructionSettings.sequence,
+        help="hallux-push-off (default): the 12 stages of Fig. 5.2 with each trailing foot "
+        "pushing off on its medial forefoot point alone; thesis: Fig. 5.2 as drawn; flat: flat "
+        "feet only (6 stages)",
     )
     parser.add_argument(
         "--forefoot",
         choices=FOREFOOT_CONTACTS,
-        default="sole",
-        help="how the stance foot touches the floor once its heel is off: sole (default): its "
-        "hallux and Meta5 points at the metatarsal heads; hinge: about its metatarsophalangeal "
-        "joints, fitted to the inverse kinematics (toes flat on the floor)",
+        default=ReconstructionSettings.forefoot_contact,
+        help="how the stance foot touches the floor once its heel is off: hinge (default): "
+        "about its metatarsophalangeal joints, fitted to the inverse kinematics (toes flat on "
+        "the floor); sole: on its hallux and Meta5 points at the metatarsal heads (the thesis)",
     )
     parser.add_argument(
         "--torque-limit",

@@ -457,7 +457,7 @@ class Reference:
 class ReconstructionSettings:
     """What a reconstruction may be configured with (see the module docstring)."""
 
-    sequence: str = "thesis"
+    sequence: str = "hallux-push-off"  # a SEQUENCES key; "thesis" is Fig. 5.2 as drawn
     torque_limit_nm: float = DEFAULT_TORQUE_LIMIT_NM
     node_spacing_s: float = NODE_SPACING_S
     translation_weight: float = TRANSLATION_WEIGHT
@@ -475,7 +475,7 @@ class ReconstructionSettings:
     codegen: bool = False  # compile the node derivatives to C, cached (humoc.ocp.codegen)
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
-    forefoot_contact: str = "sole"  # a FOREFOOT_CONTACTS key
+    forefoot_contact: str = "hinge"  # a FOREFOOT_CONTACTS key; "sole" is the thesis's
 
 
 @dataclass(frozen=True)
@@ -537,6 +537,30 @@ def hallux_at_metatarsals(model: HumanModel) -> HumanModel:
     return dataclasses.replace(model, tree=tree)
 
 
+def still_point(rotations: np.ndarray, origins: np.ndarray, windows: np.ndarray, y: float):
+    """The point p = (x, y, z) of a body, y given, that stays most still in each of several
+    windows: least squares of R_k p + o_k - c_w(k) over the frames k, with one place c_w on
+    the ground per window w (the body is elsewhere in each).
+
+    Args:
+        rotations, origins: the body frame in the ground frame at the frames, (k, 3, 3), (k, 3).
+        windows: (k,) integer window index of each frame, 0 .. W-1.
+        y: the point's y in the body frame [m].
+
+    Returns:
+        x, z [m] and the places c, (W, 3) [m].
+    """
+    k = rotations.shape[0]
+    count = int(windows.max()) + 1
+    a = np.zeros((k, 3, 2 + 3 * count))
+    a[:, :, :2] = rotations[:, :, [0, 2]]
+    for w in range(count):
+        a[windows == w, :, 2 + 3 * w : 5 + 3 * w] = -np.eye(3)
+    b = -(origins + rotations[:, :, 1] * y)
+    solution = np.linalg.lstsq(a.reshape(3 * k, -1), b.reshape(-1), rcond=None)[0]
+    return float(solution[0]), float(solution[1]), solution[2:].reshape(count, 3)
+
+
 def fit_forefoot_hinges(
     model: HumanModel,
     q: np.ndarray,
@@ -548,14 +572,12 @@ def fit_forefoot_hinges(
     inverse kinematics turns between heel off and toe off (``windows``: the forefoot
     intervals of that foot, (start, end) [s]).
 
-    With the foot frame (R_k, o_k) at the frames k of the windows, the point p of the foot
-    (its y fixed at the hallux's, resp. Meta5's) and the place c on the ground that minimise
-    sum_k |R_k p + o_k - c|^2 are a linear least-squares fit: the foot's hinge line where
-    it is most nearly still. Its x and z are clipped to ``HINGE_X_RANGE_M`` and
-    ``HINGE_Z_RANGE_M`` relative to the sole point.
+    Each is the :func:`still_point` of the foot over the frames of its windows, with y at the
+    hallux's, resp. Meta5's: the foot's hinge line where it is most nearly still. Its x and z
+    are clipped to ``HINGE_X_RANGE_M`` and ``HINGE_Z_RANGE_M`` relative to the sole point.
 
     Returns the model with the points added and, per point: ``position_m`` (foot frame),
-    ``spread_m`` (RMS distance of the fitted point from c over the windows),
+    ``spread_m`` (RMS distance of the point from its window's place over the frames),
     ``ground_height_m`` (its median height over ``flat_windows``: where it stands when the
     foot is flat), ``clipped`` and ``frames``.
     """
@@ -570,25 +592,23 @@ def fit_forefoot_hinges(
             continue
         segment = points[f"heel_{side}"].segment
         frame = frames[segments.index(segment)]  # (4, n, 4): rows, frame, columns
-        inside = np.zeros(n, dtype=bool)
-        for start, end in windows[side]:
-            inside |= (time_s >= start) & (time_s <= end)
+        index = np.full(n, -1)
+        for w, (start, end) in enumerate(windows[side]):
+            index[(time_s >= start) & (time_s <= end)] = w
+        inside = index >= 0
+        _, index = np.unique(index[inside], return_inverse=True)  # windows with frames
         rotation = np.moveaxis(frame[:3, inside, :3], 1, 0)  # (k, 3, 3)
         origin = frame[:3, inside, 3].T  # (k, 3)
         flat = (time_s >= flat_windows[side][0]) & (time_s <= flat_windows[side][1])
         for sole, hinge in HINGE_OF.items():
             base = np.array(points[f"{sole}_{side}"].position)
-            k = rotation.shape[0]
-            # unknowns: p_x, p_z, c (3); rows: R p + o - c = 0 with p_y = base y
-            a = np.concatenate([rotation[:, :, [0, 2]], -np.broadcast_to(np.eye(3), (k, 3, 3))], 2)
-            b = -(origin + rotation[:, :, 1] * base[1])
-            solution = np.linalg.lstsq(a.reshape(-1, 5), b.reshape(-1), rcond=None)[0]
-            x = float(np.clip(solution[0], *(base[0] + np.array(HINGE_X_RANGE_M))))
-            z = float(np.clip(solution[1], *(base[2] + np.array(HINGE_Z_RANGE_M))))
-            clipped = abs(x - solution[0]) > 1e-12 or abs(z - solution[1]) > 1e-12
+            fitted_x, fitted_z, places = still_point(rotation, origin, index, base[1])
+            x = float(np.clip(fitted_x, *(base[0] + np.array(HINGE_X_RANGE_M))))
+            z = float(np.clip(fitted_z, *(base[2] + np.array(HINGE_Z_RANGE_M))))
+            clipped = abs(x - fitted_x) > 1e-12 or abs(z - fitted_z) > 1e-12
             position = np.array([x, base[1], z])
             world = np.einsum("kij,j->ki", rotation, position) + origin
-            spread = float(np.sqrt(np.mean(np.sum((world - world.mean(0)) ** 2, axis=1))))
+            spread = float(np.sqrt(np.mean(np.sum((world - places[index]) ** 2, axis=1))))
             flat_world = (
                 np.einsum("ijk,k->ji", frame[:3, flat, :3], position) + frame[:3, flat, 3].T
             )
@@ -599,7 +619,7 @@ def fit_forefoot_hinges(
                 "spread_m": spread,
                 "ground_height_m": float(np.median(flat_world[:, 2])) if flat.any() else 0.0,
                 "clipped": bool(clipped),
-                "frames": int(k),
+                "frames": int(rotation.shape[0]),
             }
     tree = dataclasses.replace(
         model.tree, contact_points=tuple(model.tree.contact_points) + tuple(added)
@@ -800,7 +820,12 @@ class GaitReconstruction:
                 f"unknown {self.settings.forefoot_contact!r}",
                 f"use one of {', '.join(FOREFOOT_CONTACTS)}",
             )
-        if self.settings.forefoot_contact == "hinge":
+        stands_on_forefoot = any(
+            kind in ("forefoot", "hallux")
+            for spec in SEQUENCES.get(self.settings.sequence, ())
+            for kind in spec.support.values()
+        )
+        if self.settings.forefoot_contact == "hinge" and stands_on_forefoot:
             model, self.hinges = fit_forefoot_hinges(
                 self.model,
                 self.ik_q,

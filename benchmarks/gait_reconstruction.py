@@ -2,8 +2,9 @@
 
 The 34-DoF model scaled from the static trial (47.5 kg, 1.505 m) is fitted to the inverse
 kinematics of the stride from the left toe off at 2.653 s to the next at 3.659 s, with the
-twelve stages of Fig. 5.2 (eight phases, four impacts) or the reduced flat-foot sequence (four
-phases, two impacts). The IK itself (about 5 s) is run once before the cases and is not timed;
+twelve stages of Fig. 5.2 (eight phases, four impacts; by default with the hallux push-off and
+hinged forefeet, or as the thesis draws them) or the reduced flat-foot sequence (four phases,
+two impacts). The IK itself (about 5 s) is run once before the cases and is not timed;
 ``wall_s`` covers building the problem, the transcription, the solver set-up, the solve and
 the validation against the plates.
 
@@ -52,7 +53,8 @@ def prepare_ik() -> None:
     write_ik_folder(IK_FOLDER, result, scaling.model)
 
 
-def _run(sequence: str, threads: int = 1, **settings) -> dict:
+def _run(threads: int = 1, **settings) -> dict:
+    """One reconstruction with ``ReconstructionSettings(**settings)`` (defaults otherwise)."""
     from humoc.mocap import load_ik_result, load_trial
     from humoc.studies.gait_reconstruction import (
         GaitReconstruction,
@@ -68,7 +70,7 @@ def _run(sequence: str, threads: int = 1, **settings) -> dict:
         ik.result.time_s,
         ik.result.q,
         reconstruction_events(trial),
-        ReconstructionSettings(sequence=sequence, parallel_threads=threads, **settings),
+        ReconstructionSettings(parallel_threads=threads, **settings),
         plates=trial.force_plates,
     )
     result = study.solve()
@@ -88,53 +90,52 @@ def _run(sequence: str, threads: int = 1, **settings) -> dict:
     return row
 
 
+THESIS = {"sequence": "thesis", "forefoot_contact": "sole"}
+
+
+def default_12_stages():
+    """The default settings: Fig. 5.2's stages with the hallux push-off, hinged forefeet."""
+    return _run()
+
+
 def thesis_12_stages():
-    return _run("thesis")
-
-
-def thesis_12_stages_hinge():
-    """The forefoot on hinges fitted at the metatarsophalangeal joints."""
-    return _run("thesis", forefoot_contact="hinge")
-
-
-def hallux_push_off_hinge():
-    return _run("hallux-push-off", forefoot_contact="hinge")
+    """Fig. 5.2 as drawn, the forefoot on its sole points."""
+    return _run(**THESIS)
 
 
 def prepare_codegen_cache() -> None:
     """Fill the code-generation cache (``$HUMOC_CACHE``) before the cached cases: into an
-    empty cache this compiles 104 libraries (about 2.5 minutes on two cores); untimed."""
-    _run("thesis", max_iterations=0, codegen=True)
+    empty cache this compiles about 100 libraries (2.5-3 minutes on two cores); untimed."""
+    _run(max_iterations=0, codegen=True)
 
 
-def thesis_12_stages_codegen_cached():
+def default_12_stages_codegen_cached():
     """Node derivatives compiled to C, loaded from the cache."""
-    return _run("thesis", codegen=True)
+    return _run(codegen=True)
 
 
-def thesis_12_stages_codegen_cached_2_threads():
-    return _run("thesis", threads=2, codegen=True)
+def default_12_stages_codegen_cached_2_threads():
+    return _run(threads=2, codegen=True)
 
 
-def thesis_12_stages_2_threads():
-    return _run("thesis", threads=2)
+def default_12_stages_2_threads():
+    return _run(threads=2)
 
 
 def flat_6_stages():
-    return _run("flat")
+    return _run(sequence="flat")
 
 
 def flat_6_stages_2_threads():
-    return _run("flat", threads=2)
+    return _run(threads=2, sequence="flat")
 
 
 CASES = [
+    "default_12_stages",
     "thesis_12_stages",
-    "thesis_12_stages_hinge",
-    "hallux_push_off_hinge",
-    "thesis_12_stages_2_threads",
-    "thesis_12_stages_codegen_cached",
-    "thesis_12_stages_codegen_cached_2_threads",
+    "default_12_stages_2_threads",
+    "default_12_stages_codegen_cached",
+    "default_12_stages_codegen_cached_2_threads",
     "flat_6_stages",
     "flat_6_stages_2_threads",
 ]

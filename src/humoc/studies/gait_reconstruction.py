@@ -25,9 +25,10 @@ An impact is the engine's :class:`~humoc.ocp.Impact` transition (2.27, restituti
 two phases, so the twelve stages are eight phases and four impacts. ``STAGES_FLAT`` is the
 reduced sequence with flat feet only: B flat; impact A flat; double support; B's toe off; A
 flat; impact B flat; double support; A's toe off (four phases, two impacts).
-``STAGES_HALLUX_PUSH_OFF`` (``sequence="hallux-push-off"``) is Fig. 5.2 with stages 6 and 12
-changed: the trailing foot pushes off on its hallux point alone (x y z), free to roll over
-the first metatarsal head, as the recorded foot does once its lateral forefoot unloads.
+``STAGES_HALLUX_PUSH_OFF`` (``sequence="hallux-push-off"``, the default) is Fig. 5.2 with
+stages 6 and 12 changed: the trailing foot pushes off on its medial forefoot point alone
+(x y z), free to roll over the first metatarsal head, as the recorded foot does once its
+lateral forefoot unloads.
 
 **Events.** Toe offs and heel strikes come from :func:`humoc.mocap.detect_gait_events` (force
 plates first, kinematics where no plate carries the foot). Heel off and foot flat, which no
@@ -50,6 +51,15 @@ leaving its end untracked).
   distance along the foot (:func:`hallux_at_metatarsals`, the first metatarsal head), and every
   contact point along its foot's z axis by its median height over 10-35 % of its stance
   (:func:`fit_contact_points`), so that the floor is z = 0, the plates' surface.
+* *Forefoot hinges* (``forefoot_contact="hinge"``, the default). Between heel off and toe
+  off the recorded foot turns about a line 1-2 cm above the floor near the metatarsal heads,
+  its toes staying down, and by its toe off the metatarsal heads are 2-4 cm up; a rigid foot
+  rolling about sole points there cannot follow (multi-stride walk: 2.85 deg RMS against
+  IK). So each foot gets the points ``mtp1``/``mtp5`` that its IK keeps most still over its
+  forefoot intervals (:func:`fit_forefoot_hinges`), and stands on them from heel off to toe
+  off: the foot with massless toes flat on the floor and a free joint between (1.49 deg on
+  that walk, 1.00 on Plug-in-Gait, with the same force validation). ``"sole"`` keeps the
+  thesis's sole points.
 * *The reference between frames.* Node times move with the free durations, so the inverse
   kinematics enters (5.1a) as a smooth function of time: a linear trend plus a cosine series
   (``REFERENCE_TERMS`` terms) fitted to the frames of the stride +-50 ms, within 0.3 degrees
@@ -137,9 +147,11 @@ FOREFOOT_CONTACTS = ("sole", "hinge")
 #: The hinge point that takes over each sole point's load at heel off (``"hinge"``).
 HINGE_OF = {"hallux": "mtp1", "meta5": "mtp5"}
 #: Bounds of a fitted hinge in the foot frame, relative to the sole point it replaces [m]:
-#: along the foot (x) and above the sole (z). An IK whose foot never rolls cannot place the
-#: hinge; the fit is then clipped to these and says so.
-HINGE_X_RANGE_M = (-0.04, 0.08)
+#: along the foot (x) and above the sole (z). The metatarsophalangeal joints lie within a few
+#: centimetres of the metatarsal heads' sole points (fitted on the recorded walks: 0.1-4.4 cm
+#: in front, 0-2.9 cm above); a foot that rolls on its toe tips (the synthetic walk's, 9 cm in
+#: front) or an IK whose foot never rolls is clipped to these, and the fit says so.
+HINGE_X_RANGE_M = (-0.04, 0.05)
 HINGE_Z_RANGE_M = (0.0, 0.06)
 
 #: Height above the floor [m] within which a contact point counts as on the ground when heel
@@ -577,9 +589,10 @@ def fit_forefoot_hinges(
     are clipped to ``HINGE_X_RANGE_M`` and ``HINGE_Z_RANGE_M`` relative to the sole point.
 
     Returns the model with the points added and, per point: ``position_m`` (foot frame),
-    ``spread_m`` (RMS distance of the point from its window's place over the frames),
-    ``ground_height_m`` (its median height over ``flat_windows``: where it stands when the
-    foot is flat), ``clipped`` and ``frames``.
+    ``offset_from_sole_m`` (from the sole point it replaces), ``spread_m`` (RMS distance of
+    the point from its window's place over the frames), ``ground_height_m`` (its median
+    height over ``flat_windows``: where it stands when the foot is flat), ``clipped`` and
+    ``frames``.
     """
     functions = ModelFunctions(model)
     segments = [seg.name for seg in model.tree.segments]
@@ -608,6 +621,8 @@ def fit_forefoot_hinges(
             clipped = abs(x - fitted_x) > 1e-12 or abs(z - fitted_z) > 1e-12
             position = np.array([x, base[1], z])
             world = np.einsum("kij,j->ki", rotation, position) + origin
+            if clipped:  # the best places of the clipped point: its mean in each window
+                places = np.array([world[index == w].mean(0) for w in range(len(places))])
             spread = float(np.sqrt(np.mean(np.sum((world - places[index]) ** 2, axis=1))))
             flat_world = (
                 np.einsum("ijk,k->ji", frame[:3, flat, :3], position) + frame[:3, flat, 3].T
@@ -616,6 +631,7 @@ def fit_forefoot_hinges(
             added.append(ContactPoint(name, segment, tuple(position)))
             report[name] = {
                 "position_m": position.tolist(),
+                "offset_from_sole_m": (position - base).tolist(),
                 "spread_m": spread,
                 "ground_height_m": float(np.median(flat_world[:, 2])) if flat.any() else 0.0,
                 "clipped": bool(clipped),

@@ -43,6 +43,7 @@ from humoc.studies.gait_reconstruction import (
     ReconstructionSettings,
     Reference,
     fit_contact_points,
+    fit_forefoot_hinges,
     flat_foot_windows,
     grf_validation,
     reconstruction_events,
@@ -265,6 +266,20 @@ def test_forefoot_on_fitted_hinges(pig):
             pig["events"],
             ReconstructionSettings(forefoot_contact="toes"),
         )
+
+
+def test_hinge_without_ik_frames_is_the_sole_point(pig):
+    """A foot whose forefoot intervals hold no IK frame keeps its hinges at the sole points
+    (no fit, spread NaN); the other foot is fitted."""
+    t = pig["ik"].time_s
+    windows = {R: [(t[-1] + 1.0, t[-1] + 2.0)], L: [(3.3, 3.6)]}
+    flat = {R: (2.7, 2.9), L: (3.1, 3.2)}
+    model, report = fit_forefoot_hinges(pig["model"], pig["ik"].q, t, windows, flat)
+    points = {p.name: p.position for p in model.tree.contact_points}
+    assert points["mtp1_right"] == points["hallux_right"]
+    assert points["mtp5_right"] == points["meta5_right"]
+    assert np.isnan(report["mtp1_right"]["spread_m"]) and report["mtp1_right"]["frames"] == 0
+    assert report["mtp1_left"]["frames"] > 10 and report["mtp1_left"]["spread_m"] < 0.02
 
 
 def test_centre_of_pressure_of_a_force_above_the_floor(study):

@@ -615,7 +615,10 @@ def fit_forefoot_hinges(
         flat = (time_s >= flat_windows[side][0]) & (time_s <= flat_windows[side][1])
         for sole, hinge in HINGE_OF.items():
             base = np.array(points[f"{sole}_{side}"].position)
-            fitted_x, fitted_z, places = still_point(rotation, origin, index, base[1])
+            if not inside.any():  # no IK frame in the intervals: the hinge is the sole point
+                fitted_x, fitted_z, places = base[0], base[2], np.zeros((0, 3))
+            else:
+                fitted_x, fitted_z, places = still_point(rotation, origin, index, base[1])
             x = float(np.clip(fitted_x, *(base[0] + np.array(HINGE_X_RANGE_M))))
             z = float(np.clip(fitted_z, *(base[2] + np.array(HINGE_Z_RANGE_M))))
             clipped = abs(x - fitted_x) > 1e-12 or abs(z - fitted_z) > 1e-12
@@ -623,7 +626,11 @@ def fit_forefoot_hinges(
             world = np.einsum("kij,j->ki", rotation, position) + origin
             if clipped:  # the best places of the clipped point: its mean in each window
                 places = np.array([world[index == w].mean(0) for w in range(len(places))])
-            spread = float(np.sqrt(np.mean(np.sum((world - places[index]) ** 2, axis=1))))
+            spread = (
+                float(np.sqrt(np.mean(np.sum((world - places[index]) ** 2, axis=1))))
+                if inside.any()
+                else float("nan")
+            )
             flat_world = (
                 np.einsum("ijk,k->ji", frame[:3, flat, :3], position) + frame[:3, flat, 3].T
             )
@@ -1076,7 +1083,7 @@ class GaitReconstruction:
             a = self.events["toe_off_A"].side
             kept = {c.point for c in stage.contacts() if not c.point.endswith(f"_{a}")}
         for contact in stage.contacts():
-            kind, side = contact.point.rsplit("_", 1)
+            kind, _, side = contact.point.rpartition("_")
             hinge = f"{HINGE_OF[kind]}_{side}" if kind in HINGE_OF else None
             if contact.point not in kept and hinge not in kept:  # a hinge takes a sole's load
                 add(lambda n, p=contact.point: n.contact_force(p, "z"), 0.0, 0.0)

@@ -341,7 +341,8 @@ def reconstruction_folder(
         label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
         reporter.progress(
             f"{label}: {study.start_s:.3f}-{study.end_s:.3f}"
-            f" s, {len(study.stages)} phases ({settings.sequence}), solving ..."
+            f" s, {len(study.stages)} phases ({settings.sequence}, forefoot"
+            f" {settings.forefoot_contact}), solving ..."
         )
         result = study.solve(progress=reporter.solver_progress(every_s=2.0))
         folder = out if len(starts) == 1 else out / f"stride_{index + 1}"

@@ -5,7 +5,7 @@ motion can be held to the true joint angles and its forces to the plates.
 One cohort of three synthetic trials on a 2-worker local cluster: S01 with force plates, S02
 the same walk without plates (validation skipped), S03 cut before its first complete stride
 (the reconstruction fails on its events; the others go on). The grid is coarsened to 40 ms
-nodes (the default is 20 ms), which keeps each solve near 13 s (27 iterations) on an idle
+nodes (the default is 20 ms), which keeps each solve near 13 s (34 iterations) on an idle
 core."""
 
 from __future__ import annotations
@@ -75,9 +75,9 @@ def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
     assert r["converged"] and r["solver_status"] == "Solve_Succeeded"
     assert r["max_defect"] < 1e-6 and r["pelvis_residual_max"] < 1e-6
     assert r["min_vertical_contact_force_n"] > -1e-3  # unilateral contacts
-    assert r["joint_rms_deg"] < 2.5  # against the IK (2.15 deg at 40 ms nodes, noise-free IK)
-    # against the joint angles that generated the markers (2.3 deg RMS at 20 ms nodes,
-    # noise-free IK)
+    assert r["joint_rms_deg"] < 2.5  # against the IK (1.92 deg at 40 ms nodes, `humoc synthetic`)
+    # against the joint angles that generated the markers (2.06 deg RMS at 20 ms nodes, the
+    # demo's)
     motion = read_storage(out / "S01/walk/reconstruction/reconstruction.mot")
     truth = read_storage(cohort / "walk_truth.mot")
     errors = [
@@ -93,7 +93,8 @@ def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
 def test_synthetic_plates_carry_the_model_motion_and_the_reconstruction_follows(batch):
     """The plates' total vertical force is m (a_com,z + g) of the walking model (so the IK
     motion reproduces it); the reconstruction is held to the plates per foot, over the stride
-    (40 ms nodes, noise-free IK: r 0.85 / 0.87, RMSE 20 / 21 % body weight)."""
+    (40 ms nodes, the IK of `humoc synthetic`'s walk: r 0.84 / 0.87, RMSE 21 / 21 % body
+    weight)."""
     cohort, out, _ = batch
     trial = load_trial(cohort / "S01" / "walk.c3d")
     ik = load_ik_result(out / "S01/walk/ik")

@@ -444,6 +444,41 @@ def test_bad_inputs_through_the_cli(pig, tmp_path, capsys):
     assert "strides" in capsys.readouterr().err
 
 
+def test_trc_walk_with_its_forces_through_the_cli(tmp_path):
+    """A TRC walk and the ground-reaction MOT recorded with it (the Rajagopal walk, no subject
+    data in the files: 75 kg, 1.80 m given): the plates time the stride and are there to
+    validate against; two iterations, so the run reports a solver failure (exit 1) with all
+    files written. Without ``--forces`` the validation says the trial has no plates."""
+    folder = DATA / "gait_trc_mot"
+    common = [
+        "reconstruct",
+        str(folder / "osm_rajagopal_motion_capture_walk.trc"),
+        "--static",
+        str(folder / "osm_rajagopal_static_walk_1.trc"),
+        "--mass",
+        "75",
+        "--height",
+        "1.8",
+        "--max-iterations",
+        "2",
+        "--quiet",
+    ]
+    out = tmp_path / "with_forces"
+    forces = ["--forces", str(folder / "osm_rajagopal_grf_walk.mot")]
+    assert main([*common, *forces, "--out", str(out)]) == EXIT_FAILURE
+    results = json.loads((out / "results.json").read_text())
+    assert results["converged"] is False
+    sources = {e["source"] for e in results["stride_events"].values()}
+    assert "force_plate" in sources
+    assert results["grf_validation"]["available"] is True
+    assert set(results["grf_validation"]["vertical_r"]) == {"right", "left"}
+    assert (out / "grf_validation.csv").is_file()
+    bare = tmp_path / "without"
+    assert main([*common, "--ik", str(out / "ik"), "--out", str(bare)]) == EXIT_FAILURE
+    validation = json.loads((bare / "results.json").read_text())["grf_validation"]
+    assert validation == {"available": False, "reason": "the trial has no force plates"}
+
+
 def test_validation_without_plates_says_why():
     # a trial without plates: the validation is skipped, saying why, before any result is read
     validation = grf_validation(None, ())

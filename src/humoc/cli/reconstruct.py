@@ -60,6 +60,13 @@ def add_parser(commands) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("trial", type=Path, help="the walk: .c3d, or .trc with --forces")
+    parser.add_argument(
+        "--forces",
+        type=Path,
+        metavar="MOT",
+        help="with a .trc: the ground reactions recorded with it (.mot/.sto, same clock and "
+        "lab axes), the plates of the validation and of the events",
+    )
     parser.add_argument("--static", type=Path, help="static trial for scaling")
     parser.add_argument("--ik", type=Path, metavar="DIR", help="use this humoc ik folder")
     parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: file's)")
@@ -387,7 +394,7 @@ def reconstruction_folder(
 
 def run(args, reporter: Reporter) -> int:
     out = prepare_output_folder(args.out, args.force)
-    load_trial(args.trial, args.marker_map)  # a bad trial is refused before the IK runs
+    load_trial(args.trial, args.marker_map, args.forces)  # refused before the IK runs
     _check_prosthesis(args.prosthesis)
     if args.ik is None:
         _ik(args, out, reporter)
@@ -400,6 +407,7 @@ def run(args, reporter: Reporter) -> int:
         start_s=args.start,
         one_by_one=args.one_by_one,
         marker_map=args.marker_map,
+        forces=args.forces,
         prosthesis=args.prosthesis,
         prosthesis_side=args.prosthesis_side,
         elbows_free=args.elbows_free,

@@ -5,7 +5,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 BIN := $(VENV)/bin
 
-.PHONY: demo test lint clean browser
+.PHONY: demo test test-fast lint clean browser
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -19,6 +19,10 @@ demo: $(STAMP)
 test: $(STAMP) browser
 	$(BIN)/python -m pytest
 
+# The inner loop: everything but the full solves marked `slow` (CI runs them all).
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow"
+
 # The report's browser test needs Debian's chromium; install it where we may, never fail.
 browser:
 	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
@@ -27,7 +31,8 @@ browser:
 	      >/dev/null 2>&1 || echo "chromium could not be installed: the browser test will be skipped"; }
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff check src tests benchmarks examples docs
+	$(BIN)/ruff format --check src tests benchmarks examples docs
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,254 @@
+"""Writes a :class:`SegmentTree` as an OpenSim model file (``.osim``, OpenSim 4 format).
+
+The XML is written directly, so no OpenSim installation is needed to write it; OpenSim 4.6
+loads it (``opensim.Model(path)``) with the same kinematics and inertia as biorbd's model of
+the same tree. What maps to what:
+
+* each segment is a ``Body`` with the segment's mass, centre of mass and inertia about the
+  centre of mass (diagonal, along the segment axes);
+* each segment's joint is a ``CustomJoint`` from a ``PhysicalOffsetFrame`` of the parent at
+  ``joint_position`` (no rotation) to the body's own frame. Its ``SpatialTransform`` uses the
+  rotations ``rotation1..3`` for the segment's rotational DoFs in their Cardan order (each
+  about the axis of the frame turned by the rotations before it, as in the bioMod) and
+  ``translation1..3`` along the parent's x, y, z for its translational DoFs; unused axes are
+  constant zero. A segment without DoFs hangs from its parent by a ``WeldJoint``; the root
+  (parent ``None``) hangs from ``ground``;
+* each DoF is a ``Coordinate`` of its joint, named as the DoF (the columns of humoc's ``.mot``
+  files), ranged by its position bounds [rad or m], its default value 0 moved into the range;
+  the coordinates are listed joint by joint in the tree's order, i.e. in humoc's order of
+  generalized coordinates;
+* every marker and every contact point is a ``Marker`` on its segment's body (contact points
+  keep their names, e.g. ``heel_right``); no contact force elements are written: the
+  reconstructed ground forces travel as external loads (``humoc.mocap.external_loads``);
+* no actuators and no muscles: the model carries the skeleton's dynamics only.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.etree import ElementTree
+
+from humoc.model.tree import Axis, DegreeOfFreedom, DofKind, Segment, SegmentTree
+
+#: The OpenSim document version written (4.6's own).
+DOCUMENT_VERSION = "40600"
+GROUND = "ground"
+#: Suffix of the massless body that carries a segment's translations (the pelvis's).
+TRANSLATION_SUFFIX = "_translation"
+
+_UNIT = {Axis.X: (1.0, 0.0, 0.0), Axis.Y: (0.0, 1.0, 0.0), Axis.Z: (0.0, 0.0, 1.0)}
+_ORDER = (Axis.X, Axis.Y, Axis.Z)
+
+
+def _fmt(value: float) -> str:
+    text = repr(float(value))
+    return "0" if text in ("-0.0", "0.0") else text.removesuffix(".0")
+
+
+def _vector(values) -> str:
+    return " ".join(_fmt(v) for v in values)
+
+
+def _child(parent: ElementTree.Element, tag: str, text: str | None = None, **attributes):
+    element = ElementTree.SubElement(parent, tag, attributes)
+    if text is not None:
+        element.text = text
+    return element
+
+
+def joint_name(segment: Segment) -> str:
+    """The joint's name: the DoFs' common prefix (``hip_right`` for ``hip_right_rotY``), or
+    ``<segment>_weld`` for a segment without DoFs."""
+    prefixes = {d.name.rsplit("_", 1)[0] for d in segment.dofs}
+    if len(prefixes) == 1:
+        return prefixes.pop()
+    if not segment.dofs:
+        return f"{segment.name}_weld"
+    return f"{segment.name}_joint"
+
+
+def _default_value(dof: DegreeOfFreedom) -> float:
+    low, high = dof.position_bounds
+    return min(max(0.0, low), high)
+
+
+def _frame(parent: ElementTree.Element, name: str, socket: str, translation) -> None:
+    frame = _child(parent, "PhysicalOffsetFrame", name=name)
+    _child(frame, "socket_parent", socket)
+    _child(frame, "translation", _vector(translation))
+    _child(frame, "orientation", "0 0 0")
+
+
+def _body_path(name: str | None) -> str:
+    return f"/{GROUND}" if name is None else f"/bodyset/{name}"
+
+
+def _joint_frames(joint: ElementTree.Element, segment: Segment) -> None:
+    parent_name = GROUND if segment.parent is None else segment.parent
+    _child(joint, "socket_parent_frame", f"{parent_name}_offset")
+    _child(joint, "socket_child_frame", f"{segment.name}_offset")
+    frames = _child(joint, "frames")
+    _frame(frames, f"{parent_name}_offset", _body_path(segment.parent), segment.joint_position)
+    _frame(frames, f"{segment.name}_offset", _body_path(segment.name), (0.0, 0.0, 0.0))
+
+
+def _transform_axis(parent, name: str, axis, coordinate: str | None) -> None:
+    element = _child(parent, "TransformAxis", name=name)
+    _child(element, "coordinates", coordinate or "")
+    _child(element, "axis", _vector(axis))
+    if coordinate is None:
+        _child(_child(element, "Constant", name="function"), "value", "0")
+    else:
+        _child(_child(element, "LinearFunction", name="function"), "coefficients", "1 0")
+
+
+def _spatial_transform(joint: ElementTree.Element, dofs: tuple[DegreeOfFreedom, ...]) -> None:
+    transform = _child(joint, "SpatialTransform")
+    rotations = [d for d in dofs if d.kind is DofKind.ROTATION]
+    used = [d.axis for d in rotations]
+    # Unused rotation slots take the remaining axes so that the three stay independent.
+    spare = [a for a in _ORDER if a not in used]
+    for slot in range(3):
+        if slot < len(rotations):
+            axis, coordinate = rotations[slot].axis, rotations[slot].name
+        else:
+            axis, coordinate = spare.pop(0), None
+        _transform_axis(transform, f"rotation{slot + 1}", _UNIT[axis], coordinate)
+    translations = {d.axis: d.name for d in dofs if d.kind is DofKind.TRANSLATION}
+    for slot, axis in enumerate(_ORDER):
+        _transform_axis(transform, f"translation{slot + 1}", _UNIT[axis], translations.get(axis))
+
+
+def _check_axes(segment: Segment) -> None:
+    axes = [d.axis for d in segment.dofs if d.kind is DofKind.ROTATION]
+    moves = [d.axis for d in segment.dofs if d.kind is DofKind.TRANSLATION]
+    if len(set(axes)) != len(axes) or len(set(moves)) != len(moves):
+        raise ValueError(
+            f"segment {segment.name!r}: an OpenSim CustomJoint takes each axis once "
+            f"(rotations {''.join(axes)}, translations {''.join(moves)})"
+        )
+
+
+def _custom_joint(joint_set, name: str, segment: Segment, dofs: tuple[DegreeOfFreedom, ...]):
+    """A CustomJoint moving ``segment`` by ``dofs`` (all rotations, or all translations: OpenSim
+    lists a CustomJoint's rotations before its translations, humoc the other way round)."""
+    joint = _child(joint_set, "CustomJoint", name=name)
+    _joint_frames(joint, segment)
+    coordinates = _child(joint, "coordinates")
+    for dof in dofs:
+        coordinate = _child(coordinates, "Coordinate", name=dof.name)
+        _child(coordinate, "default_value", _fmt(_default_value(dof)))
+        _child(coordinate, "default_speed_value", "0")
+        _child(coordinate, "range", _vector(dof.position_bounds))
+        _child(coordinate, "clamped", "false")
+        _child(coordinate, "locked", "false")
+    _spatial_transform(joint, dofs)
+
+
+def _translation_frame(segment: Segment) -> Segment:
+    """The massless body carrying a segment's translations when it also rotates."""
+    return Segment(
+        name=f"{segment.name}{TRANSLATION_SUFFIX}",
+        parent=segment.parent,
+        joint_position=segment.joint_position,
+        dofs=tuple(d for d in segment.dofs if d.kind is DofKind.TRANSLATION),
+        mass_kg=0.0,
+        com=(0.0, 0.0, 0.0),
+        inertia=(0.0, 0.0, 0.0),
+    )
+
+
+def _split(segment: Segment) -> tuple[Segment, ...]:
+    """``segment`` as OpenSim bodies: itself, preceded by its translation frame when it has
+    both translations and rotations (the rotating body then hangs from that frame)."""
+    translations = [d for d in segment.dofs if d.kind is DofKind.TRANSLATION]
+    rotations = tuple(d for d in segment.dofs if d.kind is DofKind.ROTATION)
+    if not translations or not rotations:
+        return (segment,)
+    frame = _translation_frame(segment)
+    rotating = Segment(
+        segment.name,
+        frame.name,
+        (0.0, 0.0, 0.0),
+        rotations,
+        segment.mass_kg,
+        segment.com,
+        segment.inertia,
+    )
+    return frame, rotating
+
+
+def _joint(joint_set: ElementTree.Element, segment: Segment) -> None:
+    if not segment.dofs:
+        _joint_frames(_child(joint_set, "WeldJoint", name=joint_name(segment)), segment)
+    elif segment.name.endswith(TRANSLATION_SUFFIX):
+        _custom_joint(
+            joint_set, f"{joint_name(segment)}{TRANSLATION_SUFFIX}", segment, segment.dofs
+        )
+    else:
+        _custom_joint(joint_set, joint_name(segment), segment, segment.dofs)
+
+
+def _check_orderable(tree: SegmentTree) -> None:
+    """The tree's DoF order must be the order OpenSim lists the coordinates in: joint by joint
+    in segment order, translations before rotations within a joint."""
+    ordered = [
+        d.name
+        for s in tree.segments
+        for kind in (DofKind.TRANSLATION, DofKind.ROTATION)
+        for d in s.dofs
+        if d.kind is kind
+    ]
+    if tuple(ordered) != tree.dof_names:
+        raise ValueError("a segment lists a rotation before a translation")
+
+
+def osim_text(tree: SegmentTree, name: str = "humoc") -> str:
+    """The ``.osim`` XML of ``tree`` (format in the module doc).
+
+    Raises:
+        ValueError: a joint with an axis used twice for rotations or for translations, or more
+            than three rotations (no single CustomJoint holds it).
+    """
+    _check_orderable(tree)
+    document = ElementTree.Element("OpenSimDocument", Version=DOCUMENT_VERSION)
+    model = _child(document, "Model", name=name)
+    _child(model, "gravity", _vector(tree.gravity))
+    _child(model, "length_units", "meters")
+    _child(model, "force_units", "N")
+    _child(model, "Ground", name=GROUND)
+    for segment in tree.segments:
+        _check_axes(segment)
+    split = [body for segment in tree.segments for body in _split(segment)]
+    bodies = _child(_child(model, "BodySet", name="bodyset"), "objects")
+    for segment in split:
+        body = _child(bodies, "Body", name=segment.name)
+        _child(body, "mass", _fmt(segment.mass_kg))
+        _child(body, "mass_center", _vector(segment.com))
+        _child(body, "inertia", _vector((*segment.inertia, 0.0, 0.0, 0.0)))
+    joints = _child(_child(model, "JointSet", name="jointset"), "objects")
+    for segment in split:
+        _joint(joints, segment)
+    markers = _child(_child(model, "MarkerSet", name="markerset"), "objects")
+    for point in (*tree.markers, *tree.contact_points):
+        marker = _child(markers, "Marker", name=point.name)
+        _child(marker, "socket_parent_frame", _body_path(point.segment))
+        _child(marker, "location", _vector(point.position))
+        _child(marker, "fixed", "true")
+    ElementTree.indent(document, space="\t")
+    body_text = ElementTree.tostring(document, encoding="unicode")
+    return '<?xml version="1.0" encoding="UTF-8" ?>\n' + body_text + "\n"
+
+
+def write_osim(tree: SegmentTree, path: str | Path, name: str = "humoc") -> Path:
+    """Write ``tree`` as an OpenSim model to ``path`` (parent folders are created)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(osim_text(tree, _model_name(name)), encoding="utf-8")
+    return path
+
+
+def _model_name(name: str) -> str:
+    """A model name OpenSim accepts (no spaces or slashes)."""
+    cleaned = "".join(c if c.isalnum() or c in "-_." else "_" for c in name).strip("_")
+    return cleaned or "humoc"

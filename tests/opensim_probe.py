@@ -75,9 +75,9 @@ def kinematics(request: dict) -> dict:
 def inverse_dynamics(request: dict) -> dict:
     model = opensim.Model(request["model"])
     if request.get("external_loads"):
+        # As OpenSim's tools do: the ExternalLoads component reads its data file itself.
         loads = opensim.ExternalLoads(request["external_loads"], True)
-        for k in range(loads.getSize()):
-            model.getForceSet().cloneAndAppend(loads.get(k))
+        model.addModelComponent(loads)
     state = model.initSystem()
     coordinates = model.getCoordinateSet()
     n = coordinates.getSize()
@@ -97,7 +97,11 @@ def inverse_dynamics(request: dict) -> dict:
             udot.set(order[k], float(qddot[k]))
         forces = solver.solve(state, udot)
         out.append([forces.get(order[k]) for k in range(n)])
-    return {"coordinates": [coordinates.get(k).getName() for k in range(n)], "forces": out}
+    return {
+        "coordinates": [coordinates.get(k).getName() for k in range(n)],
+        "forces": out,
+        "mass_kg": model.getTotalMass(state),
+    }
 
 
 def inverse_dynamics_tool(request: dict) -> dict:
@@ -111,13 +115,20 @@ def inverse_dynamics_tool(request: dict) -> dict:
     tool.setResultsDir(request["out"])
     tool.setOutputGenForceFileName("inverse_dynamics.sto")
     model = opensim.Model(request["model"])
+    mass = model.getTotalMass(model.initSystem())
     tool.setModel(model)
-    ok = tool.run()
-    return {"ok": bool(ok), "file": request["out"] + "/inverse_dynamics.sto"}
+    if not tool.run():
+        raise RuntimeError("InverseDynamicsTool failed")
+    return {"file": request["out"] + "/inverse_dynamics.sto", "mass_kg": mass}
 
 
 def inverse_kinematics(request: dict) -> dict:
     model = opensim.Model(request["model"])
+    free = set(request.get("free_joints") or [])
+    coordinates = model.getCoordinateSet()
+    for k in range(coordinates.getSize()):
+        coordinate = coordinates.get(k)
+        coordinate.setDefaultClamped(coordinate.getJoint().getName() not in free)
     tool = opensim.InverseKinematicsTool()
     tool.setModel(model)
     tool.setMarkerDataFileName(request["markers"])
@@ -137,8 +148,9 @@ def inverse_kinematics(request: dict) -> dict:
         task.setApply(True)
         tasks.cloneAndAppend(task)
     tool.set_report_errors(False)
-    ok = tool.run()
-    return {"ok": bool(ok), "file": request["out"]}
+    if not tool.run():
+        raise RuntimeError("InverseKinematicsTool failed")
+    return {"file": request["out"]}
 
 
 TASKS = {

@@ -40,6 +40,7 @@ from humoc.model import (
     build_sts_model,
     write_biomod,
 )
+from humoc.model.osim import write_osim
 from humoc.report import write_report
 
 # Subcommands kept in their own modules (see humoc.cli.common).
@@ -191,6 +192,7 @@ def build_model(
 
 def _write_model(model: HumanModel, out: Path, reporter: Reporter) -> dict:
     path = write_biomod(model.tree, out / f"{model.kind}.bioMod", title=model.name)
+    write_osim(model.tree, out / f"{model.kind}.osim", model.name)
     reporter.progress(f"wrote {path}")
     return {"biomod": path.name, **model.to_dict()}
 

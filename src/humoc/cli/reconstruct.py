@@ -42,6 +42,7 @@ from humoc.studies.gait_reconstruction import (
     stability_analysis,
     stride_events,
 )
+from humoc.studies.gait_reconstruction_opensim import write_opensim_files
 
 NAME = "reconstruct"
 
@@ -256,6 +257,7 @@ def _settings(args) -> ReconstructionSettings:
 def _write_stride(result: ReconstructionResult, plates, folder: Path) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     files.write_motion(result, folder)
+    write_opensim_files(result, folder)
     result.solution.save(folder / "solution.json")
     validation = grf_validation(result, plates)
     files.write_grf_validation(validation, folder / "grf_validation.csv")

@@ -9,7 +9,8 @@ Files (all SI unless stated):
   marker [m] (``inDegrees=no``); NaN where the marker was missing.
 * ``ik_residuals.csv``: per marker ``marker,mean_m,sd_m,max_m,present`` over the frames it was
   present (like the thesis's Tables 5.1/5.2), then a row ``all`` over every marker and frame.
-* ``model.bioMod``: the scaled model for biorbd; ``model.json``: the same model as data
+* ``model.bioMod``: the scaled model for biorbd; ``model.osim``: the same for OpenSim
+  (:mod:`humoc.model.osim`); ``model.json``: the same model as data
   (segments, DoFs with bounds, markers, contact points, subject, proportions), which
   :func:`load_ik_result` turns back into a :class:`humoc.model.HumanModel`.
 """
@@ -41,11 +42,13 @@ from humoc.model import (
     SegmentTree,
     write_biomod,
 )
+from humoc.model.osim import write_osim
 
 MOTION_FILE = "ik.mot"
 RESIDUALS_FILE = "ik_marker_residuals.sto"
 SUMMARY_FILE = "ik_residuals.csv"
 BIOMOD_FILE = "model.bioMod"
+OSIM_FILE = "model.osim"
 MODEL_FILE = "model.json"
 
 
@@ -96,6 +99,7 @@ def write_ik_folder(folder: str | Path, result: InverseKinematicsResult, model: 
             ["all", f"{values.mean():.6g}", f"{values.std():.6g}", f"{values.max():.6g}", ""]
         )
     write_biomod(model.tree, folder / BIOMOD_FILE, title=model.name)
+    write_osim(model.tree, folder / OSIM_FILE, model.name)
     (folder / MODEL_FILE).write_text(json.dumps(model_to_dict(model), indent=1) + "\n")
     return folder
 

@@ -1,19 +1,19 @@
-"""Benchmark: the OpenSim round trip of a gait reconstruction (docs/opensim.md).
+"""Benchmark: the OpenSim round trip of a gait reconstruction (figures in docs/opensim.md).
 
 Given a ``humoc reconstruct`` folder (with its ``ik/`` folder) and the walk it came from, runs
-OpenSim 4.6 in its own process (``tests/opensim_probe.py``; OpenSim's CasADi build cannot share
-a process with humoc's) and compares with humoc:
+OpenSim 4.6 in its own process (``tests/opensim_probe.py``: OpenSim's CasADi build cannot share
+a process with humoc's) and compares with humoc (``tests/opensim_compare.py``):
 
-* inverse dynamics at the nodes: ``InverseDynamicsSolver`` at humoc's q, qdot, qddot with the
-  exported external loads, against humoc's joint torques (per joint: RMS over the stride of the
-  difference, in % of the joint's largest torque) and the pelvis residual forces (% body
-  weight);
-* ``InverseDynamicsTool`` on ``reconstruction.mot`` (OpenSim fits splines to the nodes and
-  differentiates them; no filter), the same figures at the nodes;
-* ``InverseKinematicsTool`` on the markers humoc's IK fitted (gaps filled, 6 Hz low-pass, as a
-  TRC), every coordinate but the pelvis's clamped to humoc's IK bounds, against ``ik/ik.mot``
-  (RMS per rotational DoF over the stride, deg).
+* ``id_nodes``: ``InverseDynamicsSolver`` at humoc's q, qdot, qddot of every node with the
+  exported external loads, against humoc's joint torques (per DoF: RMS over the stride of the
+  difference in % of the DoF's largest torque) and the pelvis residual forces (% body weight);
+* ``id_tool``: ``InverseDynamicsTool`` on ``reconstruction.mot`` (OpenSim's splines through the
+  nodes, differentiated; no filter), the same figures at the nodes;
+* ``ik``: ``InverseKinematicsTool`` on the markers humoc's IK fitted (gaps filled, 6 Hz
+  low-pass, written as a TRC), joints clamped to humoc's IK bounds, pelvis free, against
+  ``ik/ik.mot`` over the reconstructed stride (RMS per rotational DoF, deg).
 
+    humoc reconstruct WALK.c3d --static STATIC.c3d --out RECON_DIR
     PYTHONPATH=src .venv/bin/python benchmarks/opensim_roundtrip.py RECON_DIR WALK.c3d
 """
 
@@ -21,10 +21,26 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 from pathlib import Path
 
-from humoc.mocap.opensim_roundtrip import roundtrip_figures  # noqa: E402
+sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
+
+import opensim_compare  # noqa: E402
+
+
+def main(folder: Path, trial: Path) -> dict:
+    results = json.loads((folder / "results.json").read_text())
+    stride = tuple(results["stride_s"])
+    with tempfile.TemporaryDirectory() as scratch:
+        return {
+            "id_nodes": opensim_compare.inverse_dynamics_at_nodes(folder),
+            "id_tool": opensim_compare.inverse_dynamics_tool(folder, Path(scratch) / "id"),
+            "ik": opensim_compare.inverse_kinematics(
+                Path(results["ik"]), trial, Path(scratch) / "ik", stride
+            ),
+        }
+
 
 if __name__ == "__main__":
-    figures = roundtrip_figures(Path(sys.argv[1]), Path(sys.argv[2]))
-    print(json.dumps(figures, indent=1))
+    print(json.dumps(main(Path(sys.argv[1]), Path(sys.argv[2])), indent=1))

@@ -51,7 +51,8 @@ def run_probe(request: dict, timeout_s: float = 900.0) -> dict:
         )
         if done.returncode != 0:
             raise RuntimeError(
-                f"OpenSim probe {request['task']} failed (exit {done.returncode}):\n{done.stderr[-3000:]}{done.stdout[-3000:]}"
+                f"OpenSim probe {request['task']} failed (exit {done.returncode}):\n"
+                f"{done.stderr[-3000:]}{done.stdout[-3000:]}"
             )
         return json.loads(answer.read_text())
 

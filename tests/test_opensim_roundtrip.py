@@ -1,0 +1,339 @@
+"""The OpenSim round trip: humoc's models as ``.osim`` and a reconstruction's ground forces as
+external loads, checked against humoc's own kinematics and dynamics (biorbd).
+
+The file checks run everywhere. The OpenSim checks run where the ``opensim`` package imports
+(OpenSim 4.6, the dev extra) and skip, saying why, elsewhere; OpenSim runs in its own process
+(``opensim_probe.py``: its CasADi build cannot share a process with humoc's). Tolerances: forward
+kinematics 1e-6 m; inverse dynamics at given states 1e-6 of the largest generalized force
+(both evaluate the same rigid-body equations; the files carry 12 significant digits); on the
+Plug-in-Gait walk the acceptance bands of docs/opensim.md (2 % of each joint's peak torque,
+2 % body weight at the pelvis, 2 deg of joint angle).
+"""
+
+from __future__ import annotations
+
+import json
+import types
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+
+from humoc.anthropometry import PROSTHETIC_SHANKS, preset
+from humoc.dynamics import ModelFunctions
+from humoc.mocap import Side, read_storage
+from humoc.mocap.external_loads import AppliedLoad, write_external_loads
+from humoc.mocap.opensim_files import ground_reaction_columns
+from humoc.model import build_gait_model, build_sts_model, prosthetic_variant
+from humoc.model.osim import TRANSLATION_SUFFIX, osim_text, write_osim
+from humoc.ocp.solution import PhaseSolution, Solution
+from humoc.studies.gait_reconstruction import ReconstructionResult
+from humoc.studies.gait_reconstruction_opensim import foot_loads, write_opensim_files
+from opensim_compare import (
+    inverse_dynamics_at_nodes,
+    inverse_dynamics_tool,
+    inverse_kinematics,
+    opensim_unavailable,
+    run_probe,
+)
+
+DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
+WALK = DATA / "btk_PiG_Motion-FlatFoot-Full.c3d"
+STATIC = DATA / "btk_PiG_Calibration-FlatFoot-Full.c3d"
+
+needs_opensim = pytest.mark.skipif(
+    opensim_unavailable() is not None, reason=str(opensim_unavailable())
+)
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return build_gait_model(preset("adult-female-average"))
+
+
+def _models(gait):
+    return {
+        "gait3d": gait,
+        "prosthetic3d": prosthetic_variant(gait, PROSTHETIC_SHANKS["transfem-gen1"]),
+        "sts2d": build_sts_model(preset("elderly-male-p50")),
+    }
+
+
+def _random_poses(model, count: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    low, high = np.array([d.position_bounds for d in model.tree.dofs]).T
+    return rng.uniform(low, high, (count, model.nq))
+
+
+# --- the files, without OpenSim ------------------------------------------------------------
+
+
+def test_osim_file_holds_the_tree(gait):
+    root = ElementTree.fromstring(osim_text(gait.tree, "subject"))
+    bodies = root.findall("./Model/BodySet/objects/Body")
+    names = [b.get("name") for b in bodies]
+    # every segment once, plus the massless frame carrying the pelvis translations
+    assert names == ["pelvis" + TRANSLATION_SUFFIX] + [s.name for s in gait.tree.segments]
+    assert sum(float(b.find("mass").text) for b in bodies) == pytest.approx(
+        gait.tree.total_mass_kg, rel=1e-12
+    )
+    thigh = next(b for b in bodies if b.get("name") == "thigh_left")
+    segment = gait.tree.segment("thigh_left")
+    assert [float(v) for v in thigh.find("mass_center").text.split()] == list(segment.com)
+    assert [float(v) for v in thigh.find("inertia").text.split()] == [*segment.inertia, 0, 0, 0]
+    coordinates = root.findall(".//Coordinate")
+    assert tuple(c.get("name") for c in coordinates) == gait.dof_names
+    knee = next(c for c in coordinates if c.get("name") == "knee_right_rotY")
+    assert [float(v) for v in knee.find("range").text.split()] == [0.03, 1.2]
+    assert float(knee.find("default_value").text) == 0.03  # 0 moved into the range
+    markers = {m.get("name") for m in root.findall(".//Marker")}
+    assert markers == {p.name for p in (*gait.tree.markers, *gait.tree.contact_points)}
+    # the hip's rotations in its Cardan order y, x, z
+    hip = next(j for j in root.iter("CustomJoint") if j.get("name") == "hip_right")
+    axes = [
+        (t.get("name"), t.find("coordinates").text, t.find("axis").text)
+        for t in hip.iter("TransformAxis")
+    ]
+    assert axes[:3] == [
+        ("rotation1", "hip_right_rotY", "0 1 0"),
+        ("rotation2", "hip_right_rotX", "1 0 0"),
+        ("rotation3", "hip_right_rotZ", "0 0 1"),
+    ]
+    assert all(not text for _, text, _ in axes[3:])
+
+
+def test_rigid_joints_become_weld_joints(gait):
+    variant = _models(gait)["prosthetic3d"]
+    root = ElementTree.fromstring(osim_text(variant.tree))
+    welded = {j.get("name") for j in root.iter("WeldJoint")}
+    assert {"head_weld", "upper_arm_right_weld", "forearm_left_weld"} <= welded
+    assert len(root.findall(".//Coordinate")) == variant.nq == 23
+
+
+def test_external_loads_read_back_by_humoc(tmp_path):
+    t = np.linspace(0.0, 0.1, 6)
+    rng = np.random.default_rng(3)
+    loads = {
+        side: AppliedLoad(
+            f"foot_{side}",
+            rng.normal(size=(6, 3)),
+            rng.normal(size=(6, 3)),
+            rng.normal(size=(6, 3)),
+        )
+        for side in ("r", "l")
+    }
+    mot, xml = write_external_loads(tmp_path, t, loads)
+    storage = read_storage(mot)
+    groups = ground_reaction_columns(list(storage.columns))
+    assert set(groups) == {"ground_r", "ground_l"}
+    for side, load in loads.items():
+        for role, values in (
+            ("force", load.force_n),
+            ("point", load.point_m),
+            ("moment", load.torque_nm),
+        ):
+            read = np.column_stack([storage.columns[c] for c in groups[f"ground_{side}"][role]])
+            np.testing.assert_allclose(read, values, rtol=1e-11, atol=1e-12)
+    document = ElementTree.parse(xml).getroot()
+    forces = document.findall(".//ExternalForce")
+    assert [f.find("applied_to_body").text for f in forces] == ["foot_r", "foot_l"]
+    assert document.find(".//datafile").text == mot.name
+    with pytest.raises(ValueError, match="increase"):
+        write_external_loads(tmp_path, t[::-1], loads)
+
+
+def _fake_result(model, nodes: int = 7, seed: int = 5) -> ReconstructionResult:
+    """A two-phase 'reconstruction' at random states with random point forces: the right
+    foot on heel and hallux, then the left foot on three points too (enough to test the loads,
+    no solve)."""
+    functions = ModelFunctions(model)
+    rng = np.random.default_rng(seed)
+    phases = []
+    contacts = (
+        (("heel_right", "x"), ("heel_right", "y"), ("heel_right", "z"), ("hallux_right", "z")),
+        tuple((p, a) for p in ("heel_left", "hallux_left", "meta5_left") for a in "xyz")
+        + (("heel_right", "z"),),
+    )
+    for index, axes in enumerate(contacts):
+        q = _random_poses(model, nodes, seed + index).T * 0.5
+        forces = rng.normal(0.0, 40.0, (len(axes), nodes))
+        for row, (_, axis) in enumerate(axes):
+            if axis == "z":
+                forces[row] = rng.uniform(50.0, 400.0, nodes)
+        phases.append(
+            PhaseSolution(
+                name=f"phase{index}",
+                duration=0.1,
+                time=0.1 * index + np.linspace(0.0, 0.1, nodes),
+                q=q,
+                qdot=rng.normal(size=(model.nq, nodes)),
+                qddot=rng.normal(size=(model.nq, nodes)),
+                tau=np.zeros((model.nq - 6, nodes)),
+                contact_forces=forces,
+                external_forces=np.zeros((0, nodes)),
+                dof_names=model.dof_names,
+                contact_axes=axes,
+            )
+        )
+    solution = Solution("fake", True, 0, 0.0, {}, 0.0, phases)
+    study = types.SimpleNamespace(functions=functions, model=model, start_s=1.0)
+    return ReconstructionResult(study=study, solution=solution, wall_s=0.0)
+
+
+def test_foot_loads_are_the_point_forces(gait):
+    """Force, centre of pressure and free moment on a foot make the same wrench about the
+    origin as its point forces, at every node."""
+    result = _fake_result(gait)
+    loads = foot_loads(result)
+    functions = result.study.functions
+    start = 0
+    for phase in result.solution.phases:
+        n = phase.q.shape[1]
+        points = np.asarray(functions.marker_positions.map(n)(phase.q)).reshape(3, n, -1)
+        for side in Side:
+            force, moment = np.zeros((n, 3)), np.zeros((n, 3))
+            for row, (name, axis) in enumerate(phase.contact_axes):
+                if name.endswith(f"_{side}"):
+                    f = np.zeros((n, 3))
+                    f[:, "xyz".index(axis)] = phase.contact_forces[row]
+                    force += f
+                    moment += np.cross(points[:, :, functions.point_index(name)].T, f)
+            load = loads[side]
+            rows = slice(start, start + n)
+            np.testing.assert_allclose(load.force_n[rows], force, atol=1e-9)
+            about_origin = np.cross(load.point_m[rows], load.force_n[rows]) + load.torque_nm[rows]
+            np.testing.assert_allclose(about_origin, moment, atol=1e-8)
+            assert load.body == f"foot_{side}"
+        start += n
+    # the centre of pressure lies on the floor where the foot carries load
+    assert np.all(loads[Side.LEFT].point_m[7:, 2] == 0.0)
+
+
+# --- with OpenSim ---------------------------------------------------------------------------
+
+
+@needs_opensim
+@pytest.mark.parametrize("kind", ["gait3d", "prosthetic3d", "sts2d"])
+def test_opensim_kinematics_equal_humocs(kind, gait, tmp_path):
+    model = _models(gait)[kind]
+    path = write_osim(model.tree, tmp_path / "model.osim", model.name)
+    poses = _random_poses(model, 4, seed=11)
+    response = run_probe({"task": "kinematics", "model": str(path), "poses": poses.tolist()})
+    assert response["coordinates"] == list(model.dof_names)
+    assert response["mass_kg"] == pytest.approx(model.tree.total_mass_kg, rel=1e-12)
+    functions = ModelFunctions(model)
+    for q, pose in zip(poses, response["poses"], strict=True):
+        points = np.asarray(functions.marker_positions(q))
+        for k, name in enumerate(functions.point_names):
+            np.testing.assert_allclose(pose["markers"][name], points[:, k], atol=1e-6)
+        np.testing.assert_allclose(
+            pose["com"], np.asarray(functions.centre_of_mass(q)).ravel(), atol=1e-6
+        )
+        frames = np.asarray(functions.segment_frames(q)).reshape(-1, 4, 4)
+        for segment, frame in zip(model.tree.segments, frames, strict=True):
+            np.testing.assert_allclose(pose["bodies"][segment.name], frame[:3, 3], atol=1e-6)
+            if segment.parent is not None:  # segment lengths: joint-to-joint distances
+                length = np.linalg.norm(
+                    np.subtract(pose["bodies"][segment.name], pose["bodies"][segment.parent])
+                )
+                assert length == pytest.approx(np.linalg.norm(segment.joint_position), abs=1e-6)
+
+
+@needs_opensim
+@pytest.mark.parametrize("kind", ["gait3d", "sts2d"])
+def test_opensim_inverse_dynamics_equal_humocs(kind, gait, tmp_path):
+    model = _models(gait)[kind]
+    path = write_osim(model.tree, tmp_path / "model.osim", model.name)
+    rng = np.random.default_rng(2)
+    q = _random_poses(model, 3, seed=2)
+    qdot, qddot = rng.normal(size=q.shape), rng.normal(size=q.shape)
+    response = run_probe(
+        {
+            "task": "inverse_dynamics",
+            "model": str(path),
+            "external_loads": None,
+            "time": [0.0, 0.1, 0.2],
+            "q": q.tolist(),
+            "qdot": qdot.tolist(),
+            "qddot": qddot.tolist(),
+        }
+    )
+    functions = ModelFunctions(model)
+    for k in range(3):
+        humoc = np.asarray(functions.inverse_dynamics(q[k], qdot[k], qddot[k])).ravel()
+        scale = np.abs(humoc).max()
+        np.testing.assert_allclose(response["forces"][k], humoc, atol=1e-6 * scale)
+
+
+@needs_opensim
+def test_opensim_applies_the_exported_loads_as_humoc(gait, tmp_path):
+    """OpenSim's inverse dynamics with the exported external loads equals humoc's
+    M qddot + h - J^T f at every node, pelvis rows included."""
+    result = _fake_result(gait)
+    write_opensim_files(result, tmp_path)
+    functions = result.study.functions
+    keep = np.flatnonzero(np.r_[np.diff(result.time_s) > 1e-9, True])
+    humoc, states = [], {"q": [], "qdot": [], "qddot": []}
+    for phase in result.solution.phases:
+        rows = functions.axis_rows(phase.contact_axes)
+        for k in range(phase.q.shape[1]):
+            q, qdot, qddot = phase.q[:, k], phase.qdot[:, k], phase.qddot[:, k]
+            jacobian = np.asarray(rows(q, qdot)[1])
+            force = np.asarray(functions.inverse_dynamics(q, qdot, qddot)).ravel()
+            humoc.append(force - jacobian.T @ phase.contact_forces[:, k])
+            for name, value in (("q", q), ("qdot", qdot), ("qddot", qddot)):
+                states[name].append(value)
+    humoc = np.asarray(humoc)[keep]
+    response = run_probe(
+        {
+            "task": "inverse_dynamics",
+            "model": str(tmp_path / "model.osim"),
+            "external_loads": str(tmp_path / "external_loads.xml"),
+            "time": result.time_s[keep].tolist(),
+            **{name: np.asarray(v)[keep].tolist() for name, v in states.items()},
+        }
+    )
+    np.testing.assert_allclose(response["forces"], humoc, atol=1e-6 * np.abs(humoc).max())
+
+
+# --- the Plug-in-Gait walk: reconstruction, then OpenSim's ID and IK ------------------------
+
+
+@pytest.fixture(scope="module")
+def pig_reconstruction(tmp_path_factory):
+    if not WALK.is_file():
+        pytest.skip(f"recording not found: {WALK}")
+    from humoc.cli.main import main  # the one entry point that runs IK and reconstruction
+
+    out = tmp_path_factory.mktemp("opensim_pig") / "recon"
+    code = main(["reconstruct", str(WALK), "--static", str(STATIC), "--out", str(out), "--quiet"])
+    assert code == 0
+    return out
+
+
+@needs_opensim
+@pytest.mark.slow
+def test_reconstruction_folder_opens_in_opensim(pig_reconstruction):
+    folder = pig_reconstruction
+    for name in ("model.osim", "external_loads.mot", "external_loads.xml", "ik/model.osim"):
+        assert (folder / name).is_file(), name
+    figures = inverse_dynamics_at_nodes(folder)
+    # the same equations at the same states: agreement to round-off of the files
+    assert figures["worst_joint_percent"] < 1e-3
+    assert figures["pelvis_force_max_percent_bw"] < 1e-3
+    assert figures["nodes"] == len(read_storage(folder / "reconstruction.mot").time_s)
+
+
+@needs_opensim
+@pytest.mark.slow
+def test_opensim_tools_on_the_reconstruction(pig_reconstruction, tmp_path):
+    """The acceptance of docs/opensim.md: InverseDynamicsTool on reconstruction.mot with the
+    exported loads, InverseKinematicsTool on the recording with the exported model."""
+    folder = pig_reconstruction
+    results = json.loads((folder / "results.json").read_text())
+    tool = inverse_dynamics_tool(folder, tmp_path / "id")
+    assert tool["worst_joint_percent"] < 2.0, tool["joint_torque_rms_percent_of_peak"]
+    assert tool["pelvis_force_rms_percent_bw"] < 2.0
+    ik = inverse_kinematics(folder / "ik", WALK, tmp_path / "ik", tuple(results["stride_s"]))
+    assert ik["worst_deg"] < 2.0, ik["joint_rms_deg"]

@@ -36,7 +36,10 @@ def main(folder: Path, trial: Path) -> dict:
         return {
             "id_nodes": opensim_compare.inverse_dynamics_at_nodes(folder),
             "id_tool": opensim_compare.inverse_dynamics_tool(folder, Path(scratch) / "id"),
-            "ik": opensim_compare.inverse_kinematics(
+            "id_tool_on_nodes": opensim_compare.inverse_dynamics_tool_on_nodes(
+                folder, Path(scratch) / "id_nodes"
+            ),
+            "ik": opensim_compare.inverse_kinematics_figures(
                 Path(results["ik"]), trial, Path(scratch) / "ik", stride
             ),
         }

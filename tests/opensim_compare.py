@@ -15,7 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from humoc.mocap import fill_gaps, load_trial, low_pass, read_storage
+from humoc.mocap import (
+    fill_gaps,
+    inverse_kinematics,
+    load_ik_result,
+    load_trial,
+    low_pass,
+    read_storage,
+    write_storage,
+)
+from humoc.model import DofKind
 from humoc.ocp.solution import Solution
 
 PROBE = Path(__file__).with_name("opensim_probe.py")
@@ -126,9 +135,9 @@ def inverse_dynamics_at_nodes(folder: Path) -> dict:
     return _torque_figures(response["coordinates"], forces, nodes, response["mass_kg"])
 
 
-def inverse_dynamics_tool(folder: Path, out: Path) -> dict:
-    """OpenSim's ``InverseDynamicsTool`` on ``reconstruction.mot`` (splines through the nodes,
-    no filter), compared at the nodes."""
+def inverse_dynamics_tool_on_nodes(folder: Path, out: Path) -> dict:
+    """OpenSim's ``InverseDynamicsTool`` on ``reconstruction.mot`` as it is (splines through
+    the 20 ms nodes across the impacts, no filter), compared at the nodes."""
     nodes = reconstruction_nodes(folder)
     response = run_probe(
         {
@@ -154,8 +163,10 @@ def inverse_dynamics_tool(folder: Path, out: Path) -> dict:
 
 def write_trc(path: Path, markers) -> Path:
     """``markers`` (:class:`humoc.mocap.MarkerTrajectories`) as a TRC in metres, in humoc's
-    frame (x forward, y left, z up); a gap is an empty field."""
-    labels = markers.labels
+    frame (x forward, y left, z up); a gap is ``NaN``; markers never recorded are left out."""
+    seen = np.isfinite(markers.positions_m).all(axis=2).any(axis=0)
+    labels = tuple(label for label, kept in zip(markers.labels, seen, strict=True) if kept)
+    positions = markers.positions_m[:, seen]
     n = markers.n_frames
     lines = [
         f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
@@ -163,49 +174,85 @@ def write_trc(path: Path, markers) -> Path:
         "\tOrigNumFrames",
         f"{markers.rate_hz:g}\t{markers.rate_hz:g}\t{n}\t{len(labels)}\tm\t{markers.rate_hz:g}"
         f"\t1\t{n}",
-        "Frame#\tTime\t" + "\t\t\t".join(labels) + "\t\t",
+        "Frame#\tTime\t" + "\t\t\t".join(labels),
         "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, len(labels) + 1)),
     ]
     for frame, t in enumerate(markers.time_s):
         cells = [str(frame + 1), f"{t:.6f}"]
-        for value in markers.positions_m[frame].ravel():
-            cells.append("" if not np.isfinite(value) else f"{value:.6f}")
+        for value in positions[frame].ravel():
+            cells.append(f"{value:.6f}" if np.isfinite(value) else "NaN")
         lines.append("\t".join(cells))
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def inverse_kinematics(
-    ik_folder: Path, trial_path: Path, out: Path, window_s: tuple[float, float] | None = None
-) -> dict:
-    """OpenSim's ``InverseKinematicsTool`` on the markers humoc's IK fitted (gaps filled, 6 Hz
-    low-pass), with the exported model (joints clamped to humoc's IK bounds, the pelvis free),
-    against humoc's ``ik.mot``: RMS per rotational DoF over ``window_s`` (default: the whole
-    trial) [deg]."""
+def opensim_inverse_kinematics(
+    ik_folder: Path,
+    trial_path: Path,
+    out: Path,
+    window_s: tuple[float, float],
+    accuracy: float | None = None,
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """OpenSim's ``InverseKinematicsTool`` on the markers humoc's IK fits (gaps filled, 6 Hz
+    low-pass, as a TRC) with the folder's ``model.osim`` (every marker weight 1, the joints
+    clamped to their ranges as humoc's IK bounds them, the pelvis free; ``accuracy``: the
+    tool's, default OpenSim's 1e-5): time [s] and the coordinates as written (rotations in
+    degrees)."""
     markers = low_pass(fill_gaps(load_trial(trial_path).markers), 6.0)
     out.mkdir(parents=True, exist_ok=True)
     trc = write_trc(out / "markers.trc", markers)
-    humoc = read_storage(ik_folder / "ik.mot")
-    start, end = window_s or (float(humoc.time_s[0]), float(humoc.time_s[-1]))
     response = run_probe(
         {
             "task": "inverse_kinematics",
             "model": str(ik_folder / "model.osim"),
             "markers": str(trc),
-            "start": start,
-            "end": end,
+            "start": float(window_s[0]),
+            "end": float(window_s[1]),
             "out": str(out / "opensim_ik.mot"),
             "marker_names": list(markers.labels),
             "free_joints": ["pelvis", "pelvis_translation"],
+            "accuracy": accuracy,
         }
     )
-    opensim = read_storage(response["file"])
-    inside = (humoc.time_s >= start - 1e-9) & (humoc.time_s <= end + 1e-9)
+    motion = read_storage(response["file"])
+    return motion.time_s, motion.columns
+
+
+def humoc_ik_without_priors(ik_folder: Path, trial_path: Path) -> tuple[np.ndarray, dict]:
+    """humoc's IK of the same markers and model with its two priors switched off (no pull
+    toward the neutral pose, no smoothing toward the previous frame) and iterated to
+    convergence: OpenSim's IK problem (weighted marker least squares within the bounds).
+    Time [s], angles [deg]."""
+    model = load_ik_result(ik_folder).model
+    markers = low_pass(fill_gaps(load_trial(trial_path).markers), 6.0)
+    result = inverse_kinematics(
+        model,
+        markers,
+        smoothing_m_per_rad=0.0,
+        neutral_weight_m_per_rad=0.0,
+        max_iterations=200,
+        tolerance=1e-9,
+        step_tolerance=1e-9,
+    )
+    return result.time_s, {
+        d.name: np.degrees(result.q[:, k])
+        for k, d in enumerate(model.tree.dofs)
+        if d.kind is DofKind.ROTATION
+    }
+
+
+def angle_errors(
+    reference: tuple[np.ndarray, dict], opensim: tuple[np.ndarray, dict], window_s
+) -> dict:
+    """RMS over ``window_s`` of OpenSim's minus the reference's angle per rotational DoF
+    [deg] (both in degrees, OpenSim's interpolated onto the reference's frames)."""
+    time, columns = reference
+    inside = (time >= window_s[0] - 1e-9) & (time <= window_s[1] + 1e-9)
     errors = {}
-    for name, values in humoc.columns.items():
-        if "_rot" not in name or name not in opensim.columns:
+    for name, values in columns.items():
+        if "_rot" not in name or name not in opensim[1]:
             continue
-        theirs = np.interp(humoc.time_s[inside], opensim.time_s, opensim.columns[name])
+        theirs = np.interp(time[inside], opensim[0], opensim[1][name])
         errors[name] = float(np.sqrt(np.mean((theirs - values[inside]) ** 2)))
     return {
         "joint_rms_deg": errors,
@@ -213,5 +260,98 @@ def inverse_kinematics(
         "worst_deg": max(errors.values()),
         "all_rms_deg": float(np.sqrt(np.mean(np.square(list(errors.values()))))),
         "frames": int(inside.sum()),
-        "marker_rms_m": response.get("marker_rms_m"),
     }
+
+
+def inverse_kinematics_figures(ik_folder: Path, trial_path: Path, out: Path, window_s) -> dict:
+    """OpenSim's IK (:func:`opensim_inverse_kinematics`) against humoc's ``ik.mot`` (with its
+    priors) and against humoc's IK without priors (:func:`humoc_ik_without_priors`)."""
+    opensim = opensim_inverse_kinematics(ik_folder, trial_path, out / "default", window_s)
+    tight = opensim_inverse_kinematics(ik_folder, trial_path, out / "tight", window_s, 1e-9)
+    written = read_storage(ik_folder / "ik.mot")
+    without_priors = humoc_ik_without_priors(ik_folder, trial_path)
+    return {
+        "against_ik_mot": angle_errors((written.time_s, written.columns), opensim, window_s),
+        "against_ik_without_priors": angle_errors(without_priors, opensim, window_s),
+        "tight_against_ik_mot": angle_errors((written.time_s, written.columns), tight, window_s),
+        "tight_against_ik_without_priors": angle_errors(without_priors, tight, window_s),
+    }
+
+
+def phase_motion(phase, start_s: float, step_s: float, pad_s: float):
+    """A phase's motion between its nodes as humoc's implicit transcription defines it (the
+    accelerations linear over each interval, so q is cubic), sampled every ``step_s`` or
+    finer with every node on the grid, and continued ``pad_s`` beyond both ends by the end
+    intervals' polynomials (so that a spline's end effects fall outside the phase): absolute
+    times (m,) and q (m, nq)."""
+    t = start_s + np.asarray(phase.time)
+    q, qdot, qddot = (np.asarray(getattr(phase, v)) for v in ("q", "qdot", "qddot"))
+
+    def cubic(j, s):  # interval j from its start node, s (k,) may lie outside [0, h]
+        h = t[j + 1] - t[j]
+        a0, a1 = qddot[:, j, None], qddot[:, j + 1, None]
+        return (q[:, j, None] + s * qdot[:, j, None] + s**2 * a0 / 2 + s**3 * (a1 - a0) / (6 * h)).T
+
+    times, rows = [], []
+    before = np.arange(-pad_s, 0.0, step_s)
+    times.append(t[0] + before)
+    rows.append(cubic(0, before))
+    for j in range(t.size - 1):
+        h = t[j + 1] - t[j]
+        s = np.linspace(0.0, h, max(1, int(np.ceil(h / step_s))) + 1)[:-1]
+        times.append(t[j] + s)
+        rows.append(cubic(j, s))
+    last = t.size - 2
+    after = np.arange(0.0, pad_s + 1e-12, step_s)
+    times.append(t[-1] + after)
+    rows.append(cubic(last, after + (t[-1] - t[last])))
+    return np.concatenate(times), np.vstack(rows)
+
+
+def inverse_dynamics_tool(folder: Path, out: Path, step_s: float = 1e-3, pad_s: float = 0.03):
+    """OpenSim's ``InverseDynamicsTool`` (no filter) with the exported loads, run phase by phase
+    on humoc's motion sampled every ``step_s`` (:func:`phase_motion`; one run per phase, as the
+    velocities jump at the impacts between phases), compared at the nodes of
+    ``reconstruction.mot``."""
+    solution = Solution.load(folder / "solution.json")
+    start = json.loads((folder / "results.json").read_text())["stride_s"][0]
+    nodes = reconstruction_nodes(folder)
+    names = list(nodes["dofs"])
+    forces = np.full((nodes["time"].size, len(names)), np.nan)
+    mass = None
+    for k, phase in enumerate(solution.phases):
+        time, q = phase_motion(phase, start, step_s, pad_s)
+        place = out / f"phase_{k + 1}"
+        place.mkdir(parents=True, exist_ok=True)
+        motion = write_storage(
+            place / "motion.mot", time, {n: q[:, i] for i, n in enumerate(names)}, False, "q"
+        )
+        t0, t1 = start + phase.time[0], start + phase.time[-1]
+        response = run_probe(
+            {
+                "task": "inverse_dynamics_tool",
+                "model": str(folder / "model.osim"),
+                "coordinates": str(motion),
+                "external_loads": str(folder / "external_loads.xml"),
+                "start": float(t0 - pad_s / 2),
+                "end": float(t1 + pad_s / 2),
+                "filter_hz": -1.0,
+                "out": str(place),
+            }
+        )
+        mass = response["mass_kg"]
+        stored = read_storage(response["file"])
+        # this phase's nodes of reconstruction.mot: all but its last, unless it is the last
+        final = k == len(solution.phases) - 1
+        mine = (nodes["time"] >= t0 - 1e-9) & (
+            nodes["time"] <= t1 + 1e-9 if final else nodes["time"] < t1 - 1e-9
+        )
+        for label, values in stored.columns.items():
+            name = label.rsplit("_", 1)[0]
+            if name in names:
+                forces[mine, names.index(name)] = np.interp(
+                    nodes["time"][mine], stored.time_s, values
+                )
+    if np.isnan(forces).any():
+        raise RuntimeError("some nodes were not covered by a phase")
+    return _torque_figures(names, forces, nodes, mass)

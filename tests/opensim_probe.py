@@ -147,6 +147,8 @@ def inverse_kinematics(request: dict) -> dict:
         task.setWeight(1.0)
         task.setApply(True)
         tasks.cloneAndAppend(task)
+    if request.get("accuracy"):
+        tool.set_accuracy(float(request["accuracy"]))
     tool.set_report_errors(False)
     if not tool.run():
         raise RuntimeError("InverseKinematicsTool failed")

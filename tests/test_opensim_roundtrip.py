@@ -33,7 +33,7 @@ from humoc.studies.gait_reconstruction_opensim import foot_loads, write_opensim_
 from opensim_compare import (
     inverse_dynamics_at_nodes,
     inverse_dynamics_tool,
-    inverse_kinematics,
+    inverse_kinematics_figures,
     opensim_unavailable,
     run_probe,
 )
@@ -327,13 +327,28 @@ def test_reconstruction_folder_opens_in_opensim(pig_reconstruction):
 
 @needs_opensim
 @pytest.mark.slow
-def test_opensim_tools_on_the_reconstruction(pig_reconstruction, tmp_path):
-    """The acceptance of docs/opensim.md: InverseDynamicsTool on reconstruction.mot with the
-    exported loads, InverseKinematicsTool on the recording with the exported model."""
-    folder = pig_reconstruction
-    results = json.loads((folder / "results.json").read_text())
-    tool = inverse_dynamics_tool(folder, tmp_path / "id")
+def test_opensim_inverse_dynamics_tool_on_the_reconstruction(pig_reconstruction, tmp_path):
+    """InverseDynamicsTool with the exported loads on humoc's motion sampled at 1 ms between
+    the nodes, phase by phase: within 2 % of each joint's peak torque (RMS over the stride),
+    pelvis residual forces under 2 % body weight (docs/opensim.md)."""
+    tool = inverse_dynamics_tool(pig_reconstruction, tmp_path / "id")
     assert tool["worst_joint_percent"] < 2.0, tool["joint_torque_rms_percent_of_peak"]
-    assert tool["pelvis_force_rms_percent_bw"] < 2.0
-    ik = inverse_kinematics(folder / "ik", WALK, tmp_path / "ik", tuple(results["stride_s"]))
-    assert ik["worst_deg"] < 2.0, ik["joint_rms_deg"]
+    assert tool["pelvis_force_max_percent_bw"] < 2.0
+
+
+@needs_opensim
+@pytest.mark.slow
+def test_opensim_inverse_kinematics_on_the_recording(pig_reconstruction, tmp_path):
+    """InverseKinematicsTool with the exported IK model on the recording, over the stride:
+    within 2 deg RMS of humoc's ik.mot for every DoF but the feet's roll about their long axis
+    (which Plug-in-Gait's foot markers hardly see, and humoc's IK holds by its priors), and
+    within 2.5 deg of humoc's IK without priors for every DoF (docs/opensim.md)."""
+    results = json.loads((pig_reconstruction / "results.json").read_text())
+    ik = inverse_kinematics_figures(
+        Path(results["ik"]), WALK, tmp_path / "ik", tuple(results["stride_s"])
+    )
+    written = ik["against_ik_mot"]["joint_rms_deg"]
+    rolls = {"ankle_right_rotX", "ankle_left_rotX"}
+    assert max(v for k, v in written.items() if k not in rolls) < 2.0, written
+    assert ik["against_ik_mot"]["all_rms_deg"] < 1.5
+    assert ik["against_ik_without_priors"]["worst_deg"] < 2.5, ik["against_ik_without_priors"]

@@ -266,15 +266,12 @@ def angle_errors(
 def inverse_kinematics_figures(ik_folder: Path, trial_path: Path, out: Path, window_s) -> dict:
     """OpenSim's IK (:func:`opensim_inverse_kinematics`) against humoc's ``ik.mot`` (with its
     priors) and against humoc's IK without priors (:func:`humoc_ik_without_priors`)."""
-    opensim = opensim_inverse_kinematics(ik_folder, trial_path, out / "default", window_s)
-    tight = opensim_inverse_kinematics(ik_folder, trial_path, out / "tight", window_s, 1e-9)
+    opensim = opensim_inverse_kinematics(ik_folder, trial_path, out, window_s)
     written = read_storage(ik_folder / "ik.mot")
     without_priors = humoc_ik_without_priors(ik_folder, trial_path)
     return {
         "against_ik_mot": angle_errors((written.time_s, written.columns), opensim, window_s),
         "against_ik_without_priors": angle_errors(without_priors, opensim, window_s),
-        "tight_against_ik_mot": angle_errors((written.time_s, written.columns), tight, window_s),
-        "tight_against_ik_without_priors": angle_errors(without_priors, tight, window_s),
     }
 
 

@@ -24,6 +24,7 @@ from humoc.mocap import (
     read_storage,
     write_storage,
 )
+from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind
 from humoc.ocp.solution import Solution
 
@@ -159,31 +160,6 @@ def inverse_dynamics_tool_on_nodes(folder: Path, out: Path) -> dict:
     names = list(nodes["dofs"])
     forces = np.column_stack([columns[n] for n in names])
     return _torque_figures(names, forces, nodes, response["mass_kg"])
-
-
-def write_trc(path: Path, markers) -> Path:
-    """``markers`` (:class:`humoc.mocap.MarkerTrajectories`) as a TRC in metres, in humoc's
-    frame (x forward, y left, z up); a gap is ``NaN``; markers never recorded are left out."""
-    seen = np.isfinite(markers.positions_m).all(axis=2).any(axis=0)
-    labels = tuple(label for label, kept in zip(markers.labels, seen, strict=True) if kept)
-    positions = markers.positions_m[:, seen]
-    n = markers.n_frames
-    lines = [
-        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
-        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
-        "\tOrigNumFrames",
-        f"{markers.rate_hz:g}\t{markers.rate_hz:g}\t{n}\t{len(labels)}\tm\t{markers.rate_hz:g}"
-        f"\t1\t{n}",
-        "Frame#\tTime\t" + "\t\t\t".join(labels),
-        "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, len(labels) + 1)),
-    ]
-    for frame, t in enumerate(markers.time_s):
-        cells = [str(frame + 1), f"{t:.6f}"]
-        for value in positions[frame].ravel():
-            cells.append(f"{value:.6f}" if np.isfinite(value) else "NaN")
-        lines.append("\t".join(cells))
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 def opensim_inverse_kinematics(

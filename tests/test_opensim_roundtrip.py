@@ -24,7 +24,9 @@ from humoc.anthropometry import PROSTHETIC_SHANKS, preset
 from humoc.dynamics import ModelFunctions
 from humoc.mocap import Side, read_storage
 from humoc.mocap.external_loads import AppliedLoad, write_external_loads
-from humoc.mocap.opensim_files import ground_reaction_columns
+from humoc.mocap.opensim_files import ground_reaction_columns, read_trc
+from humoc.mocap.trc_writer import write_trc
+from humoc.mocap.trial import MarkerTrajectories
 from humoc.model import build_gait_model, build_sts_model, prosthetic_variant
 from humoc.model.osim import TRANSLATION_SUFFIX, osim_text, write_osim
 from humoc.ocp.solution import PhaseSolution, Solution
@@ -141,6 +143,19 @@ def test_external_loads_read_back_by_humoc(tmp_path):
     assert document.find(".//datafile").text == mot.name
     with pytest.raises(ValueError, match="increase"):
         write_external_loads(tmp_path, t[::-1], loads)
+
+
+def test_trc_written_for_opensim_reads_back(tmp_path):
+    rng = np.random.default_rng(4)
+    positions = rng.normal(0.0, 1.0, (5, 3, 3))
+    positions[2, 0] = np.nan  # a gap
+    positions[:, 2] = np.nan  # a marker never recorded: left out
+    markers = MarkerTrajectories(("LASI", "RASI", "LPSI"), positions, 100.0, 1.5)
+    trc = read_trc(write_trc(tmp_path / "m.trc", markers))
+    assert trc.labels == ("LASI", "RASI") and trc.units == "m" and trc.rate_hz == 100.0
+    np.testing.assert_allclose(trc.time_s, 1.5 + np.arange(5) / 100.0)
+    np.testing.assert_allclose(trc.positions, positions[:, :2], atol=5e-7)
+    assert np.isnan(trc.positions[2, 0]).all()
 
 
 def _fake_result(model, nodes: int = 7, seed: int = 5) -> ReconstructionResult:

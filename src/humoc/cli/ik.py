@@ -35,9 +35,12 @@ from humoc.mocap.inverse_kinematics import (
     window,
 )
 from humoc.mocap.scaling import scale_model, subject_of
+from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind, build_gait_model
 
 NAME = "ik"
+#: The markers the IK fitted (gaps filled, filtered), for OpenSim's IK with model.osim.
+TRC_FILE = "markers.trc"
 EVENTS_FILE = "events.csv"
 #: Frames from which compiling the normal equations to C pays off (about 6 s of compilation).
 COMPILE_FROM_FRAMES = 5000
@@ -166,6 +169,7 @@ def ik_folder(
     )
     result = solver.solve(markers)
     write_ik_folder(out, result, model)
+    write_trc(out / TRC_FILE, markers)
 
     detected = detect_gait_events(trial)
     comparisons = compare_with_file_events(detected, trial.events)

@@ -5,18 +5,21 @@ loads it (``opensim.Model(path)``) with the same kinematics and inertia as biorb
 the same tree. What maps to what:
 
 * each segment is a ``Body`` with the segment's mass, centre of mass and inertia about the
-  centre of mass (diagonal, along the segment axes);
+  centre of mass (diagonal, along the segment axes), shown as its inertia ellipsoid;
 * each segment's joint is a ``CustomJoint`` from a ``PhysicalOffsetFrame`` of the parent at
-  ``joint_position`` (no rotation) to the body's own frame. Its ``SpatialTransform`` uses the
-  rotations ``rotation1..3`` for the segment's rotational DoFs in their Cardan order (each
-  about the axis of the frame turned by the rotations before it, as in the bioMod) and
-  ``translation1..3`` along the parent's x, y, z for its translational DoFs; unused axes are
-  constant zero. A segment without DoFs hangs from its parent by a ``WeldJoint``; the root
-  (parent ``None``) hangs from ``ground``;
-* each DoF is a ``Coordinate`` of its joint, named as the DoF (the columns of humoc's ``.mot``
-  files), ranged by its position bounds [rad or m], its default value 0 moved into the range;
-  the coordinates are listed joint by joint in the tree's order, i.e. in humoc's order of
-  generalized coordinates;
+  ``joint_position`` (no rotation) to the body's own frame. Its ``SpatialTransform`` uses
+  ``rotation1..3`` for the segment's rotational DoFs in their Cardan order (each about the
+  axis of the frame turned by the rotations before it, as in the bioMod; unused rotation
+  axes are constant zero) and ``translation1..3`` along the parent's x, y, z for its
+  translational DoFs. OpenSim lists a CustomJoint's rotations before its translations, so a
+  segment with both (the pelvis) becomes two joints: ``pelvis_translation`` (three
+  translations) from the ground to a massless body ``pelvis_translation``, then ``pelvis``
+  (three rotations) to the pelvis. A segment without DoFs hangs from its parent by a
+  ``WeldJoint`` (``<segment>_weld``); the root (parent ``None``) hangs from ``ground``;
+* each DoF is a ``Coordinate`` named as the DoF (the columns of humoc's ``.mot`` files),
+  ranged by its position bounds [rad or m], not clamped, its default value 0 moved into the
+  range; the model's coordinate set lists them in humoc's order of generalized coordinates
+  (Simbody's own mobility order may differ: address coordinates by name);
 * every marker and every contact point is a ``Marker`` on its segment's body (contact points
   keep their names, e.g. ``heel_right``); no contact force elements are written: the
   reconstructed ground forces travel as external loads (``humoc.mocap.external_loads``);
@@ -189,6 +192,28 @@ def _joint(joint_set: ElementTree.Element, segment: Segment) -> None:
         _custom_joint(joint_set, joint_name(segment), segment, segment.dofs)
 
 
+def inertia_ellipsoid_radii(segment: Segment) -> tuple[float, float, float]:
+    """Semi-axes [m] of the uniform solid ellipsoid with the segment's mass and principal
+    moments (``I_x = m (b^2 + c^2) / 5`` and cyclic), at least 1 cm each."""
+    ixx, iyy, izz = segment.inertia
+    scale = 5.0 / (2.0 * segment.mass_kg)
+    squares = (iyy + izz - ixx, ixx + izz - iyy, ixx + iyy - izz)
+    return tuple(max(0.01, (scale * max(v, 0.0)) ** 0.5) for v in squares)
+
+
+def _shape(body: ElementTree.Element, segment: Segment) -> None:
+    """The display shape: the segment's inertia ellipsoid at its centre of mass (geometry only;
+    the dynamics use the mass, centre of mass and inertia)."""
+    frame = _child(_child(body, "components"), "PhysicalOffsetFrame", name=f"{segment.name}_com")
+    geometry = _child(frame, "attached_geometry")
+    ellipsoid = _child(geometry, "Ellipsoid", name=f"{segment.name}_shape")
+    _child(ellipsoid, "radii", _vector(inertia_ellipsoid_radii(segment)))
+    _child(_child(ellipsoid, "Appearance"), "opacity", "0.6")
+    _child(frame, "socket_parent", "..")
+    _child(frame, "translation", _vector(segment.com))
+    _child(frame, "orientation", "0 0 0")
+
+
 def _check_orderable(tree: SegmentTree) -> None:
     """The tree's DoF order must be the order OpenSim lists the coordinates in: joint by joint
     in segment order, translations before rotations within a joint."""
@@ -223,6 +248,8 @@ def osim_text(tree: SegmentTree, name: str = "humoc") -> str:
     bodies = _child(_child(model, "BodySet", name="bodyset"), "objects")
     for segment in split:
         body = _child(bodies, "Body", name=segment.name)
+        if segment.mass_kg > 0:
+            _shape(body, segment)
         _child(body, "mass", _fmt(segment.mass_kg))
         _child(body, "mass_center", _vector(segment.com))
         _child(body, "inertia", _vector((*segment.inertia, 0.0, 0.0, 0.0)))

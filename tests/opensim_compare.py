@@ -170,10 +170,10 @@ def opensim_inverse_kinematics(
     accuracy: float | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """OpenSim's ``InverseKinematicsTool`` on the markers humoc's IK fits (gaps filled, 6 Hz
-    low-pass: the folder's ``markers.trc``, or written from the trial) with the folder's ``model.osim`` (every marker weight 1, the joints
-    clamped to their ranges as humoc's IK bounds them, the pelvis free; ``accuracy``: the
-    tool's, default OpenSim's 1e-5): time [s] and the coordinates as written (rotations in
-    degrees)."""
+    low-pass: the folder's ``markers.trc``, or written from the trial) with the folder's
+    ``model.osim`` (every marker weight 1, the joints clamped to their ranges as humoc's IK
+    bounds them, the pelvis free; ``accuracy``: the tool's, default OpenSim's 1e-5): time [s]
+    and the coordinates as written (rotations in degrees)."""
     markers = low_pass(fill_gaps(load_trial(trial_path).markers), 6.0)
     out.mkdir(parents=True, exist_ok=True)
     trc = ik_folder / "markers.trc"  # humoc ik writes it; the same markers written here else

@@ -44,7 +44,8 @@ def opensim_unavailable() -> str | None:
         [sys.executable, "-c", "import opensim"], capture_output=True, text=True, timeout=120
     )
     if check.returncode != 0:
-        return f"import opensim fails: {check.stderr.strip().splitlines()[-1:]}"
+        lines = check.stderr.strip().splitlines() or ["no message"]
+        return f"import opensim fails here ({lines[-1]})"
     return None
 
 

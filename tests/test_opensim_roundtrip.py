@@ -225,6 +225,14 @@ def test_foot_loads_are_the_point_forces(gait):
     assert np.all(loads[Side.LEFT].point_m[7:, 2] == 0.0)
 
 
+def test_failed_solve_gets_the_model_without_loads(gait, tmp_path):
+    result = _fake_result(gait)
+    result.solution.phases[1].contact_forces[0, 2] = np.nan  # a diverged last iterate
+    written = write_opensim_files(result, tmp_path)
+    assert [p.name for p in written] == ["model.osim"]
+    assert not (tmp_path / "external_loads.mot").exists()
+
+
 # --- with OpenSim ---------------------------------------------------------------------------
 
 

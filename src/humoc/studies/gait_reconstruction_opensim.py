@@ -92,9 +92,17 @@ def _fallback_points(places: dict, n: int) -> np.ndarray:
 
 def write_opensim_files(result, folder: str | Path) -> list[Path]:
     """Write ``model.osim`` (the reconstruction's model, with its contact points as markers)
-    and the feet's external loads into ``folder``; returns the paths."""
+    and the feet's external loads into ``folder``; returns the paths. A failed solve whose
+    last iterate is not finite gets the model only (its loads are undefined)."""
     folder = Path(folder)
     model = result.study.model
+    osim = write_osim(model.tree, folder / MODEL_FILE, model.name)
+    finite = all(
+        np.all(np.isfinite(p.q)) and np.all(np.isfinite(p.contact_forces))
+        for p in result.solution.phases
+    )
+    if not finite:
+        return [osim]
     keep = unique_nodes(result)
     feet = foot_loads(result)
     loads = {
@@ -106,6 +114,5 @@ def write_opensim_files(result, folder: str | Path) -> list[Path]:
         )
         for side in (Side.RIGHT, Side.LEFT)
     }
-    osim = write_osim(model.tree, folder / MODEL_FILE, model.name)
     mot, xml = write_external_loads(folder, result.time_s[keep], loads, LOADS_STEM)
     return [osim, mot, xml]

@@ -6,6 +6,7 @@ compares what OpenSim computes with humoc's numbers (used by ``test_opensim_roun
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import json
 import subprocess
 import sys
@@ -24,11 +25,17 @@ from humoc.mocap import (
     read_storage,
     write_storage,
 )
+from humoc.mocap.inverse_kinematics import InverseKinematics
+from humoc.mocap.opensim_files import read_trc
 from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind
 from humoc.ocp.solution import Solution
 
 PROBE = Path(__file__).with_name("opensim_probe.py")
+#: The weight of humoc's IK prior toward the neutral pose (its default) [m/rad].
+HUMOC_NEUTRAL_WEIGHT_M_PER_RAD = (
+    inspect.signature(InverseKinematics.solve).parameters["neutral_weight_m_per_rad"].default
+)
 GRAVITY = 9.81
 #: The pelvis's six DoFs: unactuated, their OpenSim generalized forces are the residuals.
 PELVIS_FORCES = ("pelvis_transX", "pelvis_transY", "pelvis_transZ")
@@ -169,17 +176,24 @@ def opensim_inverse_kinematics(
     out: Path,
     window_s: tuple[float, float],
     accuracy: float | None = None,
+    neutral_weight_m_per_rad: float = 0.0,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """OpenSim's ``InverseKinematicsTool`` on the markers humoc's IK fits (gaps filled, 6 Hz
     low-pass: the folder's ``markers.trc``, or written from the trial) with the folder's
     ``model.osim`` (every marker weight 1, the joints clamped to their ranges as humoc's IK
     bounds them, the pelvis free; ``accuracy``: the tool's, default OpenSim's 1e-5): time [s]
-    and the coordinates as written (rotations in degrees)."""
+    and the coordinates as written (rotations in degrees). ``neutral_weight_m_per_rad`` > 0
+    adds humoc's IK prior toward the neutral pose (the coordinates' default values) on the
+    joint coordinates as coordinate tasks, their weight divided by the number of markers
+    (OpenSim's marker error is a mean over the markers, humoc's a sum)."""
     markers = low_pass(fill_gaps(load_trial(trial_path).markers), 6.0)
     out.mkdir(parents=True, exist_ok=True)
     trc = ik_folder / "markers.trc"  # humoc ik writes it; the same markers written here else
     if not trc.is_file():
         trc = write_trc(out / "markers.trc", markers)
+    model = load_ik_result(ik_folder).model
+    labels = set(read_trc(trc).labels)
+    used = [m.name for m in model.tree.markers if m.name in labels]
     response = run_probe(
         {
             "task": "inverse_kinematics",
@@ -191,6 +205,11 @@ def opensim_inverse_kinematics(
             "marker_names": list(markers.labels),
             "free_joints": ["pelvis", "pelvis_translation"],
             "accuracy": accuracy,
+            "coordinate_weights": {
+                d.name: neutral_weight_m_per_rad**2 / len(used)
+                for d in model.tree.dofs
+                if neutral_weight_m_per_rad > 0 and not d.name.startswith("pelvis_")
+            },
         }
     )
     motion = read_storage(response["file"])
@@ -243,14 +262,21 @@ def angle_errors(
 
 
 def inverse_kinematics_figures(ik_folder: Path, trial_path: Path, out: Path, window_s) -> dict:
-    """OpenSim's IK (:func:`opensim_inverse_kinematics`) against humoc's ``ik.mot`` (with its
-    priors) and against humoc's IK without priors (:func:`humoc_ik_without_priors`)."""
-    opensim = opensim_inverse_kinematics(ik_folder, trial_path, out, window_s)
+    """OpenSim's IK (:func:`opensim_inverse_kinematics`) against humoc's ``ik.mot``: as it is,
+    and with humoc's neutral-pose prior at its default weight; and, as it is, against humoc's
+    IK without priors (:func:`humoc_ik_without_priors`)."""
+    opensim = opensim_inverse_kinematics(ik_folder, trial_path, out / "plain", window_s)
+    neutral = opensim_inverse_kinematics(
+        ik_folder, trial_path, out / "neutral", window_s, None, HUMOC_NEUTRAL_WEIGHT_M_PER_RAD
+    )
     written = read_storage(ik_folder / "ik.mot")
-    without_priors = humoc_ik_without_priors(ik_folder, trial_path)
+    humoc = (written.time_s, written.columns)
     return {
-        "against_ik_mot": angle_errors((written.time_s, written.columns), opensim, window_s),
-        "against_ik_without_priors": angle_errors(without_priors, opensim, window_s),
+        "against_ik_mot": angle_errors(humoc, opensim, window_s),
+        "with_neutral_prior_against_ik_mot": angle_errors(humoc, neutral, window_s),
+        "against_ik_without_priors": angle_errors(
+            humoc_ik_without_priors(ik_folder, trial_path), opensim, window_s
+        ),
     }
 
 

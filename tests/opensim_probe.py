@@ -14,9 +14,11 @@ opensim, with ``python opensim_probe.py REQUEST.json RESPONSE.json``. A request 
 * ``{"task": "inverse_dynamics_tool", "model", "coordinates": MOT, "external_loads": XML,
   "start", "end", "filter_hz", "out": DIR}`` -> the ``.sto`` written by
   ``InverseDynamicsTool`` (its splines and filter);
-* ``{"task": "inverse_kinematics", "model", "markers": TRC, "start", "end", "out": MOT}``
-  -> the ``.mot`` written by ``InverseKinematicsTool`` (every model marker in the file,
-  weight 1).
+* ``{"task": "inverse_kinematics", "model", "markers": TRC, "start", "end", "out": MOT,
+  "marker_names", "free_joints", "coordinate_weights", "accuracy"}`` -> the ``.mot`` written
+  by ``InverseKinematicsTool`` (every model marker among ``marker_names``, weight 1; the
+  coordinates of joints not in ``free_joints`` clamped to their ranges; optional coordinate
+  tasks toward the default values).
 """
 
 from __future__ import annotations
@@ -145,6 +147,16 @@ def inverse_kinematics(request: dict) -> dict:
         task = opensim.IKMarkerTask()
         task.setName(name)
         task.setWeight(1.0)
+        task.setApply(True)
+        tasks.cloneAndAppend(task)
+    # optional coordinate tasks pulling coordinates toward their default values, weight per
+    # name (Simbody's marker goal is the weighted *mean* of the squared distances, so a
+    # weight w here stands for w * (sum of the marker weights) in a sum of squares)
+    for name, weight in (request.get("coordinate_weights") or {}).items():
+        task = opensim.IKCoordinateTask()
+        task.setName(name)
+        task.setWeight(float(weight))
+        task.setValueType(opensim.IKCoordinateTask.DefaultValue)
         task.setApply(True)
         tasks.cloneAndAppend(task)
     if request.get("accuracy"):

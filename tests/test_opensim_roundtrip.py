@@ -362,16 +362,19 @@ def test_opensim_inverse_dynamics_tool_on_the_reconstruction(pig_reconstruction,
 @needs_opensim
 @pytest.mark.slow
 def test_opensim_inverse_kinematics_on_the_recording(pig_reconstruction, tmp_path):
-    """InverseKinematicsTool with the exported IK model on the recording, over the stride:
-    within 2 deg RMS of humoc's ik.mot for every DoF but the feet's roll about their long axis
-    (which Plug-in-Gait's foot markers hardly see, and humoc's IK holds by its priors), and
-    within 2.5 deg of humoc's IK without priors for every DoF (docs/opensim.md)."""
+    """InverseKinematicsTool with the exported IK model on the recording, over the stride
+    (docs/opensim.md): with humoc's neutral-pose prior as coordinate tasks, within 2 deg RMS
+    of humoc's ik.mot on every rotational DoF; without it, on every DoF but the feet's roll
+    about their long axes (which Plug-in-Gait's foot markers hardly see); and within 2.5 deg
+    of humoc's IK without priors on every DoF."""
     results = json.loads((pig_reconstruction / "results.json").read_text())
     ik = inverse_kinematics_figures(
         Path(results["ik"]), WALK, tmp_path / "ik", tuple(results["stride_s"])
     )
-    written = ik["against_ik_mot"]["joint_rms_deg"]
+    prior = ik["with_neutral_prior_against_ik_mot"]
+    assert prior["worst_deg"] < 2.0, prior["joint_rms_deg"]
+    assert prior["all_rms_deg"] < 1.0
+    plain = ik["against_ik_mot"]["joint_rms_deg"]
     rolls = {"ankle_right_rotX", "ankle_left_rotX"}
-    assert max(v for k, v in written.items() if k not in rolls) < 2.0, written
-    assert ik["against_ik_mot"]["all_rms_deg"] < 1.5
+    assert max(v for k, v in plain.items() if k not in rolls) < 2.0, plain
     assert ik["against_ik_without_priors"]["worst_deg"] < 2.5, ik["against_ik_without_priors"]

@@ -5,12 +5,12 @@ external loads (``external_loads.mot`` and ``external_loads.xml``, see
 Each foot's load at a node is the resultant of its contact-point forces: the force
 ``F = sum_i f_i`` on the foot's body, applied at the foot's centre of pressure ``c`` on the
 floor (:meth:`ReconstructionResult.foot_centre_of_pressure_m`; where the foot carries under
-20 N, the mean of its loaded points on the floor), with the torque ``M = sum_i (p_i - c) x f_i``
-about ``c`` (the free moment; its horizontal parts vanish where every point is on the floor).
-Applied to the foot's body this is the same force system as the point forces, so OpenSim's
-inverse dynamics of the motion with these loads reproduces humoc's joint torques. The rows are
-the nodes of ``reconstruction.mot`` (at an impact the node after it; the impact's impulse is
-not a force and is not exported).
+20 N, the mean of its contact points of the phase projected on the floor), with the torque
+``M = sum_i (p_i - c) x f_i`` about ``c`` (the free moment; its horizontal parts vanish
+where every point is on the floor). Applied to the foot's body this is the same force system
+as the point forces, so OpenSim's inverse dynamics of the motion with these loads reproduces
+humoc's joint torques. The rows are the nodes of ``reconstruction.mot`` (at an impact the
+node after it; the impact's impulse is not a force and is not exported).
 """
 
 from __future__ import annotations

@@ -512,7 +512,11 @@ def test_optional_marker_and_force_terms(pig):
             pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"]
         ).problem.objectives
     )
-    assert plain == {f"fit/{s.name}" for s in study.stages}
+    stages = study.stages
+    force_rates = {f"force_rate/{s.name}" for s in stages} | {
+        f"force_rate/{a.name}->{b.name}" for a, b in zip(stages, stages[1:], strict=False)
+    }
+    assert plain == {f"fit/{s.name}" for s in stages} | force_rates
 
 
 def test_reconstruction_events_take_the_files_where_kinematics_would(pig):

@@ -10,6 +10,7 @@ from scipy.optimize import brentq
 
 from humoc.errors import InputError
 from humoc.ocp import (
+    ConsecutiveNodes,
     Contact,
     FreeDuration,
     FreeJump,
@@ -20,7 +21,10 @@ from humoc.ocp import (
     Mayer,
     NodeConstraint,
     OptimalControlProblem,
+    PairConstraint,
+    PairLeastSquares,
     Phase,
+    PhaseSwitch,
     SharedParameter,
     Solution,
     Sqp,
@@ -475,3 +479,128 @@ def test_solver_progress_reports_every_iterate(mass_1d):
     assert seen[-1].constraint_violation < 1e-8
     assert seen[-1].objective == pytest.approx(solution.objective, rel=1e-9)
     assert all(b.elapsed_s >= a.elapsed_s for a, b in zip(seen, seen[1:], strict=False))
+
+
+# --- cross-node terms -------------------------------------------------------------------------
+
+
+def _standing_ball_problem():
+    """The ball of ``point_mass_2d`` on its foot (x z) in two phases, the first of free
+    duration, with a squared force rate within each phase and across the switch, and a
+    cross-node constraint on consecutive positions."""
+    from ocp_models import point_mass_2d
+
+    model = point_mass_2d()
+    problem = OptimalControlProblem()
+    contacts = (Contact("foot", "xz"),)
+    problem.add_phase(Phase("stand", model, 6, FreeDuration(0.3, 0.2, 0.4), contacts))
+    problem.add_phase(Phase("stay", model, 4, 0.2, contacts))
+
+    def rate(pair):
+        return (pair.second.contact_forces - pair.first.contact_forces) / ca.sqrt(pair.step)
+
+    problem.add_objective("rate/stand", PairLeastSquares(rate, ConsecutiveNodes("stand")), 0.5)
+    problem.add_objective("rate/switch", PairLeastSquares(rate, PhaseSwitch("stand", "stay")))
+    problem.add_constraint(
+        "step",
+        PairConstraint(
+            lambda pair: pair.second.q - pair.first.q - pair.step * pair.first.qdot,
+            ConsecutiveNodes("stay"),
+            lower=-1.0,
+            upper=1.0,
+        ),
+    )
+    return problem
+
+
+def _central_differences(function, point, step=1e-6):
+    columns = []
+    for i in range(point.size):
+        e = np.zeros(point.size)
+        e[i] = step
+        columns.append((function(point + e) - function(point - e)) / (2 * step))
+    return np.column_stack(columns)
+
+
+def test_cross_node_terms_equal_their_sums_over_the_pairs():
+    """The force-rate objective is sum_k |f_{k+1} - f_k|^2 / h within a phase (h = duration /
+    intervals) and |f_0' - f_end|^2 / h' across the switch (h' of the phase after it)."""
+    transcription = _standing_ball_problem().transcribe()
+    nlp = transcription.nlp
+    rng = np.random.default_rng(11)
+    point = nlp["x0"] + rng.normal(size=nlp["x0"].size)
+    values = ca.Function("v", [nlp["x"]], [ca.vertcat(*transcription.objective_terms.values())])
+    within, switch = np.asarray(values(point)).ravel()
+    evaluate = ca.Function(
+        "f",
+        [nlp["x"]],
+        [v.contact_forces for v in transcription.phases] + [transcription.phases[0].duration],
+    )
+    f_stand, f_stay, duration = (np.asarray(a) for a in evaluate(point))
+    h = duration.item() / 6
+    assert np.isclose(within, np.sum(np.diff(f_stand, axis=1) ** 2) / h, rtol=1e-12)
+    assert np.isclose(switch, np.sum((f_stay[:, 0] - f_stand[:, -1]) ** 2) / (0.2 / 4), rtol=1e-12)
+    objective = ca.Function("J", [nlp["x"]], [nlp["f"]])
+    assert np.isclose(float(objective(point)), 0.5 * within + switch, rtol=1e-12)
+
+
+def test_cross_node_derivatives_match_finite_differences():
+    """Gradient of the objective and Jacobian of the cross-node constraint against central
+    differences (step 1e-6: truncation about 1e-12 times the third derivative, rounding about
+    1e-10 of the values), and the structured Hessian and Jacobian against CasADi's generic
+    ones."""
+    from humoc.ocp.hessian import constraint_jacobian, lagrangian_hessian
+
+    transcription = _standing_ball_problem().transcribe()
+    nlp = transcription.nlp
+    x, g = nlp["x"], nlp["g"]
+    rng = np.random.default_rng(5)
+    point = nlp["x0"] + 0.3 * rng.normal(size=nlp["x0"].size)
+    point[transcription.blocks.index(transcription.block("stand/duration"))] = 0.3
+    objective = ca.Function("J", [x], [nlp["f"], ca.gradient(nlp["f"], x)])
+    numeric = _central_differences(lambda p: np.atleast_1d(float(objective(p)[0])), point)
+    assert np.allclose(np.asarray(objective(point)[1]).ravel(), numeric.ravel(), atol=1e-5)
+    rows = next(b for b in transcription.constraint_blocks if b.name == "constraint/step")
+    constraint = ca.Function("c", [x], [rows.expression, ca.jacobian(rows.expression, x)])
+    numeric = _central_differences(lambda p: np.asarray(constraint(p)[0]).ravel(), point)
+    assert np.allclose(np.asarray(ca.densify(constraint(point)[1])), numeric, atol=1e-7)
+    lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", g.numel())
+    generic_h, _ = ca.hessian(lam_f * nlp["f"] + ca.dot(lam_g, g), x)
+    generic = ca.Function("h", [x, lam_f, lam_g], [ca.triu(generic_h), ca.jacobian(g, x)])
+    multipliers = rng.normal(size=g.numel())
+    expected_h, expected_j = (np.asarray(ca.densify(m)) for m in generic(point, 0.7, multipliers))
+    got_h = np.asarray(ca.densify(lagrangian_hessian(transcription)(point, [], 0.7, multipliers)))
+    got_j = np.asarray(ca.densify(constraint_jacobian(transcription)(point, [])[1]))
+    assert np.allclose(got_j, expected_j, rtol=1e-10, atol=1e-10)
+    assert np.allclose(got_h, expected_h, rtol=1e-10, atol=1e-10)
+
+
+def test_cross_node_weight_changes_by_name():
+    problem = _standing_ball_problem()
+    x0 = problem.transcribe().nlp["x0"]
+    point = x0 + np.random.default_rng(2).normal(size=x0.size)
+    before = problem.transcribe()
+    problem.set_weight("rate/stand", 2.0)
+    after = problem.transcribe()
+
+    def terms(t):
+        f = ca.Function("f", [t.nlp["x"]], [t.nlp["f"], t.objective_terms["rate/stand"]])
+        return [float(v) for v in f(point)]
+
+    (total_before, rate), (total_after, _) = terms(before), terms(after)
+    assert rate > 0
+    assert np.isclose(total_after - total_before, 1.5 * rate, rtol=1e-12)
+
+
+def test_phase_switch_needs_consecutive_phases():
+    problem = _standing_ball_problem()
+    problem.add_objective(
+        "backwards",
+        PairLeastSquares(lambda p: p.second.q - p.first.q, PhaseSwitch("stay", "stand")),
+    )
+    with pytest.raises(InputError, match="does not follow"):
+        problem.transcribe()
+    with pytest.raises(InputError, match="unknown phase 'nowhere'"):
+        problem.add_constraint(
+            "x", PairConstraint(lambda p: p.first.q, ConsecutiveNodes("nowhere"))
+        )

@@ -28,7 +28,6 @@ from humoc.model import (
     prosthetic_variant,
     with_rigid_joints,
 )
-from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
     FOREFOOT_CONTACTS,
@@ -37,6 +36,7 @@ from humoc.studies.gait_reconstruction import (
     ReconstructionResult,
     ReconstructionSettings,
     consecutive_strides,
+    files,
     grf_validation,
     reconstruction_events,
     stability_analysis,

@@ -14,6 +14,7 @@ from humoc.model.human import BodyProportions, HumanModel, ModelKind
 from humoc.model.plug_in_gait import PLUG_IN_GAIT_FULL_BODY
 from humoc.model.sts2d import build_sts_model
 from humoc.model.tree import (
+    STANDARD_GRAVITY_M_S2,
     Axis,
     ContactPoint,
     DegreeOfFreedom,
@@ -26,6 +27,7 @@ from humoc.model.tree import (
 __all__ = [
     "PLUG_IN_GAIT_FULL_BODY",
     "PROSTHETIC_RIGID_JOINTS",
+    "STANDARD_GRAVITY_M_S2",
     "TABLE_B1",
     "Axis",
     "BodyProportions",

@@ -21,6 +21,10 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 Vector3 = tuple[float, float, float]
+
+#: Standard gravity [m/s^2]: the default of every model, and the value used where no model
+#: is at hand.
+STANDARD_GRAVITY_M_S2 = 9.81
 Bounds = tuple[float, float]
 
 
@@ -148,7 +152,7 @@ class SegmentTree:
     segments: tuple[Segment, ...]
     markers: tuple[Marker, ...] = ()
     contact_points: tuple[ContactPoint, ...] = ()
-    gravity: Vector3 = (0.0, 0.0, -9.81)
+    gravity: Vector3 = (0.0, 0.0, -STANDARD_GRAVITY_M_S2)
     _index: dict = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -198,6 +202,11 @@ class SegmentTree:
     @property
     def total_mass_kg(self) -> float:
         return sum(s.mass_kg for s in self.segments)
+
+    @property
+    def gravity_m_s2(self) -> float:
+        """The magnitude of the tree's gravity [m/s^2]."""
+        return math.hypot(*self.gravity)
 
     def marker(self, name: str) -> Marker:
         for m in self.markers:

@@ -8,17 +8,23 @@ from humoc.ocp.problem import OptimalControlProblem
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.ocp.solvers import Fatrop, Ipopt, SolverProgress, Sqp
 from humoc.ocp.terms import (
+    ConsecutiveNodes,
     Lagrange,
     LeastSquares,
     Mayer,
     NodeConstraint,
+    NodePair,
     NodeView,
+    PairConstraint,
+    PairLeastSquares,
+    PhaseSwitch,
     contact_start,
 )
 from humoc.ocp.transcription import Formulation, Transcription
 from humoc.ocp.transitions import Continuous, FreeJump, Impact
 
 __all__ = [
+    "ConsecutiveNodes",
     "Contact",
     "Continuous",
     "ControlInterpolation",
@@ -33,10 +39,14 @@ __all__ = [
     "LeastSquares",
     "Mayer",
     "NodeConstraint",
+    "NodePair",
     "NodeView",
     "OptimalControlProblem",
+    "PairConstraint",
+    "PairLeastSquares",
     "Phase",
     "PhaseSolution",
+    "PhaseSwitch",
     "SharedParameter",
     "SolverProgress",
     "Solution",

@@ -24,7 +24,7 @@ from humoc.errors import InputError
 from humoc.ocp.guess import Guess
 from humoc.ocp.parameters import SharedParameter
 from humoc.ocp.phase import Phase
-from humoc.ocp.terms import NodeConstraint, Objective
+from humoc.ocp.terms import Constraint, Objective
 from humoc.ocp.transcription import Formulation, Transcription
 from humoc.ocp.transitions import Continuous, FreeJump, Transition
 
@@ -54,7 +54,7 @@ class OptimalControlProblem:
     phases: list[Phase] = field(default_factory=list)
     transitions: list[Transition] = field(default_factory=list)
     objectives: dict[str, _WeightedObjective] = field(default_factory=dict)
-    constraints: dict[str, NodeConstraint] = field(default_factory=dict)
+    constraints: dict[str, Constraint] = field(default_factory=dict)
     parameters: dict[str, SharedParameter] = field(default_factory=dict)
     bounds: list[_Override] = field(default_factory=list)
     guesses: dict[tuple[str, str], Guess] = field(default_factory=dict)
@@ -82,6 +82,7 @@ class OptimalControlProblem:
         return phase
 
     def add_objective(self, name: str, term: Objective, weight: float = 1.0) -> None:
+        """Add ``weight * term`` to the objective under ``name`` (see :meth:`set_weight`)."""
         if name in self.objectives:
             raise InputError("objective", f"an objective named {name!r} already exists")
         self._check_phase_names(getattr(term, "phases", None) or (), f"objective {name}")
@@ -96,10 +97,13 @@ class OptimalControlProblem:
             )
         self.objectives[name].weight = float(weight)
 
-    def add_constraint(self, name: str, constraint: NodeConstraint) -> None:
+    def add_constraint(self, name: str, constraint: Constraint) -> None:
+        """Add a :class:`~humoc.ocp.terms.NodeConstraint` or a cross-node
+        :class:`~humoc.ocp.terms.PairConstraint` under ``name``."""
         if name in self.constraints:
             raise InputError("constraint", f"a constraint named {name!r} already exists")
-        self._check_phase_names((constraint.phase,), f"constraint {name}")
+        phases = getattr(constraint, "phases", None) or (constraint.phase,)
+        self._check_phase_names(phases, f"constraint {name}")
         self.constraints[name] = constraint
 
     def add_parameter(self, parameter: SharedParameter) -> SharedParameter:

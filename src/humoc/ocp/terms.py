@@ -11,6 +11,11 @@ its residuals). Constraints (3.11, 3.12): :class:`NodeConstraint` with lower and
 chosen nodes: all nodes for a path constraint, ``"start"`` or ``"end"`` for a point constraint
 at a phase boundary (a switching condition such as "vertical chair force = 0 at the end of the
 phase" is one), or explicit node indices.
+
+Cross-node terms (a force rate, a jump across a phase switch) take a :class:`NodePair`, the
+symbols of two nodes: :class:`PairLeastSquares` and :class:`PairConstraint` apply to the pairs
+of consecutive nodes of one phase (:class:`ConsecutiveNodes`) or to the last node of one phase
+and the first of the next (:class:`PhaseSwitch`).
 """
 
 from __future__ import annotations
@@ -133,7 +138,78 @@ class NodeConstraint:
     upper: object = 0.0
 
 
-Objective = Lagrange | Mayer | LeastSquares
+@dataclass(frozen=True)
+class ConsecutiveNodes:
+    """The pairs (k, k+1) of consecutive nodes of ``phase``; their step is ``duration /
+    intervals`` of the phase."""
+
+    phase: str
+
+    @property
+    def phases(self) -> tuple[str, ...]:
+        return (self.phase,)
+
+
+@dataclass(frozen=True)
+class PhaseSwitch:
+    """One pair: the last node of phase ``before`` and the first node of phase ``after``, which
+    must follow it. Both nodes lie at the switch time; the step handed to the term is that of
+    the phase after the switch (``duration / intervals``)."""
+
+    before: str
+    after: str
+
+    @property
+    def phases(self) -> tuple[str, ...]:
+        return (self.before, self.after)
+
+
+Pairs = ConsecutiveNodes | PhaseSwitch
+
+
+@dataclass
+class NodePair:
+    """The symbols of two nodes handed to a cross-node term: ``first`` and ``second``
+    (:class:`NodeView`, possibly of different phases) and ``step``, the time [s] between them
+    as :class:`ConsecutiveNodes` and :class:`PhaseSwitch` define it."""
+
+    first: NodeView
+    second: NodeView
+    step: ca.SX
+
+
+PairTerm = Callable[[NodePair], object]
+
+
+@dataclass(frozen=True)
+class PairLeastSquares:
+    """``sum over the pairs of ||residual(pair)||^2`` (scale with the objective's weight), for
+    example a rate ``(f_{k+1} - f_k) / sqrt(h)`` whose sum approximates ``int |df/dt|^2 dt``."""
+
+    residual: PairTerm
+    pairs: Pairs
+
+    @property
+    def phases(self) -> tuple[str, ...]:
+        return self.pairs.phases
+
+
+@dataclass(frozen=True)
+class PairConstraint:
+    """``lower <= function(pair) <= upper`` for each of the pairs."""
+
+    function: PairTerm
+    pairs: Pairs
+    lower: object = 0.0
+    upper: object = 0.0
+
+    @property
+    def phases(self) -> tuple[str, ...]:
+        return self.pairs.phases
+
+
+Objective = Lagrange | Mayer | LeastSquares | PairLeastSquares
+Constraint = NodeConstraint | PairConstraint
 
 
 def select_nodes(selection: NodeSelection, n_nodes: int, where: str) -> list[int]:

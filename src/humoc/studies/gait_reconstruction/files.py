@@ -30,7 +30,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from humoc.mocap import Side, write_storage
-from humoc.studies.gait_reconstruction import ReconstructionResult
+from humoc.studies.gait_reconstruction.result import ReconstructionResult
 
 _LETTER = {Side.RIGHT: "r", Side.LEFT: "l"}
 

@@ -1,0 +1,532 @@
+"""The reconstruction problem of one or more strides (thesis §5.1-5.3): its settings and the
+study that builds it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from humoc.dynamics import ModelFunctions
+from humoc.errors import InputError
+from humoc.mocap import GaitEvent, Side
+from humoc.model import HumanModel
+from humoc.ocp import (
+    ConsecutiveNodes,
+    Formulation,
+    FreeDuration,
+    Impact,
+    Ipopt,
+    LeastSquares,
+    NodeConstraint,
+    OptimalControlProblem,
+    PairLeastSquares,
+    Phase,
+    PhaseSwitch,
+    contact_start,
+    guess,
+)
+from humoc.stability.contact import foot_loads
+from humoc.studies.gait_reconstruction.events import (
+    EVENT_TOLERANCE_S,
+    consecutive_strides,
+    contact_times,
+    flat_foot_windows,
+    forefoot_windows,
+)
+from humoc.studies.gait_reconstruction.foot_contacts import (
+    fit_contact_points,
+    fit_forefoot_hinges,
+    forefoot_contact_axes,
+    hallux_at_metatarsals,
+)
+from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
+from humoc.studies.gait_reconstruction.result import ReconstructionResult
+from humoc.studies.gait_reconstruction.stages import (
+    FOREFOOT_CONTACTS,
+    HINGE_OF,
+    NODE_SPACING_S,
+    SEQUENCES,
+    _axis,
+    build_stages,
+)
+from humoc.studies.gait_reconstruction.validation import LOADED_N, _assign_plates
+
+TRANSLATION_WEIGHT = 40.0
+TORQUE_REGULARISATION = 1e-6
+FORCE_REGULARISATION = 1e-3
+ACCELERATION_REGULARISATION = 3e-6
+#: Weight of the squared rate of change of each foot's ground force, integrated over the
+#: stride, per (body weight per second)^2 s; the rate runs across phase switches. Load passes
+#: smoothly from foot to foot in double support (soft tissue and shoe, and the trailing foot's
+#: push-off); without it the split is left to the squared-force and torque regularisations,
+#: which unloaded the trailing forefoot within one node of the heel strike.
+FORCE_RATE_REGULARISATION = 0.1
+DEFAULT_TORQUE_LIMIT_NM = 150.0
+
+
+@dataclass(frozen=True)
+class ReconstructionSettings:
+    """What a reconstruction may be configured with (see the module docstring)."""
+
+    sequence: str = "hallux-push-off"  # a SEQUENCES key; "thesis" is Fig. 5.2 as drawn
+    torque_limit_nm: float = DEFAULT_TORQUE_LIMIT_NM
+    node_spacing_s: float = NODE_SPACING_S
+    translation_weight: float = TRANSLATION_WEIGHT
+    torque_regularisation: float = TORQUE_REGULARISATION
+    force_regularisation: float = FORCE_REGULARISATION
+    acceleration_regularisation: float = ACCELERATION_REGULARISATION
+    force_rate_regularisation: float = FORCE_RATE_REGULARISATION
+    fixed_stride_duration: bool = True
+    marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
+    grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
+    hessian: str = "exact"
+    formulation: str = "implicit"
+    max_iterations: int = 500
+    parallel_threads: int = 1
+    codegen: bool = False  # compile the node derivatives to C, cached (humoc.ocp.codegen)
+    fit_contact_points: bool = True
+    hallux_at_metatarsals: bool = True
+    forefoot_contact: str = "hinge"  # a FOREFOOT_CONTACTS key; "sole" is the thesis's
+
+
+class GaitReconstruction:
+    """The least-squares reconstruction problem of one stride (see the module docstring).
+
+    Args:
+        model: the scaled subject model (its torque bound is replaced by the settings').
+        ik_time_s, ik_q: inverse kinematics, (n,) and (n, nq), on the trial's clock.
+        events: the trial's gait events (plates first).
+        settings: :class:`ReconstructionSettings`.
+        start_s: the stride's first toe off (nearest event); default: most plate events.
+        markers: the trial's (filtered) :class:`~humoc.mocap.MarkerTrajectories`, for the
+            optional marker term (``settings.marker_weight`` > 0).
+        plates: the trial's force plates, for the optional vertical-force term
+            (``settings.grf_weight`` > 0) on the stages where a plate carries the foot.
+        source: the trial's file, for error messages.
+    """
+
+    def __init__(
+        self,
+        model: HumanModel,
+        ik_time_s,
+        ik_q,
+        events: Sequence[GaitEvent],
+        settings: ReconstructionSettings | None = None,
+        start_s: float | None = None,
+        markers=None,
+        plates=(),
+        source: str = "",
+        strides: int = 1,
+    ):
+        self.settings = settings or ReconstructionSettings()
+        self.ik_time_s = np.asarray(ik_time_s, dtype=float)
+        self.ik_q = np.asarray(ik_q, dtype=float)
+        if self.ik_q.shape != (self.ik_time_s.size, model.nq):
+            raise InputError(
+                "inverse kinematics",
+                f"q has shape {self.ik_q.shape}, needs ({self.ik_time_s.size}, {model.nq})",
+                source=source,
+            )
+        self.stride_event_sets = consecutive_strides(events, strides, start_s, source)
+        self.events = self.stride_event_sets[0]
+        first = self.events["toe_off_A"].time_s
+        last = self.stride_event_sets[-1]["toe_off_A_end"].time_s
+        self.end_s = last
+        if first < self.ik_time_s[0] or last > self.ik_time_s[-1]:
+            raise InputError(
+                "inverse kinematics",
+                f"covers {self.ik_time_s[0]:.3f}-{self.ik_time_s[-1]:.3f} s, the stride "
+                f"{first:.3f}-{last:.3f} s",
+                "run inverse kinematics over the whole stride",
+                source,
+            )
+        self.contact_shifts_m: dict[str, float] = {}
+        if self.settings.hallux_at_metatarsals:
+            model = hallux_at_metatarsals(model)
+        if self.settings.fit_contact_points:
+            model, self.contact_shifts_m = fit_contact_points(
+                model, self.ik_q, self.ik_time_s, flat_foot_windows(self.events)
+            )
+        self.model = _with_torque_limit(model, self.settings.torque_limit_nm)
+        self.functions = ModelFunctions(self.model)
+        self.stride_contact_times_s = [
+            contact_times(self.functions, self.ik_q, self.ik_time_s, e)
+            for e in self.stride_event_sets
+        ]
+        self.contact_times_s = self.stride_contact_times_s[0]
+        self.hinges: dict[str, dict] = {}
+        if self.settings.forefoot_contact not in FOREFOOT_CONTACTS:
+            raise InputError(
+                "forefoot contact",
+                f"unknown {self.settings.forefoot_contact!r}",
+                f"use one of {', '.join(FOREFOOT_CONTACTS)}",
+            )
+        stands_on_forefoot = any(
+            kind in ("forefoot", "hallux")
+            for spec in SEQUENCES.get(self.settings.sequence, ())
+            for kind in spec.support.values()
+        )
+        if self.settings.forefoot_contact == "hinge" and stands_on_forefoot:
+            model, self.hinges = fit_forefoot_hinges(
+                self.model,
+                self.ik_q,
+                self.ik_time_s,
+                forefoot_windows(self.stride_event_sets, self.stride_contact_times_s),
+                flat_foot_windows(self.events),
+            )
+            self.model = model
+            self.functions = ModelFunctions(self.model)
+            forefoot = {
+                "forefoot": forefoot_contact_axes(self.functions, Side.RIGHT, "mtp1", "mtp5"),
+                "hallux": (("mtp1", "xyz"),),
+            }
+        else:
+            forefoot = {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)}
+        self.stages = ()
+        for index, (e, times) in enumerate(
+            zip(self.stride_event_sets, self.stride_contact_times_s, strict=True)
+        ):
+            stages = build_stages(
+                e, times, self.settings.sequence, self.settings.node_spacing_s, forefoot
+            )
+            if index:  # later strides' stages: name_2, name_3, ...
+                stages = tuple(
+                    dataclasses.replace(
+                        st,
+                        spec=dataclasses.replace(st.spec, name=f"{st.name}_{index + 1}"),
+                        stride=index,
+                    )
+                    for st in stages
+                )
+            self.stages += stages
+        self.start_s = first
+        self.reference = Reference.fit(
+            self.ik_time_s,
+            self.ik_q,
+            first - 0.05,
+            last + 0.05,
+            REFERENCE_TERMS * len(self.stride_event_sets),
+        )
+        self.markers = markers
+        self.plates = tuple(plates)
+        self.source = source
+        self.problem = self._build()
+
+    @property
+    def body_weight_n(self) -> float:
+        """The subject's weight [N] under the model's gravity."""
+        return self.model.tree.gravity_m_s2 * self.model.tree.total_mass_kg
+
+    # --- building -----------------------------------------------------------------------
+
+    def _weights(self) -> np.ndarray:
+        return np.array(
+            [
+                self.settings.translation_weight if d.kind == "translation" else 1.0
+                for d in self.model.tree.dofs
+            ]
+        )
+
+    def _build(self) -> OptimalControlProblem:
+        s = self.settings
+        problem = OptimalControlProblem()
+        previous = None
+        for stage in self.stages:
+            duration = FreeDuration(stage.duration_s, stage.lower_s, stage.upper_s)
+            phase = Phase(stage.name, self.functions, stage.intervals, duration, stage.contacts())
+            problem.add_phase(phase, Impact(0.0) if stage.spec.impact and previous else None)
+            previous = stage
+        weights = ca.DM(self._weights())
+        reference, t0 = self.reference, self.start_s
+        body_weight = self.body_weight_n
+        torque = math.sqrt(s.torque_regularisation)
+        force = math.sqrt(s.force_regularisation) / body_weight
+        acceleration = math.sqrt(s.acceleration_regularisation)
+        # one stacked least-squares term per phase (each term costs a node Hessian to build):
+        # (5.1a) tracking, then the regularisations of the module docstring
+        for stage in self.stages:
+
+            def residual(n):
+                rows = [
+                    weights * (n.q - reference(n.t + t0)),
+                    acceleration * weights * (n.qddot - reference.acceleration(n.t + t0)),
+                    torque * n.tau,
+                ]
+                if n.contact_forces.numel():
+                    rows.append(force * n.contact_forces)
+                return ca.vertcat(*rows)
+
+            problem.add_objective(f"fit/{stage.name}", LeastSquares(residual, stage.name))
+        if s.marker_weight > 0 and self.markers is not None:
+            self._marker_term(problem)
+        if s.grf_weight > 0 and self.plates:
+            self._force_term(problem)
+        if s.force_rate_regularisation > 0:
+            self._force_rate_terms(problem)
+        self._constraints(problem)
+        self._bounds(problem)
+        self._initial_guess(problem)
+        return problem
+
+    def _marker_term(self, problem: OptimalControlProblem) -> None:
+        """``marker_weight * (p_i(q) - m_i(t))`` for the model markers recorded in at least
+        90 % of the stride's frames (gaps linearly interpolated)."""
+        markers = self.markers
+        clock = markers.first_time_s + np.arange(markers.positions_m.shape[0]) / markers.rate_hz
+        window = (clock >= self.start_s - 0.05) & (clock <= self.end_s + 0.05)
+        names = set(self.functions.point_names)
+        chosen, columns = [], []
+        for j, label in enumerate(markers.labels):
+            values = markers.positions_m[window, j, :]
+            finite = np.isfinite(values).all(axis=1)
+            if label not in names or finite.mean() < 0.9:
+                continue
+            t = clock[window]
+            columns.append(
+                np.column_stack([np.interp(t, t[finite], values[finite, i]) for i in range(3)])
+            )
+            chosen.append(label)
+        if not chosen:
+            return
+        reference = Reference.fit(
+            clock[window],
+            np.hstack(columns),
+            self.start_s - 0.05,
+            self.end_s + 0.05,
+        )
+        indices = [self.functions.point_index(n) for n in chosen]
+        weight, t0 = self.settings.marker_weight, self.start_s
+        self.tracked_markers = tuple(chosen)
+        for stage in self.stages:
+            problem.add_objective(
+                f"markers/{stage.name}",
+                LeastSquares(
+                    lambda n: (
+                        weight
+                        * (
+                            ca.vec(self.functions.marker_positions(n.q)[:, indices])
+                            - reference(n.t + t0)
+                        )
+                    ),
+                    stage.name,
+                ),
+            )
+
+    def _force_term(self, problem: OptimalControlProblem) -> None:
+        """``grf_weight / BW * (sum of the foot's vertical forces - plate's)`` on the stages
+        where the foot is in contact and its plate reads over ``LOADED_N`` throughout."""
+        t = self.ik_time_s
+        assignment = _assign_plates(self.functions, t, self.ik_q, self.plates)
+        loads = foot_loads(self.plates, assignment, t)
+        weight = self.settings.grf_weight / self.body_weight_n
+        t0 = self.start_s
+        for side, load in loads.items():
+            reference = Reference.fit(
+                t,
+                load.force_n[:, 2:3],
+                self.start_s - 0.05,
+                self.end_s + 0.05,
+            )
+            for stage in self.stages:
+                if not stage.support.get(side):
+                    continue
+                inside = (t >= stage.start_s) & (t <= stage.end_s)
+                if not (load.force_n[inside, 2] > LOADED_N).all():
+                    continue
+                points = [c.point for c in stage.contacts() if c.point.endswith(f"_{side}")]
+                problem.add_objective(
+                    f"grf_{side}/{stage.name}",
+                    LeastSquares(
+                        lambda n, p=points, r=reference: (
+                            weight * (sum(n.contact_force(x, "z") for x in p) - r(n.t + t0))
+                        ),
+                        stage.name,
+                    ),
+                )
+
+    def _force_rate_terms(self, problem: OptimalControlProblem) -> None:
+        """``w * int |dF_foot/dt / BW|^2 dt`` for each foot's total ground force F_foot (the
+        sum over its contact points, per axis), ``w = force_rate_regularisation``: within each
+        phase the differences of consecutive nodes over ``sqrt(h)``; across each phase switch
+        the difference between the last node before and the first node after it (a foot not
+        in contact has F = 0), over the next phase's ``sqrt(h)``. Impulses of the impacts are
+        separate variables and are not charged. Objectives ``force_rate/<phase>`` and
+        ``force_rate/<before>-><after>``."""
+        weight = self.settings.force_rate_regularisation
+        scale = 1.0 / self.body_weight_n
+
+        def foot_sum(axes):  # (6, n_axes): rows right x y z, left x y z
+            rows = np.zeros((6, len(axes)))
+            for column, (point, axis) in enumerate(axes):
+                side = 0 if point.endswith(f"_{Side.RIGHT}") else 3
+                rows[side + _axis(axis), column] = 1.0
+            return ca.DM(rows)
+
+        def rate(pair):
+            first = ca.mtimes(foot_sum(pair.first.contact_axes), pair.first.contact_forces)
+            second = ca.mtimes(foot_sum(pair.second.contact_axes), pair.second.contact_forces)
+            return scale * (second - first) / ca.sqrt(pair.step)
+
+        phases = problem.phases
+        for index, phase in enumerate(phases):
+            if phase.contact_axes:
+                problem.add_objective(
+                    f"force_rate/{phase.name}",
+                    PairLeastSquares(rate, ConsecutiveNodes(phase.name)),
+                    weight,
+                )
+            before = phases[index - 1] if index else None
+            if before is not None and (before.contact_axes or phase.contact_axes):
+                problem.add_objective(
+                    f"force_rate/{before.name}->{phase.name}",
+                    PairLeastSquares(rate, PhaseSwitch(before.name, phase.name)),
+                    weight,
+                )
+
+    def _height(self, point: str):
+        return lambda n: n.point_position(point)[2]
+
+    def _constraints(self, problem: OptimalControlProblem) -> None:
+        stages = self.stages
+        first = problem.phases[0]
+        a = self.events["toe_off_A"].side
+        # stage 1: the stance foot on the floor at rest, A's hallux on the floor (with hinged
+        # forefeet: A's first metatarsophalangeal joint where it stands on its toes)
+        problem.add_constraint("start/contacts", contact_start(first))
+        toe = f"mtp1_{a}" if self.hinges else f"hallux_{a}"
+        height = self.hinges.get(toe, {}).get("ground_height_m", 0.0)
+        problem.add_constraint(
+            "start/toe_off",
+            NodeConstraint(self._height(toe), first.name, "start", lower=height, upper=height),
+        )
+        for index, stage in enumerate(stages):
+            free = stage.free_points()
+            if free:
+                heights = [self._height(p) for p in free]
+                problem.add_constraint(
+                    f"{stage.name}/clearance",
+                    NodeConstraint(
+                        lambda n, h=heights: ca.vertcat(*[f(n) for f in h]),
+                        stage.name,
+                        "all" if index else "interior",
+                        lower=0.0,
+                        upper=np.inf,
+                    ),
+                )
+            rows, lower, upper = self._end_rows(index)
+            problem.add_constraint(
+                f"{stage.name}/end",
+                NodeConstraint(
+                    lambda n, r=rows: ca.vertcat(*[f(n) for f in r]),
+                    stage.name,
+                    "end",
+                    lower=np.array(lower),
+                    upper=np.array(upper),
+                ),
+            )
+
+    def _end_rows(self, index: int):
+        """The point constraints at the last node of stage ``index``, stacked into one term
+        (each term costs a node Hessian to build): the normal force of every contact that ends
+        vanishes (heel off, toe off); a point that gains contact by the next impact is on the
+        floor and approaching it; the switch lies within ``EVENT_TOLERANCE_S`` of its event;
+        the last stage ends at the recorded stride duration."""
+        stages = self.stages
+        stage = stages[index]
+        rows, lower, upper = [], [], []
+
+        def add(function, low, high):
+            rows.append(function)
+            lower.append(low)
+            upper.append(high)
+
+        after = stages[index + 1] if index + 1 < len(stages) else None
+        if after is not None:
+            kept = {d.point for d in after.contacts()}
+        else:  # the stride ends at A's toe off; B stays
+            a = self.events["toe_off_A"].side
+            kept = {c.point for c in stage.contacts() if not c.point.endswith(f"_{a}")}
+        for contact in stage.contacts():
+            kind, _, side = contact.point.rpartition("_")
+            hinge = f"{HINGE_OF[kind]}_{side}" if kind in HINGE_OF else None
+            if contact.point not in kept and hinge not in kept:  # a hinge takes a sole's load
+                add(lambda n, p=contact.point: n.contact_force(p, "z"), 0.0, 0.0)
+        if after is not None and after.spec.impact:
+            touching = {d.point for d in stage.contacts()}
+            for contact in after.contacts():
+                if contact.point not in touching:
+                    add(lambda n, p=contact.point: n.point_position(p)[2], 0.0, 0.0)
+                    add(lambda n, p=contact.point: n.point_velocity(p)[2], -np.inf, 0.0)
+        if after is not None:
+            event = self.stride_event_sets[after.stride].get(after.spec.start_event)
+            source = event.source if event is not None else "ik"
+            tolerance = EVENT_TOLERANCE_S.get(source, EVENT_TOLERANCE_S["kinematics"])
+            at = after.start_s - self.start_s
+            add(lambda n: n.t, at - tolerance, at + tolerance)
+        elif self.settings.fixed_stride_duration:
+            # the stride is bounded by two recorded toe offs: its duration is the recorded one
+            recorded = self.end_s - self.start_s
+            add(lambda n: n.t, recorded, recorded)
+        return rows, lower, upper
+
+    def _bounds(self, problem: OptimalControlProblem) -> None:
+        dofs = self.model.tree.dofs
+        lower = np.array([d.position_bounds[0] for d in dofs])
+        upper = np.array([d.position_bounds[1] for d in dofs])
+        inside = (self.ik_time_s >= self.start_s - 0.05) & (self.ik_time_s <= self.end_s + 0.05)
+        q = self.ik_q[inside]
+        for i, dof in enumerate(dofs):
+            if dof.kind == "translation":
+                lower[i], upper[i] = q[:, i].min() - 0.3, q[:, i].max() + 0.3
+            else:  # the recording stays inside Table B.1 (IK is bounded by it)
+                lower[i] = min(lower[i], q[:, i].min())
+                upper[i] = max(upper[i], q[:, i].max())
+        self.position_bounds = (lower, upper)
+        for stage in self.stages:
+            problem.set_bounds(stage.name, "q", lower, upper)
+
+    def _initial_guess(self, problem: OptimalControlProblem) -> None:
+        for stage in self.stages:
+            times = np.linspace(stage.start_s, stage.end_s, stage.intervals + 1)
+            problem.set_initial_guess(
+                stage.name, "q", guess.trajectory(times, self.reference(times).T)
+            )
+            problem.derive_initial_guess(stage.name)
+
+    # --- solving ------------------------------------------------------------------------
+
+    def solve(self, solver=None, progress=None) -> ReconstructionResult:
+        """Solve; ``progress`` receives a :class:`~humoc.ocp.SolverProgress` per iteration."""
+        s = self.settings
+        solver = solver or Ipopt(
+            hessian=s.hessian,
+            options={"max_iter": s.max_iterations, "print_level": 0},
+        )
+        started = time.perf_counter()
+        transcription = self.problem.transcribe(
+            Formulation(s.formulation), parallel_threads=s.parallel_threads, codegen=s.codegen
+        )
+        solution = transcription.solve(solver, progress=progress)
+        return ReconstructionResult(self, solution, time.perf_counter() - started)
+
+
+def _with_torque_limit(model: HumanModel, limit: float) -> HumanModel:
+    if not limit > 0:
+        raise InputError("torque limit", f"must be positive, got {limit!r}")
+    segments = tuple(
+        dataclasses.replace(
+            segment,
+            dofs=tuple(
+                dataclasses.replace(d, torque_bounds=(-limit, limit)) if d.torque_bounds else d
+                for d in segment.dofs
+            ),
+        )
+        for segment in model.tree.segments
+    )
+    return dataclasses.replace(model, tree=dataclasses.replace(model.tree, segments=segments))

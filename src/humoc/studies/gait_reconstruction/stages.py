@@ -1,0 +1,175 @@
+"""The stages of a stride (thesis Fig. 5.2): how each foot touches the ground in each, the
+sequences of stages, and the stages of one recorded stride with their initial times."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from humoc.errors import InputError
+from humoc.mocap import GaitEvent, Side
+from humoc.ocp import Contact
+from humoc.studies.gait_reconstruction.events import MIN_PHASE_S, _other
+
+#: How a foot touches the ground: contact point -> constrained axes (non-redundant sets).
+FOOT_CONTACTS: dict[str, tuple[tuple[str, str], ...]] = {
+    "flat": (("heel", "xyz"), ("hallux", "yz"), ("meta5", "z")),
+    "forefoot": (("hallux", "xyz"), ("meta5", "yz")),
+    "heel": (("heel", "xyz"),),
+    "hallux": (("hallux", "xyz"),),
+}
+FOOT_POINTS = ("heel", "hallux", "meta5")
+
+#: How the stance foot touches the floor once its heel is off (``ReconstructionSettings.
+#: forefoot_contact``): ``"sole"`` on the hallux and Meta5 points of the sole (the thesis's
+#: rigid foot rolling about its metatarsal heads); ``"hinge"`` about the foot's
+#: metatarsophalangeal joints, points ``mtp1_{side}`` and ``mtp5_{side}`` fitted to the
+#: inverse kinematics (:func:`fit_forefoot_hinges`), as with massless toes flat on the floor
+#: and a free joint between them and the foot.
+FOREFOOT_CONTACTS = ("sole", "hinge")
+#: The hinge point that takes over each sole point's load at heel off (``"hinge"``).
+HINGE_OF = {"hallux": "mtp1", "meta5": "mtp5"}
+
+#: Phase durations are free within +- max(0.05 s, half the initial duration).
+DURATION_SLACK = (0.05, 0.5)
+
+#: Target node spacing [s] of the shooting grid.
+NODE_SPACING_S = 0.02
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """One stage of a sequence: each foot's contact (a key of ``FOOT_CONTACTS`` or None) by
+    role ('A' swings first, 'B' stands first), whether an impact begins it, and the events
+    bounding it (names of :func:`stride_events` keys)."""
+
+    name: str
+    support: dict
+    impact: bool
+    start_event: str
+    end_event: str
+
+
+def _stage(name, a, b, impact, start, end) -> StageSpec:
+    return StageSpec(name, {"A": a, "B": b}, impact, start, end)
+
+
+#: Fig. 5.2: twelve stages, eight phases and four impacts (an impact begins a phase).
+STAGES_THESIS: tuple[StageSpec, ...] = (
+    _stage("B_flat", None, "flat", False, "toe_off_A", "heel_off_B"),
+    _stage("B_forefoot", None, "forefoot", False, "heel_off_B", "heel_strike_A"),
+    _stage("B_forefoot_A_heel", "heel", "forefoot", True, "heel_strike_A", "foot_flat_A"),
+    _stage("B_forefoot_A_flat", "flat", "forefoot", True, "foot_flat_A", "toe_off_B"),
+    _stage("A_flat", "flat", None, False, "toe_off_B", "heel_off_A"),
+    _stage("A_forefoot", "forefoot", None, False, "heel_off_A", "heel_strike_B"),
+    _stage("A_forefoot_B_heel", "forefoot", "heel", True, "heel_strike_B", "foot_flat_B"),
+    _stage("A_forefoot_B_flat", "forefoot", "flat", True, "foot_flat_B", "toe_off_A_end"),
+)
+
+#: Fig. 5.2 with the trailing foot's push-off on its hallux point alone: in the double support
+#: before each toe off (stages 6 and 12) the trailing foot touches the floor at the first
+#: metatarsal head only, free to roll over it, and Meta5's force vanishes at the other foot's
+#: foot flat. In recorded push-off the lateral forefoot unloads first and the foot rolls
+#: toward the big toe, which the two-point forefoot line cannot do (docs/reconstruction.md).
+STAGES_HALLUX_PUSH_OFF: tuple[StageSpec, ...] = (
+    *STAGES_THESIS[:3],
+    _stage("B_hallux_A_flat", "flat", "hallux", True, "foot_flat_A", "toe_off_B"),
+    *STAGES_THESIS[4:7],
+    _stage("A_hallux_B_flat", "hallux", "flat", True, "foot_flat_B", "toe_off_A_end"),
+)
+
+#: The reduced sequence: flat feet only, heel-strike impacts onto the flat foot.
+STAGES_FLAT: tuple[StageSpec, ...] = (
+    _stage("B_flat", None, "flat", False, "toe_off_A", "heel_strike_A"),
+    _stage("double_A_front", "flat", "flat", True, "heel_strike_A", "toe_off_B"),
+    _stage("A_flat", "flat", None, False, "toe_off_B", "heel_strike_B"),
+    _stage("double_B_front", "flat", "flat", True, "heel_strike_B", "toe_off_A_end"),
+)
+
+SEQUENCES = {
+    "thesis": STAGES_THESIS,
+    "hallux-push-off": STAGES_HALLUX_PUSH_OFF,
+    "flat": STAGES_FLAT,
+}
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A stage as built: its spec, the contacts by side, the initial times and duration
+    bounds [s], and the number of intervals."""
+
+    spec: StageSpec
+    support: dict  # Side -> a key of FOOT_CONTACTS, or None
+    start_s: float
+    end_s: float
+    lower_s: float
+    upper_s: float
+    intervals: int
+    forefoot_sets: dict = field(default_factory=dict)
+    stride: int = 0  # index of the stride (0: the first) in a joint multi-stride problem
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def contacts(self) -> tuple[Contact, ...]:
+        out = []
+        for side in (Side.RIGHT, Side.LEFT):
+            kind = self.support.get(side)
+            if kind:
+                sets = dict(FOOT_CONTACTS, **self.forefoot_sets)
+                out += [Contact(f"{p}_{side}", axes) for p, axes in sets[kind]]
+        return tuple(out)
+
+    def free_points(self) -> tuple[str, ...]:
+        """Foot points not in contact (kept above the floor)."""
+        touching = {c.point for c in self.contacts()}
+        return tuple(
+            f"{p}_{s}"
+            for s in (Side.RIGHT, Side.LEFT)
+            for p in FOOT_POINTS
+            if f"{p}_{s}" not in touching
+        )
+
+
+def _duration_bounds(d: float) -> tuple[float, float]:
+    slack = max(DURATION_SLACK[0], DURATION_SLACK[1] * d)
+    return min(max(MIN_PHASE_S, d - slack), d), d + slack  # d may round below MIN_PHASE_S
+
+
+def build_stages(
+    events: dict[str, GaitEvent],
+    times: dict[str, float],
+    sequence: str = "thesis",
+    node_spacing_s: float = NODE_SPACING_S,
+    forefoot: dict | None = None,
+) -> tuple[Stage, ...]:
+    """The stages of ``sequence`` (a key of ``SEQUENCES``) with their initial times from the
+    stride's events and the contact times of :func:`contact_times`."""
+    if sequence not in SEQUENCES:
+        raise InputError("sequence", f"unknown {sequence!r}", f"use one of {', '.join(SEQUENCES)}")
+    a = events["toe_off_A"].side
+    roles = {"A": a, "B": _other(a)}
+    at = {k: v.time_s for k, v in events.items()} | dict(times)
+    stages = []
+    for spec in SEQUENCES[sequence]:
+        start, end = at[spec.start_event], at[spec.end_event]
+        if not end > start:
+            raise InputError(
+                "events",
+                f"stage {spec.name}: {spec.end_event} ({end:.3f} s) is not after "
+                f"{spec.start_event} ({start:.3f} s)",
+                "check the order of the trial's events",
+            )
+        lower, upper = _duration_bounds(end - start)
+        intervals = max(2, round((end - start) / node_spacing_s))
+        support = {roles[r]: kind for r, kind in spec.support.items()}
+        stages.append(Stage(spec, support, start, end, lower, upper, intervals, forefoot or {}))
+    return tuple(stages)
+
+
+def _axis(name: str) -> int:
+    return "xyz".index(name)

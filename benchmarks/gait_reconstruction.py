@@ -53,27 +53,22 @@ def prepare_ik() -> None:
     write_ik_folder(IK_FOLDER, result, scaling.model)
 
 
-def _run(threads: int = 1, **settings) -> dict:
+def _run(threads: int = 1, codegen: bool = False, max_iterations: int = 500, **settings) -> dict:
     """One reconstruction with ``ReconstructionSettings(**settings)`` (defaults otherwise)."""
     from humoc.mocap import load_ik_result, load_trial
+    from humoc.ocp import Ipopt
     from humoc.studies.gait_reconstruction import (
         GaitReconstruction,
         ReconstructionSettings,
         grf_validation,
-        reconstruction_events,
     )
 
     ik = load_ik_result(IK_FOLDER)
     trial = load_trial(MOTION)
-    study = GaitReconstruction(
-        ik.model,
-        ik.result.time_s,
-        ik.result.q,
-        reconstruction_events(trial),
-        ReconstructionSettings(parallel_threads=threads, **settings),
-        plates=trial.force_plates,
+    study = GaitReconstruction.from_trial(trial, ik, ReconstructionSettings(**settings))
+    result = study.solve(
+        Ipopt(max_iterations=max_iterations), parallel_threads=threads, codegen=codegen
     )
-    result = study.solve()
     validation = grf_validation(result, trial.force_plates)
     row = {
         "status": result.solution.status,

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from humoc.mocap import fill_gaps, inverse_kinematics, load_trial, low_pass, scale_model
+from humoc.ocp import Ipopt
 from humoc.studies.gait_reconstruction import (
     GaitReconstruction,
     ReconstructionSettings,
@@ -31,7 +32,7 @@ def main(smoke: bool = False) -> None:
     trial = load_trial(walk)
     scaling = scale_model(load_trial(static), mass_kg=trial.mass_kg, height_m=trial.height_m)
     ik = inverse_kinematics(scaling.model, low_pass(fill_gaps(trial.markers)))
-    settings = ReconstructionSettings(max_iterations=2) if smoke else ReconstructionSettings()
+    settings = ReconstructionSettings()
     study = GaitReconstruction(
         scaling.model,
         ik.time_s,
@@ -48,7 +49,7 @@ def main(smoke: bool = False) -> None:
     )
     for stage in study.stages:
         print(f"  {stage.name}" + ("  (after an impact)" if stage.spec.impact else ""))
-    result = study.solve()
+    result = study.solve(Ipopt(max_iterations=2) if smoke else None)
     summary = result.summary()
     print(
         f"{summary['solver_status']} after {summary['iterations']} iterations; joint RMS "

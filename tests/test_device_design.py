@@ -42,6 +42,7 @@ def initial(scenarios):
     return NurseDesign(scenarios, fixed_design=True).solve()
 
 
+@pytest.mark.slow
 def test_tracking_holds_at_every_node(optimised, initial, scenarios):
     assert optimised.converged and initial.converged
     errors = optimised.tracking_errors_m()
@@ -59,6 +60,7 @@ def test_tracking_holds_at_every_node(optimised, initial, scenarios):
             assert abs(pad - knee) <= KNEE_PAD_HALF_HEIGHT_M + 1e-6
 
 
+@pytest.mark.slow
 def test_forces_are_the_reactions_and_rest_at_the_ends(optimised, scenarios):
     for scenario in scenarios:
         applied = optimised.stacked(scenario, "external_forces")
@@ -70,6 +72,7 @@ def test_forces_are_the_reactions_and_rest_at_the_ends(optimised, scenarios):
         assert np.abs(qdot[:, [0, -1]]).max() < 1e-8
 
 
+@pytest.mark.slow
 def test_optimised_design_needs_less_squared_torque(optimised, initial):
     assert np.allclose(initial.parameters, initial.design.initial_design)
     ratio = optimised.squared_torque_integral / initial.squared_torque_integral
@@ -83,6 +86,7 @@ def test_optimised_design_needs_less_squared_torque(optimised, initial):
     assert total == pytest.approx(optimised.squared_torque_integral, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_scenario_order_does_not_change_the_design(optimised, scenarios):
     swapped = NurseDesign(list(reversed(scenarios))).solve()
     assert swapped.converged
@@ -114,6 +118,7 @@ def test_requirements_with_other_phases_are_refused(tmp_path):
         NurseDesign([scenario, scenario])
 
 
+@pytest.mark.slow
 def test_cli_writes_table_motions_and_figures(tmp_path, capsys):
     folder = tmp_path / "requirements"
     folder.mkdir()

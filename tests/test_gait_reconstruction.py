@@ -35,7 +35,7 @@ from humoc.mocap import (
 from humoc.mocap.ik_files import load_ik_result, write_ik_folder
 from humoc.mocap.inverse_kinematics import inverse_kinematics
 from humoc.mocap.scaling import scale_model
-from humoc.ocp import Continuous, Impact
+from humoc.ocp import Continuous, Impact, Ipopt
 from humoc.studies.gait_reconstruction import (
     FOOT_CONTACTS,
     GaitReconstruction,
@@ -444,6 +444,7 @@ def test_bad_inputs_through_the_cli(pig, tmp_path, capsys):
     assert "strides" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_trc_walk_with_its_forces_through_the_cli(tmp_path):
     """A TRC walk and the ground-reaction MOT recorded with it (the Rajagopal walk, no subject
     data in the files: 75 kg, 1.80 m given): the plates time the stride and are there to
@@ -535,10 +536,10 @@ def test_reconstruction_events_take_the_files_where_kinematics_would(pig):
 
 
 def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
-    """The force-rate terms at the initial guess against the same sum in numpy: within each
-    phase sum_k |dF/BW|^2 / h, and at each phase switch the jump of each foot's force."""
+    """The force-rate terms, declared in the problem, at the initial guess against the same
+    sum in numpy: within each phase sum_k |dF/BW|^2 / h, and at each phase switch the jump of
+    each foot's force; each weighted by the setting, under its own name."""
     transcription = study.problem.transcribe()
-    study._force_rate_terms(transcription)
     nlp = transcription.nlp
     values = ca.Function("terms", [nlp["x"]], list(transcription.objective_terms.values()))(
         nlp["x0"]
@@ -549,6 +550,8 @@ def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
     body_weight = 9.81 * study.model.tree.total_mass_kg
     weight = study.settings.force_rate_regularisation
     assert weight == pytest.approx(0.1)
+    rates = [k for k in study.problem.objectives if k.startswith("force_rate/")]
+    assert rates and all(study.problem.objectives[k].weight == weight for k in rates)
 
     def feet(v, column):
         forces = transcription.block(f"{v.phase.name}/contact_forces").initial[:, column]
@@ -563,17 +566,54 @@ def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
         inside = sum(
             np.sum((feet(v, k + 1) - feet(v, k)) ** 2) / h for k in range(v.phase.intervals)
         )
-        assert got[f"force_rate/{v.phase.name}"] == pytest.approx(weight * inside, rel=1e-9)
+        assert got[f"force_rate/{v.phase.name}"] == pytest.approx(inside, rel=1e-9)
         if previous is not None:
             jump = np.sum((feet(v, 0) - feet(previous, -1)) ** 2) / h
             name = f"force_rate/{previous.phase.name}->{v.phase.name}"
-            assert got[name] == pytest.approx(weight * jump, rel=1e-9)
+            assert got[name] == pytest.approx(jump, rel=1e-9)
         previous = v
     total = sum(v for k, v in got.items() if k.startswith("force_rate/"))
     objective = np.asarray(ca.Function("f", [nlp["x"]], [nlp["f"]])(nlp["x0"])).item()
     fit = sum(v for k, v in got.items() if k.startswith("fit/"))
     assert total > 0
-    assert objective == pytest.approx(fit + total, rel=1e-9)
+    assert objective == pytest.approx(fit + weight * total, rel=1e-9)
+
+
+def _solutions_agree(a, b, rtol):
+    assert a.status == b.status and a.iterations == b.iterations
+    assert a.objective == pytest.approx(b.objective, rel=rtol)
+    for p, q in zip(a.phases, b.phases, strict=True):
+        assert p.duration == pytest.approx(q.duration, rel=rtol)
+        scale = max(1.0, np.abs(q.q).max())
+        assert np.abs(p.q - q.q).max() <= rtol * scale
+        forces = max(1.0, np.abs(q.contact_forces).max()) if q.contact_forces.size else 1.0
+        assert np.abs(p.contact_forces - q.contact_forces).max() <= rtol * forces
+
+
+def test_the_study_solves_its_problem_as_declared(study):
+    """``study.solve`` adds nothing to ``study.problem``: five IPOPT iterations of each from
+    the same start reach the same iterate (the force-rate terms included)."""
+    solver = Ipopt(max_iterations=5)
+    by_problem = study.problem.solve(solver, formulation=study.settings.formulation)
+    by_study = study.solve(solver).solution
+    assert by_study.iterations == 5
+    assert any(k.startswith("force_rate/") for k in by_study.objective_terms)
+    _solutions_agree(by_problem, by_study, 1e-9)
+
+
+@pytest.mark.slow
+def test_problem_solve_and_study_solve_give_the_same_solution(pig):
+    """The flat sequence on a 40 ms grid solved to convergence both ways: objective and
+    solution equal to the solver's tolerance."""
+    study = GaitReconstruction.from_trial(
+        pig["trial"],
+        load_ik_result(pig["folder"]),
+        ReconstructionSettings(sequence="flat", node_spacing_s=0.04),
+    )
+    by_study = study.solve()
+    by_problem = study.problem.solve(Ipopt(max_iterations=500), formulation="implicit")
+    assert by_study.converged
+    _solutions_agree(by_problem, by_study.solution, 1e-6)
 
 
 def _solved_within_the_targets(study, plates, joint_rms_deg=2.0):
@@ -596,6 +636,7 @@ def _solved_within_the_targets(study, plates, joint_rms_deg=2.0):
     return result
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "settings",
     [ReconstructionSettings(grf_weight=0.0), dataclasses.replace(THESIS, grf_weight=0.0)],
@@ -700,6 +741,7 @@ def test_two_strides_are_one_problem(rch):
     assert error.value.field == "strides"
 
 
+@pytest.mark.slow
 def test_multistride_walk_within_the_targets(rch):
     """A stride of the multi-stride walk (lower-body markers, 48.8 kg, arms and head rigid)
     with the default settings: converged, defects under 1e-6, unilateral forces, the joint
@@ -718,6 +760,7 @@ def test_multistride_walk_within_the_targets(rch):
     _solved_within_the_targets(study, trial.force_plates, joint_rms_deg=2.0)
 
 
+@pytest.mark.slow
 def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
     """§5.1's prosthetic model (Table 5.3 shank on the left, head and shoulders rigid, elbows
     free: 25 DoFs) built from the scaled Plug-in-Gait subject, through the CLI's folder path

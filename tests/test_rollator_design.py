@@ -54,6 +54,7 @@ def initial(scenarios):
     return RollatorDesign.fixed_initial(scenarios).solve()
 
 
+@pytest.mark.slow
 def test_handle_follows_the_hands_with_actuator_bounds(optimised, scenarios):
     assert optimised.converged
     print(f"largest tracking deviation {optimised.max_tracking_error_m:.2e} m")
@@ -79,6 +80,7 @@ def test_handle_follows_the_hands_with_actuator_bounds(optimised, scenarios):
         assert np.allclose(angles["joint1"] + angles["joint2"] + angles["joint3"], 0.0)
 
 
+@pytest.mark.slow
 def test_no_dead_centre_and_no_tipping(optimised):
     checks = optimised.rollator_checks()
     print(checks)
@@ -95,6 +97,7 @@ def test_no_dead_centre_and_no_tipping(optimised):
     assert np.all(inside)
 
 
+@pytest.mark.slow
 def test_tipping_constraint_binds_for_a_light_base(scenarios, monkeypatch):
     """Without the base's weight the handle's forward push would lift the rear wheels of a
     design whose front wheels are close: the constraint is in the problem and holds."""
@@ -113,6 +116,7 @@ def test_tipping_constraint_binds_for_a_light_base(scenarios, monkeypatch):
     assert min(loads) == pytest.approx(0.0, abs=1e-4)  # active
 
 
+@pytest.mark.slow
 def test_table_7_3_prototype_cannot_reach_and_the_optimum_can(optimised, scenarios):
     design = RollatorDesign(scenarios)
     assert np.allclose(design.prototype, TABLE_7_3_INITIAL)
@@ -141,6 +145,7 @@ def test_table_7_3_prototype_cannot_reach_and_the_optimum_can(optimised, scenari
     assert np.abs(difference).max() < 1e-6
 
 
+@pytest.mark.slow
 def test_optimised_needs_less_effort_than_the_restored_prototype(optimised, initial):
     assert initial.converged
     assert initial.max_tracking_error_m < 1e-6
@@ -156,6 +161,7 @@ def test_optimised_needs_less_effort_than_the_restored_prototype(optimised, init
     assert torque < 0.35  # measured 0.239
 
 
+@pytest.mark.slow
 def test_scenario_order_does_not_change_the_design(optimised, scenarios):
     reversed_order = RollatorDesign(scenarios[::-1]).solve()
     assert reversed_order.converged
@@ -164,6 +170,7 @@ def test_scenario_order_does_not_change_the_design(optimised, scenarios):
     assert difference < 1e-5
 
 
+@pytest.mark.slow
 def test_cli_writes_rollator_table_checks_and_figures(tmp_path, capsys):
     folder = tmp_path / "requirements"
     folder.mkdir()

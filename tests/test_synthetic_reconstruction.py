@@ -66,6 +66,7 @@ def _reconstruction(out, trial="S01/walk") -> dict:
     return json.loads((out / trial / "reconstruction" / "results.json").read_text())
 
 
+@pytest.mark.slow
 def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
     cohort, out, _ = batch
     r = _reconstruction(out)
@@ -90,6 +91,7 @@ def test_reconstruction_of_the_synthetic_stride_converges_near_the_truth(batch):
     assert np.sqrt(np.mean(np.square(errors))) < 3.0
 
 
+@pytest.mark.slow
 def test_synthetic_plates_carry_the_model_motion_and_the_reconstruction_follows(batch):
     """The plates' total vertical force is m (a_com,z + g) of the walking model (so the IK
     motion reproduces it); the reconstruction is held to the plates per foot, over the stride
@@ -125,6 +127,7 @@ def test_synthetic_plates_carry_the_model_motion_and_the_reconstruction_follows(
     assert mean == pytest.approx(weight, rel=0.1)  # measured 0.95 body weight
 
 
+@pytest.mark.slow
 def test_batch_table_failures_and_a_trial_without_plates(batch):
     _, out, result = batch
     assert result.finished == ("S01/walk", "S02/walk")
@@ -162,6 +165,7 @@ def test_batch_table_failures_and_a_trial_without_plates(batch):
         assert row["ik_frames"] == 110
 
 
+@pytest.mark.slow
 def test_the_report_shows_the_reconstruction(batch):
     _, out, _ = batch
     page = build_report([out / "S01/walk/reconstruction"])
@@ -178,6 +182,7 @@ def test_the_report_shows_the_reconstruction(batch):
     assert "ground_forces.png not found" not in page
 
 
+@pytest.mark.slow
 def test_a_rerun_keeps_the_finished_steps(batch):
     cohort, out, _ = batch
     solved = (out / "S01/walk/reconstruction/results.json").stat().st_mtime_ns

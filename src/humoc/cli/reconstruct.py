@@ -21,13 +21,14 @@ from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.figures import save_figure
-from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.mocap import load_ik_result, load_trial
 from humoc.model import (
     PROSTHETIC_RIGID_JOINTS,
     joints_without_observed_dofs,
     prosthetic_variant,
     with_rigid_joints,
 )
+from humoc.ocp import Ipopt
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
     FOREFOOT_CONTACTS,
@@ -247,9 +248,6 @@ def _settings(args) -> ReconstructionSettings:
         torque_limit_nm=args.torque_limit,
         marker_weight=args.marker_weight,
         grf_weight=args.grf_weight,
-        max_iterations=args.max_iterations,
-        parallel_threads=args.threads,
-        codegen=args.codegen,
     )
 
 
@@ -295,6 +293,9 @@ def reconstruction_folder(
     prosthesis_side: str = "left",
     elbows_free: bool = False,
     reporter: Reporter | None = None,
+    solver=None,
+    parallel_threads: int = 1,
+    codegen: bool = False,
 ) -> dict:
     """Reconstruct the strides of a trial from its IK folder into ``out`` (an existing
     folder): the files of the module doc, ``results.json`` last. Returns the results (without
@@ -329,21 +330,11 @@ def reconstruction_folder(
     events = reconstruction_events(trial)
     starts = _stride_starts(events, strides, start_s, one_by_one, trial.source)
     joint = 1 if one_by_one else strides
-    markers = low_pass(fill_gaps(trial.markers)) if settings.marker_weight > 0 else None
     entries, converged = [], True
     for index, start in enumerate(starts):
         started = time.perf_counter()
-        study = GaitReconstruction(
-            model,
-            ik.result.time_s,
-            ik_q,
-            events,
-            settings,
-            start_s=start,
-            markers=markers,
-            plates=trial.force_plates,
-            source=trial.source,
-            strides=joint,
+        study = GaitReconstruction.from_trial(
+            trial, ik, settings, start_s=start, strides=joint, model=model, ik_q=ik_q
         )
         label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
         reporter.progress(
@@ -351,7 +342,12 @@ def reconstruction_folder(
             f" s, {len(study.stages)} phases ({settings.sequence}, forefoot"
             f" {settings.forefoot_contact}), solving ..."
         )
-        result = study.solve(progress=reporter.solver_progress(every_s=2.0))
+        result = study.solve(
+            solver,
+            progress=reporter.solver_progress(every_s=2.0),
+            parallel_threads=parallel_threads,
+            codegen=codegen,
+        )
         folder = out if len(starts) == 1 else out / f"stride_{index + 1}"
         entry = _write_stride(result, trial.force_plates, folder)
         entry["wall_s"] = time.perf_counter() - started
@@ -412,5 +408,8 @@ def run(args, reporter: Reporter) -> int:
         prosthesis_side=args.prosthesis_side,
         elbows_free=args.elbows_free,
         reporter=reporter,
+        solver=Ipopt(max_iterations=args.max_iterations),
+        parallel_threads=args.threads,
+        codegen=args.codegen,
     )
     return EXIT_OK if results["converged"] else EXIT_FAILURE

@@ -6,7 +6,7 @@ from humoc.ocp.parameters import SharedParameter
 from humoc.ocp.phase import Contact, ControlInterpolation, ExternalForce, FreeDuration, Phase
 from humoc.ocp.problem import OptimalControlProblem
 from humoc.ocp.solution import PhaseSolution, Solution
-from humoc.ocp.solvers import Fatrop, Ipopt, SolverProgress, Sqp
+from humoc.ocp.solvers import Fatrop, Hessian, Ipopt, QpSolver, SolverProgress, Sqp
 from humoc.ocp.terms import (
     ConsecutiveNodes,
     Lagrange,
@@ -33,6 +33,7 @@ __all__ = [
     "Formulation",
     "FreeDuration",
     "FreeJump",
+    "Hessian",
     "Impact",
     "Ipopt",
     "Lagrange",
@@ -47,6 +48,7 @@ __all__ = [
     "Phase",
     "PhaseSolution",
     "PhaseSwitch",
+    "QpSolver",
     "SharedParameter",
     "SolverProgress",
     "Solution",

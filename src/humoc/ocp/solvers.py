@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import casadi as ca
 import numpy as np
@@ -24,8 +25,32 @@ import numpy as np
 from humoc.errors import InputError
 from humoc.ocp.codegen import compile_derivatives
 from humoc.ocp.hessian import constraint_jacobian, derivative_requests, lagrangian_hessian
+from humoc.ocp.options import choice
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.ocp.staging import stage_order
+
+
+class Hessian(StrEnum):
+    """The Hessian a solver uses (``hessian`` of :class:`Ipopt` and :class:`Sqp`)."""
+
+    EXACT = "exact"
+    LIMITED_MEMORY = "limited-memory"
+    GAUSS_NEWTON = "gauss-newton"  # least-squares objectives only
+
+
+class QpSolver(StrEnum):
+    """The QP solvers of :class:`Sqp`: CasADi's plugins, or IPOPT on each QP."""
+
+    QRQP = "qrqp"
+    OSQP = "osqp"
+    QPOASES = "qpoases"
+    HPIPM = "hpipm"
+    IPQP = "ipqp"
+    IPOPT = "ipopt"
+
+
+def _hessian_option(solver) -> None:
+    object.__setattr__(solver, "hessian", choice(Hessian, solver.hessian, "hessian"))
 
 
 @dataclass(frozen=True)
@@ -36,7 +61,7 @@ class Ipopt:
     (:mod:`humoc.ocp.hessian`) instead of CasADi's generic one; ``expand`` turns the NLP into
     SX before solving (slower to set up, faster to evaluate)."""
 
-    hessian: str = "exact"
+    hessian: Hessian = Hessian.EXACT
     max_iterations: int = 1000
     tolerance: float = 1e-8
     print_level: int = 0
@@ -46,13 +71,10 @@ class Ipopt:
 
     name = "ipopt"
 
+    def __post_init__(self):
+        _hessian_option(self)
+
     def nlpsol_options(self) -> dict:
-        if self.hessian not in ("exact", "limited-memory", "gauss-newton"):
-            raise InputError(
-                "hessian",
-                f"unknown IPOPT Hessian {self.hessian!r}",
-                "use 'exact', 'limited-memory' or 'gauss-newton'",
-            )
         ipopt = {
             "max_iter": self.max_iterations,
             "tol": self.tolerance,
@@ -83,7 +105,7 @@ class Fatrop:
     options: dict = field(default_factory=dict)
 
     name = "fatrop"
-    hessian = "exact"
+    hessian = Hessian.EXACT
 
     def nlpsol_options(self) -> dict:
         fatrop = {"max_iter": self.max_iterations, "tol": self.tolerance}
@@ -122,8 +144,8 @@ class Sqp:
     plugin with :data:`QP_IPOPT`, updated by ``qp_options``). ``options`` go to
     ``sqpmethod`` itself (``max_iter_ls``, ``second_order_corrections``, ...)."""
 
-    hessian: str = "gauss-newton"
-    qp_solver: str = "qrqp"
+    hessian: Hessian = Hessian.GAUSS_NEWTON
+    qp_solver: QpSolver = QpSolver.QRQP
     max_iterations: int = 200
     structured_hessian: bool = True
     tolerance: float = 1e-8
@@ -133,14 +155,12 @@ class Sqp:
 
     name = "sqpmethod"
 
+    def __post_init__(self):
+        _hessian_option(self)
+        object.__setattr__(self, "qp_solver", choice(QpSolver, self.qp_solver, "qp_solver"))
+
     def nlpsol_options(self) -> dict:
-        if self.hessian not in ("exact", "gauss-newton", "limited-memory"):
-            raise InputError(
-                "hessian",
-                f"unknown SQP Hessian {self.hessian!r}",
-                "use 'gauss-newton', 'exact' or 'limited-memory'",
-            )
-        qpsol, qp_options = self.qp_solver, dict(self.qp_options)
+        qpsol, qp_options = str(self.qp_solver), dict(self.qp_options)
         if qpsol == "qrqp":
             quiet = {"print_iter": False, "print_header": False, "print_info": False}
             qp_options = {**quiet, "error_on_fail": False, **qp_options}

@@ -63,8 +63,11 @@ from humoc.ocp import (
     Solution,
     guess,
 )
+from humoc.studies.result import StudyResult
 
 PARAMETER = "design"
+#: The solver :meth:`DeviceDesign.solve` uses unless given one.
+DEFAULT_SOLVER = Ipopt(tolerance=1e-8, max_iterations=1000)
 PHASES = ("preparation", "transfer")
 #: Half the height of the nurse's knee pad [m]: how far the knee may sit above or below it.
 KNEE_PAD_HALF_HEIGHT_M = 0.08
@@ -183,7 +186,6 @@ class DeviceDesign:
         initial_design: Sequence[float] | None = None,
         *,
         fixed_design: bool = False,
-        solver: Ipopt | None = None,
     ):
         if not scenarios:
             raise InputError("scenarios", "none given", "give at least one requirements file")
@@ -195,7 +197,6 @@ class DeviceDesign:
             self.device.nominal_parameters if initial_design is None else initial_design, float
         )
         self.fixed_design = fixed_design
-        self.solver = solver or Ipopt(tolerance=1e-8, max_iterations=1000)
         self.problem = self._build()
 
     @classmethod
@@ -329,9 +330,20 @@ class DeviceDesign:
 
     # --- solving -------------------------------------------------------------------------
 
-    def solve(self, solver: Ipopt | None = None) -> DesignResult:
+    def solve(
+        self, solver=None, progress=None, *, parallel_threads: int = 1, codegen: bool = False
+    ) -> DesignResult:
+        """Solve :attr:`problem` as it stands with ``solver`` (default
+        :data:`DEFAULT_SOLVER`); ``progress`` receives a :class:`~humoc.ocp.SolverProgress`
+        per iteration; ``parallel_threads`` and ``codegen`` as for
+        :meth:`humoc.ocp.OptimalControlProblem.solve`."""
         started = time.perf_counter()
-        solution = self.problem.solve(solver or self.solver)
+        solution = self.problem.solve(
+            solver or DEFAULT_SOLVER,
+            parallel_threads=parallel_threads,
+            codegen=codegen,
+            progress=progress,
+        )
         return DesignResult(self, solution, time.perf_counter() - started)
 
 
@@ -730,17 +742,13 @@ DEVICES: dict[str, type[DeviceDesign]] = {"nurse": NurseDesign, "rollator": Roll
 
 
 @dataclass
-class DesignResult:
+class DesignResult(StudyResult):
     """A solved device design: parameters, tracking errors, torques and efforts."""
 
     design: DeviceDesign
     solution: Solution
     wall_s: float
     extras: dict = field(default_factory=dict)
-
-    @property
-    def converged(self) -> bool:
-        return bool(self.solution.success)
 
     @property
     def parameters(self) -> np.ndarray:

@@ -60,7 +60,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import StrEnum
 
 import casadi as ca
@@ -84,6 +84,8 @@ from humoc.ocp import (
     Solution,
     guess,
 )
+from humoc.ocp.options import choice
+from humoc.studies.result import StudyResult
 
 GRAVITY = 9.81
 
@@ -238,15 +240,28 @@ class HandleAssistance:
 @dataclass(frozen=True)
 class SitToStandSettings:
     """Grid (intervals of preparation and transfer), initial durations and duration bounds
-    [s] of both phases, solver and formulation (see the module docstring for the choice)."""
+    [s] of both phases, the acceleration bound and the formulation (see the module
+    docstring for the choice). The solver is given to :meth:`SitToStand.solve`.
+
+    Raises:
+        InputError: an unknown ``formulation``.
+    """
 
     intervals: tuple[int, int] = (30, 40)
     initial_durations_s: tuple[float, float] = (0.25, 0.8)
     duration_bounds_s: tuple[float, float] = (0.1, 1.2)
     acceleration_limit_rad_s2: float = 150.0
     """Bound on every joint acceleration [rad/s^2] (see the module docstring)."""
-    solver: Ipopt = field(default_factory=lambda: Ipopt(tolerance=1e-6, max_iterations=500))
     formulation: Formulation = Formulation.IMPLICIT
+
+    def __post_init__(self):
+        object.__setattr__(
+            self, "formulation", choice(Formulation, self.formulation, "formulation")
+        )
+
+
+#: The solver :meth:`SitToStand.solve` uses unless given one.
+DEFAULT_SOLVER = Ipopt(tolerance=1e-6, max_iterations=500)
 
 
 def sitting_pose_on(model: ModelFunctions, chair: Chair) -> np.ndarray:
@@ -370,7 +385,7 @@ class SitToStand:
         settings: SitToStandSettings | None = None,
     ):
         self.model = model
-        self.level = MobilityLevel(level)
+        self.level = choice(MobilityLevel, level, "mobility level")
         self.functions = ModelFunctions(model)
         self.chair = chair or default_chair(self.functions)
         if self.level is MobilityLevel.MODERATELY_IMPAIRED:
@@ -602,19 +617,26 @@ class SitToStand:
                         phase.name, variable, guess.from_solution(phase, variable)
                     )
 
-    def solve(self, solver: Ipopt | None = None, progress=None) -> SitToStandResult:
-        """Solve; ``progress`` receives a :class:`~humoc.ocp.SolverProgress` per iteration."""
+    def solve(
+        self, solver=None, progress=None, *, parallel_threads: int = 1, codegen: bool = False
+    ) -> SitToStandResult:
+        """Solve :attr:`problem` as it stands with ``solver`` (default
+        :data:`DEFAULT_SOLVER`); ``progress`` receives a :class:`~humoc.ocp.SolverProgress`
+        per iteration; ``parallel_threads`` and ``codegen`` as for
+        :meth:`humoc.ocp.OptimalControlProblem.solve`."""
         start = time.perf_counter()
         solution = self.problem.solve(
-            solver or self.settings.solver,
+            solver or DEFAULT_SOLVER,
             formulation=self.settings.formulation,
+            parallel_threads=parallel_threads,
+            codegen=codegen,
             progress=progress,
         )
         return SitToStandResult(self, solution, time.perf_counter() - start)
 
 
 @dataclass
-class SitToStandResult:
+class SitToStandResult(StudyResult):
     """A solved sit-to-stand: the solution and the quantities of Tables 6.2/6.4 and Figs
     6.3-6.8 (SI units; node columns of both phases side by side, the shared boundary node
     appearing once per phase)."""
@@ -622,10 +644,6 @@ class SitToStandResult:
     study: SitToStand
     solution: Solution
     wall_s: float
-
-    @property
-    def converged(self) -> bool:
-        return self.solution.success
 
     @property
     def phase_durations_s(self) -> dict[str, float]:

@@ -14,7 +14,7 @@ import numpy as np
 
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
-from humoc.mocap import GaitEvent, Side
+from humoc.mocap import GaitEvent, Side, fill_gaps, low_pass
 from humoc.model import HumanModel
 from humoc.ocp import (
     ConsecutiveNodes,
@@ -31,6 +31,7 @@ from humoc.ocp import (
     contact_start,
     guess,
 )
+from humoc.ocp.options import choice
 from humoc.stability.contact import foot_loads
 from humoc.studies.gait_reconstruction.events import (
     EVENT_TOLERANCE_S,
@@ -38,6 +39,7 @@ from humoc.studies.gait_reconstruction.events import (
     contact_times,
     flat_foot_windows,
     forefoot_windows,
+    reconstruction_events,
 )
 from humoc.studies.gait_reconstruction.foot_contacts import (
     fit_contact_points,
@@ -48,10 +50,11 @@ from humoc.studies.gait_reconstruction.foot_contacts import (
 from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
-    FOREFOOT_CONTACTS,
     HINGE_OF,
     NODE_SPACING_S,
     SEQUENCES,
+    ForefootContact,
+    StageSequence,
     _axis,
     build_stages,
 )
@@ -68,13 +71,22 @@ ACCELERATION_REGULARISATION = 3e-6
 #: which unloaded the trailing forefoot within one node of the heel strike.
 FORCE_RATE_REGULARISATION = 0.1
 DEFAULT_TORQUE_LIMIT_NM = 150.0
+#: The solver :meth:`GaitReconstruction.solve` uses unless given one.
+DEFAULT_SOLVER = Ipopt(max_iterations=500)
 
 
 @dataclass(frozen=True)
 class ReconstructionSettings:
-    """What a reconstruction may be configured with (see the module docstring)."""
+    """What the reconstruction problem is built with (``docs/reconstruction.md``): the
+    sequence of stages, bounds [N m], grid spacing [s] and weights. Strings are accepted for
+    the options and checked here. How it is solved (solver, threads, code generation) is
+    given to :meth:`GaitReconstruction.solve`.
 
-    sequence: str = "hallux-push-off"  # a SEQUENCES key; "thesis" is Fig. 5.2 as drawn
+    Raises:
+        InputError: an unknown ``sequence``, ``forefoot_contact`` or ``formulation``.
+    """
+
+    sequence: StageSequence = StageSequence.HALLUX_PUSH_OFF
     torque_limit_nm: float = DEFAULT_TORQUE_LIMIT_NM
     node_spacing_s: float = NODE_SPACING_S
     translation_weight: float = TRANSLATION_WEIGHT
@@ -85,14 +97,19 @@ class ReconstructionSettings:
     fixed_stride_duration: bool = True
     marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
     grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
-    hessian: str = "exact"
-    formulation: str = "implicit"
-    max_iterations: int = 500
-    parallel_threads: int = 1
-    codegen: bool = False  # compile the node derivatives to C, cached (humoc.ocp.codegen)
+    formulation: Formulation = Formulation.IMPLICIT
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
-    forefoot_contact: str = "hinge"  # a FOREFOOT_CONTACTS key; "sole" is the thesis's
+    forefoot_contact: ForefootContact = ForefootContact.HINGE  # SOLE: the thesis's
+
+    def __post_init__(self):
+        for name, kind in (
+            ("sequence", StageSequence),
+            ("forefoot_contact", ForefootContact),
+            ("formulation", Formulation),
+        ):
+            value = choice(kind, getattr(self, name), name.replace("_", " "))
+            object.__setattr__(self, name, value)
 
 
 class GaitReconstruction:
@@ -161,18 +178,12 @@ class GaitReconstruction:
         ]
         self.contact_times_s = self.stride_contact_times_s[0]
         self.hinges: dict[str, dict] = {}
-        if self.settings.forefoot_contact not in FOREFOOT_CONTACTS:
-            raise InputError(
-                "forefoot contact",
-                f"unknown {self.settings.forefoot_contact!r}",
-                f"use one of {', '.join(FOREFOOT_CONTACTS)}",
-            )
         stands_on_forefoot = any(
             kind in ("forefoot", "hallux")
-            for spec in SEQUENCES.get(self.settings.sequence, ())
+            for spec in SEQUENCES[self.settings.sequence]
             for kind in spec.support.values()
         )
-        if self.settings.forefoot_contact == "hinge" and stands_on_forefoot:
+        if self.settings.forefoot_contact is ForefootContact.HINGE and stands_on_forefoot:
             model, self.hinges = fit_forefoot_hinges(
                 self.model,
                 self.ik_q,
@@ -217,6 +228,44 @@ class GaitReconstruction:
         self.plates = tuple(plates)
         self.source = source
         self.problem = self._build()
+
+    @classmethod
+    def from_trial(
+        cls,
+        trial,
+        ik,
+        settings: ReconstructionSettings | None = None,
+        *,
+        start_s: float | None = None,
+        strides: int = 1,
+        model: HumanModel | None = None,
+        ik_q=None,
+    ) -> GaitReconstruction:
+        """The reconstruction of a loaded trial (:func:`humoc.mocap.load_trial`) from its
+        inverse kinematics (:func:`humoc.mocap.load_ik_result`): timed by
+        :func:`reconstruction_events`, with the trial's plates and, when
+        ``settings.marker_weight`` > 0, its gap-filled, filtered markers.
+
+        Args:
+            start_s: the first toe off [s] (default: the stride with the most plate events).
+            strides: consecutive strides solved as one problem.
+            model, ik_q: a variant of the IK's model and its q, (n, model.nq), in place of
+                the IK's own (a prosthetic or a reduced model).
+        """
+        settings = settings or ReconstructionSettings()
+        markers = low_pass(fill_gaps(trial.markers)) if settings.marker_weight > 0 else None
+        return cls(
+            ik.model if model is None else model,
+            ik.result.time_s,
+            ik.result.q if ik_q is None else ik_q,
+            reconstruction_events(trial),
+            settings,
+            start_s=start_s,
+            markers=markers,
+            plates=trial.force_plates,
+            source=trial.source,
+            strides=strides,
+        )
 
     @property
     def body_weight_n(self) -> float:
@@ -501,18 +550,26 @@ class GaitReconstruction:
 
     # --- solving ------------------------------------------------------------------------
 
-    def solve(self, solver=None, progress=None) -> ReconstructionResult:
-        """Solve; ``progress`` receives a :class:`~humoc.ocp.SolverProgress` per iteration."""
-        s = self.settings
-        solver = solver or Ipopt(
-            hessian=s.hessian,
-            options={"max_iter": s.max_iterations, "print_level": 0},
-        )
+    def solve(
+        self, solver=None, progress=None, *, parallel_threads: int = 1, codegen: bool = False
+    ) -> ReconstructionResult:
+        """Solve :attr:`problem` as it stands (``problem.solve`` with the settings'
+        formulation gives the same solution).
+
+        Args:
+            solver: default :data:`DEFAULT_SOLVER` (IPOPT, exact Hessian, 500 iterations).
+            progress: receives a :class:`~humoc.ocp.SolverProgress` per iteration.
+            parallel_threads: threads evaluating the node functions.
+            codegen: compile the node derivatives to C, cached (:mod:`humoc.ocp.codegen`).
+        """
         started = time.perf_counter()
-        transcription = self.problem.transcribe(
-            Formulation(s.formulation), parallel_threads=s.parallel_threads, codegen=s.codegen
+        solution = self.problem.solve(
+            solver or DEFAULT_SOLVER,
+            formulation=self.settings.formulation,
+            parallel_threads=parallel_threads,
+            codegen=codegen,
+            progress=progress,
         )
-        solution = transcription.solve(solver, progress=progress)
         return ReconstructionResult(self, solution, time.perf_counter() - started)
 
 

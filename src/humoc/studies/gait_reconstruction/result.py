@@ -10,27 +10,20 @@ import numpy as np
 from humoc.mocap import GaitEvent, Side
 from humoc.ocp import Solution
 from humoc.studies.gait_reconstruction.stages import _axis
+from humoc.studies.result import StudyResult
 
 if TYPE_CHECKING:
     from humoc.studies.gait_reconstruction.problem import GaitReconstruction
 
 
 @dataclass
-class ReconstructionResult:
+class ReconstructionResult(StudyResult):
     """A solved (or failed) reconstruction with its figures of merit."""
 
     study: GaitReconstruction
     solution: Solution
     wall_s: float
     extras: dict = field(default_factory=dict)
-
-    @property
-    def converged(self) -> bool:
-        return bool(self.solution.success)
-
-    @property
-    def phase_durations_s(self) -> dict[str, float]:
-        return {p.name: float(p.duration) for p in self.solution.phases}
 
     def stacked(self, variable: str) -> np.ndarray:
         """(rows, nodes) of ``variable`` over all phases (the shared node between phases is

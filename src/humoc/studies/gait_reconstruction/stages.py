@@ -4,10 +4,12 @@ sequences of stages, and the stages of one recorded stride with their initial ti
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 from humoc.errors import InputError
 from humoc.mocap import GaitEvent, Side
 from humoc.ocp import Contact
+from humoc.ocp.options import choice
 from humoc.studies.gait_reconstruction.events import MIN_PHASE_S, _other
 
 #: How a foot touches the ground: contact point -> constrained axes (non-redundant sets).
@@ -19,13 +21,19 @@ FOOT_CONTACTS: dict[str, tuple[tuple[str, str], ...]] = {
 }
 FOOT_POINTS = ("heel", "hallux", "meta5")
 
+
 #: How the stance foot touches the floor once its heel is off (``ReconstructionSettings.
 #: forefoot_contact``): ``"sole"`` on the hallux and Meta5 points of the sole (the thesis's
 #: rigid foot rolling about its metatarsal heads); ``"hinge"`` about the foot's
 #: metatarsophalangeal joints, points ``mtp1_{side}`` and ``mtp5_{side}`` fitted to the
 #: inverse kinematics (:func:`fit_forefoot_hinges`), as with massless toes flat on the floor
 #: and a free joint between them and the foot.
-FOREFOOT_CONTACTS = ("sole", "hinge")
+class ForefootContact(StrEnum):
+    SOLE = "sole"
+    HINGE = "hinge"
+
+
+FOREFOOT_CONTACTS = tuple(ForefootContact)
 #: The hinge point that takes over each sole point's load at heel off (``"hinge"``).
 HINGE_OF = {"hallux": "mtp1", "meta5": "mtp5"}
 
@@ -85,10 +93,19 @@ STAGES_FLAT: tuple[StageSpec, ...] = (
     _stage("double_B_front", "flat", "flat", True, "heel_strike_B", "toe_off_A_end"),
 )
 
-SEQUENCES = {
-    "thesis": STAGES_THESIS,
-    "hallux-push-off": STAGES_HALLUX_PUSH_OFF,
-    "flat": STAGES_FLAT,
+
+class StageSequence(StrEnum):
+    """The sequences of stages (``ReconstructionSettings.sequence``)."""
+
+    THESIS = "thesis"  # Fig. 5.2 as drawn
+    HALLUX_PUSH_OFF = "hallux-push-off"
+    FLAT = "flat"
+
+
+SEQUENCES: dict[StageSequence, tuple[StageSpec, ...]] = {
+    StageSequence.THESIS: STAGES_THESIS,
+    StageSequence.HALLUX_PUSH_OFF: STAGES_HALLUX_PUSH_OFF,
+    StageSequence.FLAT: STAGES_FLAT,
 }
 
 
@@ -143,14 +160,13 @@ def _duration_bounds(d: float) -> tuple[float, float]:
 def build_stages(
     events: dict[str, GaitEvent],
     times: dict[str, float],
-    sequence: str = "thesis",
+    sequence: StageSequence | str = StageSequence.THESIS,
     node_spacing_s: float = NODE_SPACING_S,
     forefoot: dict | None = None,
 ) -> tuple[Stage, ...]:
     """The stages of ``sequence`` (a key of ``SEQUENCES``) with their initial times from the
     stride's events and the contact times of :func:`contact_times`."""
-    if sequence not in SEQUENCES:
-        raise InputError("sequence", f"unknown {sequence!r}", f"use one of {', '.join(SEQUENCES)}")
+    sequence = choice(StageSequence, sequence, "sequence")
     a = events["toe_off_A"].side
     roles = {"A": a, "B": _other(a)}
     at = {k: v.time_s for k, v in events.items()} | dict(times)

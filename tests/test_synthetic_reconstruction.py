@@ -33,7 +33,6 @@ from humoc.mocap.synthetic import (
 from humoc.report import build_report
 from humoc.studies.gait_reconstruction import ReconstructionSettings
 
-GRAVITY = 9.81
 REDUCED = ReconstructionSettings(node_spacing_s=0.04)
 IK_STEP, ANALYSIS_STEP = PIPELINE[0], PIPELINE[1]
 STEPS = (IK_STEP, reconstruction_step(REDUCED))
@@ -100,11 +99,12 @@ def test_synthetic_plates_carry_the_model_motion_and_the_reconstruction_follows(
     cohort, out, _ = batch
     trial = load_trial(cohort / "S01" / "walk.c3d")
     ik = load_ik_result(out / "S01/walk/ik")
-    weight = trial.mass_kg * GRAVITY
+    gravity = ik.model.tree.gravity_m_s2
+    weight = trial.mass_kg * gravity
     functions = ModelFunctions(ik.model)
     com = np.asarray(functions.centre_of_mass.map(ik.result.q.shape[0])(ik.result.q.T)).T
     t = ik.result.time_s
-    from_motion = trial.mass_kg * (np.gradient(np.gradient(com[:, 2], t), t) + GRAVITY)
+    from_motion = trial.mass_kg * (np.gradient(np.gradient(com[:, 2], t), t) + gravity)
     r = _reconstruction(out)
     start, end = r["stride_s"]
     inside = (t >= start) & (t <= end)

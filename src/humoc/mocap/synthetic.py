@@ -45,7 +45,6 @@ from humoc.mocap.opensim_files import write_storage
 from humoc.mocap.trial import EventKind, ForcePlateRecord, GaitEvent, Side
 from humoc.model import DofKind, HumanModel, build_gait_model
 
-GRAVITY = 9.81
 #: Gait-cycle phases of the stance events of each foot (fraction of the cycle).
 FOOT_FLAT_PHASE, HEEL_OFF_PHASE, TOE_OFF_PHASE = 0.08, 0.40, 0.60
 #: Force-plate size along x and y [m] (a common 500 mm x 400 mm plate).
@@ -265,7 +264,9 @@ def synthetic_walk(
     sos = butter(4, 8.0, fs=analog_rate_hz, output="sos")
     com_smooth = sosfiltfilt(sos, com, axis=0)
     acceleration = np.gradient(np.gradient(com_smooth, t, axis=0), t, axis=0)
-    total_force = model.tree.total_mass_kg * (acceleration + np.array([0.0, 0.0, GRAVITY]))
+    total_force = model.tree.total_mass_kg * (
+        acceleration + np.array([0.0, 0.0, model.tree.gravity_m_s2])
+    )
     points = kin.points(q)
     plates = _plates(kin, t, phase, points, com_smooth, total_force, anchors)
     step = int(round(ratio))

@@ -41,9 +41,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from humoc.model.tree import Axis, DegreeOfFreedom, DofKind
-
-GRAVITY = 9.81
+from humoc.model.tree import STANDARD_GRAVITY_M_S2, Axis, DegreeOfFreedom, DofKind
 
 #: Linear density of a lever (an aluminium tube with its fittings), per side [kg/m].
 LEVER_DENSITY_KG_M = 1.5
@@ -156,12 +154,14 @@ class PlanarDevice:
             mass_matrix += body.mass * ca.mtimes(jc.T, jc) + body.inertia * ca.mtimes(jw.T, jw)
             dw_qd = ca.mtimes(ca.jacobian(ca.mtimes(jw, qd), q), qd)
             bias += body.mass * ca.mtimes(jc.T, dj_qd) + body.inertia * ca.mtimes(jw.T, dw_qd)
-            bias += body.mass * GRAVITY * jc[1, :].T
+            bias += body.mass * STANDARD_GRAVITY_M_S2 * jc[1, :].T
             total_mass = total_mass + body.mass
             moment = moment + body.mass * body.com
         markers = ca.horzcat(*[ca.vertcat(pt[0], 0, pt[1]) for pt in points])
         com = moment / total_mass
-        energy = 0.5 * ca.mtimes([qd.T, mass_matrix, qd]) + total_mass * GRAVITY * com[1]
+        energy = (
+            0.5 * ca.mtimes([qd.T, mass_matrix, qd]) + total_mass * STANDARD_GRAVITY_M_S2 * com[1]
+        )
         self._points = ca.Function("marker_positions", [q, p], [markers])
         self._mass = ca.Function("mass_matrix", [q, p], [mass_matrix])
         self._id = ca.Function(
@@ -420,7 +420,7 @@ class RollatorDevice(PlanarDevice):
         bodies, points = self._geometry(q, p)
         handle = points[self.point_index("handle")]
         rear, front = self.wheel_contacts_x(p)[0], self.wheel_contacts_x(p)[1]
-        gravity = ca.vertcat(0, -GRAVITY)
+        gravity = ca.vertcat(0, -STANDARD_GRAVITY_M_S2)
         base_com = ca.vertcat(p[0] + BASE_COM_DX_M, BASE_COM_HEIGHT_M)
 
         def cross(a, b):

@@ -9,16 +9,14 @@ decision vector ``x`` (slices of variable matrices, durations scaled by constant
 with ``A = dz/dx`` a constant sparse matrix. The node Hessian is generated once per node
 function on a graph of a few thousand SX nodes and evaluated over the nodes in one map call.
 CasADi's generic MX Hessian of the whole Lagrangian computes the same matrix by graph colouring
-over the full decision vector, which for the 34-DoF model costs about 1.5 s per evaluation
-against tens of milliseconds here. Blocks whose arguments are not linear in ``x`` (the
+over the full decision vector, far slower on a human-sized model (docs/ocp.md). Blocks whose
+arguments are not linear in ``x`` (the
 explicit formulation) fall back to the generic Hessian of their own part only.
 
 The products ``A^T D A`` (and ``D A`` for the constraint Jacobian) are not formed at every
 evaluation: each nonzero of the result is a fixed linear combination of the node blocks'
 nonzeros, so one constant sparse matrix maps the stacked block nonzeros to the result's
-(:class:`_Assembly`). On the gait reconstruction this took the Hessian from 164 to 89 ms per
-evaluation, the products and sums of sparse MX matrices having cost more than the node
-Hessians themselves.
+(:class:`_Assembly`).
 
 The Gauss-Newton variant replaces the Lagrangian's Hessian by ``2 sum w J_r^T J_r`` of the
 least-squares residuals, built the same way.
@@ -102,8 +100,7 @@ class _Assembly:
     ``L^T blockdiag_k(B_k) R`` with constant sparse ``L`` and ``R`` (rows: the blocks' rows and
     columns, node after node). Every nonzero of the result is a fixed linear combination of the
     blocks' nonzeros, so :meth:`matrix` evaluates the whole sum as ``M @ nz(blocks)`` with M
-    computed here once, instead of sparse products and sums of MX matrices at every call (on the
-    gait reconstruction those took 60 % of a Hessian evaluation)."""
+    computed here once, instead of sparse products and sums of MX matrices at every call."""
 
     def __init__(self, shape: tuple[int, int]):
         self.shape = shape

@@ -13,10 +13,11 @@ import math
 
 import numpy as np
 
+from humoc.model import STANDARD_GRAVITY_M_S2
 from humoc.stability._arith import component, stack, zero_like
 
-#: Gravitational acceleration [m/s^2], the value of the models' trees.
-GRAVITY = 9.81
+#: Gravitational acceleration [m/s^2]: the models' default (where no model gives its own).
+GRAVITY = STANDARD_GRAVITY_M_S2
 
 
 def eigenfrequency(com_height, gravity: float = GRAVITY):

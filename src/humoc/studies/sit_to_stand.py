@@ -20,26 +20,19 @@ The absolute value of the joint power is not differentiable where the power chan
 happens at every reversal of a joint, and IPOPT's Newton steps need second derivatives. It is
 replaced by the smooth ``sqrt(p^2 + eps^2) - eps`` with ``eps = POWER_SMOOTHING_W`` = 10 W: it
 underestimates ``|p|`` by less than ``eps`` per joint, and by less than 2.5% where
-``|p| > 4 eps``. Its curvature, ``1/eps`` at ``p = 0``, is what costs iterations: with 1 W
-IPOPT needed several hundred iterations, with 10 W about sixty. The exact split form
-(``p = p+ - p-`` with non-negative slack controls) would add 16 controls per node.
+``|p| > 4 eps``; its curvature is ``1/eps`` at ``p = 0`` (the choice of ``eps`` against the
+iterations it costs: ``docs/sit-to-stand.md``).
 
 Three choices that the thesis does not state, each needed for a well-posed problem:
 
 * ``DURATION_COST`` per second of motion: standing upright at rest costs nothing in (6.2a),
   so without it the transfer duration is undetermined (any amount of standing still can be
-  appended) and a free duration stretches the grid. At 100 per second the objective was still
-  so flat in the transfer's length that the node-only formulation ran it to its bound; at 300
-  both formulations agree within 0.1 s.
+  appended) and a free duration stretches the grid (the value: ``docs/sit-to-stand.md``).
 * The grid and the accelerations: the light pelvis between hip and lumbo-sacral joint gives
-  the model fast modes (unstable passive modes up to about 28 1/s at standing). On intervals
-  of 30-80 ms the optimiser finds node-to-node oscillations of pelvis and trunk that the
-  discretisation does not charge for: re-simulating them interval by interval with an
-  accurate integrator misses the next node by tenths of a radian. Dynamics at the midpoints
-  too (``IMPLICIT_SIMPSON``) did not prevent it; bounding every joint acceleration at
-  150 rad/s^2 did. The defaults (``IMPLICIT`` with that bound, 30 and 40 intervals, durations
-  at most 1.2 s) give interval errors of a few milliradians, which
-  :meth:`SitToStandResult.interval_errors` checks by re-simulating every interval.
+  the model fast modes, which a coarse grid lets the optimiser exploit with node-to-node
+  oscillations of pelvis and trunk; every joint acceleration is bounded
+  (``acceleration_limit_rad_s2``), and :meth:`SitToStandResult.interval_errors` checks the
+  solution by re-simulating every interval (``docs/sit-to-stand.md``).
 * Chair friction: a seat cannot hold the thighs horizontally without limit; the horizontal
   chair force is kept within ``CHAIR_FRICTION`` times the vertical one.
 
@@ -86,8 +79,6 @@ from humoc.ocp import (
 )
 from humoc.ocp.options import choice
 from humoc.studies.result import StudyResult
-
-GRAVITY = 9.81
 
 #: Smoothing of |u qdot| in (6.2a) [W] (see the module docstring).
 POWER_SMOOTHING_W = 10.0
@@ -398,7 +389,7 @@ class SitToStand:
         self.assistance = assistance
         self.settings = settings or SitToStandSettings()
         self.sitting_pose = sitting_pose_on(self.functions, self.chair)
-        self.body_weight_n = model.tree.total_mass_kg * GRAVITY
+        self.body_weight_n = model.tree.total_mass_kg * model.tree.gravity_m_s2
         self.problem = self._build()
 
     # --- problem -------------------------------------------------------------------------

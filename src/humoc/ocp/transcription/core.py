@@ -105,7 +105,7 @@ class Transcription:
 
     def _force_scale(self, model) -> float:
         """Body weight [N] of ``model`` (1 when scaling is off or the model is weightless)."""
-        weight = 9.81 * model.tree.total_mass_kg
+        weight = model.tree.gravity_m_s2 * model.tree.total_mass_kg
         return weight if self.scaling and weight > 0 else 1.0
 
     def block(self, name: str) -> VariableBlock:

@@ -21,12 +21,9 @@ CONTACT_HEIGHT_M = 0.01
 #: The shortest phase [s]: a contact time stays this far inside its event interval.
 MIN_PHASE_S = 0.02
 
-#: How far [s] a solved phase switch may move from its event, by the event's source: force
-#: plates (1000 Hz, 20 N threshold: about 4 ms after the contact at a loading rate of 10 body
-#: weights per second) time a contact within 5 ms; the file's events agree with the plates
-#: within about 10 ms; kinematic events are within tens of ms (docs/mocap.md); heel off and
-#: foot flat come from the IK contact heights. With 20 ms for the plates the solved right toe
-#: off of the Plug-in-Gait stride sat 20 ms before the plate's, the foot unloaded that early.
+#: How far [s] a solved phase switch may move from its event, by the event's source (force
+#: plates, the file's own events, kinematic detection, the IK contact heights of heel off and
+#: foot flat); the values are argued in docs/reconstruction.md ("Events").
 EVENT_TOLERANCE_S = {"force_plate": 0.005, "file": 0.03, "kinematics": 0.05, "ik": 0.05}
 
 
@@ -137,9 +134,8 @@ def reconstruction_events(trial) -> tuple[GaitEvent, ...]:
     (plates first, kinematics elsewhere), with every kinematic event replaced by the trial's
     own event of the same kind and foot within ``MERGE_WINDOW_S``, where the file has one.
 
-    The file's events are the laboratory's (set on the plates or by its own detection); on
-    the Plug-in-Gait walk they agree with the plates within 11 ms where both exist, while the
-    kinematic heel strikes come 35-75 ms early.
+    The file's events are the laboratory's (set on the plates or by its own detection); how
+    they compare with the plates and the kinematic events: docs/reconstruction.md.
     """
     detected = list(detect_gait_events(trial))
     recorded = [e for e in trial.events if e.kind in (EventKind.HEEL_STRIKE, EventKind.TOE_OFF)]

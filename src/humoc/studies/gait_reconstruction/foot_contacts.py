@@ -16,9 +16,9 @@ from humoc.studies.gait_reconstruction.stages import HINGE_OF
 
 #: Bounds of a fitted hinge in the foot frame, relative to the sole point it replaces [m]:
 #: along the foot (x) and above the sole (z). The metatarsophalangeal joints lie within a few
-#: centimetres of the metatarsal heads' sole points (fitted on the recorded walks: 0.1-4.4 cm
-#: in front, 0-2.9 cm above); a foot that rolls on its toe tips (the synthetic walk's, 9 cm in
-#: front) or an IK whose foot never rolls is clipped to these, and the fit says so.
+#: centimetres of the metatarsal heads' sole points (docs/reconstruction.md); a fit outside
+#: (a foot rolling on its toe tips, an IK whose foot never rolls) is clipped to these, and the
+#: fit says so.
 HINGE_X_RANGE_M = (-0.04, 0.05)
 HINGE_Z_RANGE_M = (0.0, 0.06)
 

@@ -65,10 +65,8 @@ TORQUE_REGULARISATION = 1e-6
 FORCE_REGULARISATION = 1e-3
 ACCELERATION_REGULARISATION = 3e-6
 #: Weight of the squared rate of change of each foot's ground force, integrated over the
-#: stride, per (body weight per second)^2 s; the rate runs across phase switches. Load passes
-#: smoothly from foot to foot in double support (soft tissue and shoe, and the trailing foot's
-#: push-off); without it the split is left to the squared-force and torque regularisations,
-#: which unloaded the trailing forefoot within one node of the heel strike.
+#: stride, per (body weight per second)^2 s; the rate runs across phase switches, so load
+#: passes smoothly from foot to foot in double support (docs/reconstruction.md).
 FORCE_RATE_REGULARISATION = 0.1
 DEFAULT_TORQUE_LIMIT_NM = 150.0
 #: The solver :meth:`GaitReconstruction.solve` uses unless given one.

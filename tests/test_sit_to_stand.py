@@ -14,12 +14,14 @@ from humoc.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 from humoc.errors import InputError
 from humoc.mocap import load_ik_result
 from humoc.model import build_sts_model
+from humoc.studies import StudyResult
 from humoc.studies import sit_to_stand_files as files
 from humoc.studies.sit_to_stand import (
     BODY_JOINTS,
     CHAIR_FRICTION,
     POWER_SMOOTHING_W,
     SitToStand,
+    SitToStandSettings,
     chair_of_height,
     default_chair,
     sitting_pose_on,
@@ -254,3 +256,21 @@ def test_cli_compares_a_prediction_with_the_recording(recorded_ik, tmp_path):
     assert abs(rows["hip_flexion_range_deg"]["difference"]) < 20
     assert abs(rows["knee_flexion_range_deg"]["difference"]) < 20
     assert (out / "recording_comparison.csv").is_file()
+
+
+def test_results_share_the_study_shape(solved, model):
+    """The result is a StudyResult: its typed solve summary is the solution's, and to_dict()
+    is its summary ready for JSON; options are checked where they enter."""
+    result = solved["unimpaired"]
+    assert isinstance(result, StudyResult)
+    summary = result.solve_summary
+    assert summary.converged and summary.solver_status == result.solution.status
+    assert summary.iterations == result.solution.iterations
+    assert summary.objective == result.solution.objective
+    data = json.loads(json.dumps(result.to_dict()))
+    assert data.keys() == result.summary().keys()
+    assert data["formulation"] == "implicit"
+    with pytest.raises(InputError, match="formulation"):
+        SitToStandSettings(formulation="backward_euler")
+    with pytest.raises(InputError, match="mobility level"):
+        SitToStand(model, "sprinting")

@@ -14,6 +14,7 @@ from enum import StrEnum
 
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
+from humoc.ocp.options import choice
 
 _AXES = ("x", "y", "z")
 
@@ -156,7 +157,8 @@ class Phase:
     def __post_init__(self):
         object.__setattr__(self, "contacts", tuple(self.contacts))
         object.__setattr__(self, "external_forces", tuple(self.external_forces))
-        object.__setattr__(self, "controls", ControlInterpolation(self.controls))
+        controls = choice(ControlInterpolation, self.controls, f"phase {self.name}: controls")
+        object.__setattr__(self, "controls", controls)
         if not isinstance(self.intervals, int) or self.intervals < 1:
             raise InputError(
                 f"phase {self.name}: intervals",

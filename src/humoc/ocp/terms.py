@@ -22,13 +22,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
 
-NodeSelection = str | int | Sequence[int]
+#: Nodes of a phase: all of them, its first, its last, all but those two, an index (negative
+#: from the end) or a list of indices; checked by :func:`select_nodes`.
+NodeSelection = Literal["all", "start", "end", "interior"] | int | Sequence[int]
 
 
 @dataclass

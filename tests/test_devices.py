@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from humoc.model import STANDARD_GRAVITY_M_S2 as GRAVITY
 from humoc.model.devices import (
     BASE_COM_DX_M,
     BASE_KG,
     FRONT_WHEEL_DX_M,
-    GRAVITY,
     LEVER_DENSITY_KG_M,
     MOTOR_KG,
     PAD_KG,

@@ -26,7 +26,7 @@ from humoc.studies.sit_to_stand import (
     default_chair,
     sitting_pose_on,
 )
-from humoc.studies.sit_to_stand import _smooth_abs as smooth_abs
+from humoc.studies.sit_to_stand.problem import _smooth_abs as smooth_abs
 from humoc.studies.sit_to_stand_recording import recorded_rises
 
 

@@ -14,6 +14,7 @@ from humoc.ocp import (
     Contact,
     FreeDuration,
     FreeJump,
+    Hessian,
     Impact,
     Ipopt,
     Lagrange,
@@ -604,3 +605,16 @@ def test_phase_switch_needs_consecutive_phases():
         problem.add_constraint(
             "x", PairConstraint(lambda p: p.first.q, ConsecutiveNodes("nowhere"))
         )
+
+
+def test_unknown_options_are_input_errors_naming_the_option(mass_1d):
+    problem = rest_to_rest(mass_1d, 0.0, 1.0)
+    with pytest.raises(InputError, match="formulation: unknown 'backward_euler'"):
+        problem.transcribe("backward_euler")
+    with pytest.raises(InputError, match="hessian: unknown 'newton'"):
+        Ipopt(hessian="newton")
+    with pytest.raises(InputError, match="qp_solver: unknown 'cplex'"):
+        Sqp(qp_solver="cplex")
+    with pytest.raises(InputError, match="controls: unknown 'cubic'"):
+        Phase("p", mass_1d, 4, 1.0, controls="cubic")
+    assert Ipopt(hessian="limited-memory").hessian is Hessian.LIMITED_MEMORY

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
+from humoc.ocp.options import choice
 from humoc.ocp.phase import ControlInterpolation, Phase, bind_parameters
 from humoc.ocp.solvers import Ipopt, solve_transcription
 from humoc.ocp.terms import LeastSquares, select_nodes
@@ -74,7 +75,7 @@ class Transcription:
     _parts: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
-        self.formulation = Formulation(self.formulation)
+        self.formulation = choice(Formulation, self.formulation, "formulation")
         self.scheme = SCHEMES[self.formulation]()
         started = time.perf_counter()
         self._build()

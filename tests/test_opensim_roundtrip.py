@@ -31,7 +31,7 @@ from humoc.model import build_gait_model, build_sts_model, prosthetic_variant
 from humoc.model.osim import TRANSLATION_SUFFIX, osim_text, write_osim
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.studies.gait_reconstruction import ReconstructionResult
-from humoc.studies.gait_reconstruction_opensim import foot_loads, write_opensim_files
+from humoc.studies.gait_reconstruction.opensim import foot_loads, write_opensim_files
 from opensim_compare import (
     inverse_dynamics_at_nodes,
     inverse_dynamics_tool,

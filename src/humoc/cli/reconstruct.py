@@ -43,7 +43,7 @@ from humoc.studies.gait_reconstruction import (
     stability_analysis,
     stride_events,
 )
-from humoc.studies.gait_reconstruction_opensim import write_opensim_files
+from humoc.studies.gait_reconstruction.opensim import write_opensim_files
 
 NAME = "reconstruct"
 

@@ -16,11 +16,6 @@ import pytest
 
 from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.cli.main import EXIT_BAD_INPUT, EXIT_FAILURE, main
-from humoc.cli.reconstruct import (
-    observed_model_and_q,
-    prosthetic_model_and_q,
-    reconstruction_folder,
-)
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap import (
@@ -49,6 +44,12 @@ from humoc.studies.gait_reconstruction import (
     reconstruction_events,
     still_point,
     stride_events,
+)
+from humoc.workflows.reconstruction import (
+    ReconstructionStepSettings,
+    observed_model_and_q,
+    prosthetic_model_and_q,
+    reconstruction_folder,
 )
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap"
@@ -716,7 +717,7 @@ def test_multistride_walk_within_the_targets(rch):
 
 def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
     """§5.1's prosthetic model (Table 5.3 shank on the left, head and shoulders rigid, elbows
-    free: 25 DoFs) built from the scaled Plug-in-Gait subject, through the CLI's folder path
+    free: 25 DoFs) built from the scaled Plug-in-Gait subject, through the workflow's folder path
     on a coarse grid (0.04 s) with the plates' force not in the objective: converged (measured
     41 iterations), defects under 1e-6, no pelvis actuation, unilateral forces, joint RMS 1.42
     deg, vertical force r 0.96 / 0.95 and RMSE 10.4 / 8.4 % body weight (right / left)."""
@@ -742,9 +743,11 @@ def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
         PIG_MOTION,
         pig["folder"],
         out,
-        ReconstructionSettings(node_spacing_s=0.04, grf_weight=0.0),
-        prosthesis="transfem-gen1",
-        elbows_free=True,
+        ReconstructionStepSettings(
+            problem=ReconstructionSettings(node_spacing_s=0.04, grf_weight=0.0),
+            prosthesis="transfem-gen1",
+            elbows_free=True,
+        ),
     )
     assert results["converged"]
     assert results["model_dofs"] == 25

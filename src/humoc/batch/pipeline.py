@@ -3,9 +3,11 @@
 A :class:`Step` has a name (its folder ``DIR/<trial>/<name>/``), a ``run`` that reads the
 trial (and the folders of the steps before it) and returns its results (what it wrote to its
 ``results.json``), a ``measures`` that turns those results into table columns, and the steps
-it ``needs`` before it. Adding a step is one entry in :data:`PIPELINE`: inverse kinematics
-(``humoc ik``), the stability analysis of its motion (``humoc analyze``) and the dynamic
-reconstruction of a stride (``humoc reconstruct``, :func:`reconstruction_step`).
+it ``needs`` before it. Each step calls a workflow function of
+:data:`humoc.workflows.WORKFLOWS`, the same one its command calls. Adding a step is one entry
+in :data:`PIPELINE`: inverse kinematics (``ik``), the stability analysis of its motion
+(``analyze``) and the dynamic reconstruction of a stride (``reconstruct``,
+:func:`reconstruction_step`).
 :func:`select_steps` picks some of them by name (``--steps ik,analysis``).
 
 :func:`run_trial` runs the steps in order and writes ``DIR/<trial>/outcome.json`` last,
@@ -32,13 +34,17 @@ from pathlib import Path
 import numpy as np
 
 from humoc.batch.cohort import TrialSpec
-from humoc.cli.analyze import analysis_folder, load_motion
-from humoc.cli.ik import ik_folder
-from humoc.cli.output import Reporter, json_ready
-from humoc.cli.reconstruct import reconstruction_folder
 from humoc.errors import InputError
 from humoc.stability.analysis import COM_CUTOFF_HZ
 from humoc.studies.gait_reconstruction import ReconstructionSettings
+from humoc.workflows import (
+    WORKFLOWS,
+    AnalysisSettings,
+    IKSettings,
+    ReconstructionStepSettings,
+    load_motion,
+)
+from humoc.workflows.output import Reporter, json_ready
 
 OUTCOME_FILE = "outcome.json"
 LOG_FILE = "log.txt"
@@ -88,14 +94,14 @@ class StepResultError(Exception):
 
 def _ik(context: TrialContext) -> dict:
     spec = context.spec
-    return ik_folder(
+    settings = IKSettings(
+        mass_kg=spec.mass_kg, height_m=spec.height_m, sex=spec.sex, frames=spec.frame_window
+    )
+    return WORKFLOWS["ik"].run(
         spec.path,
         context.step_folder("ik"),
+        settings,
         static=spec.static,
-        mass_kg=spec.mass_kg,
-        height_m=spec.height_m,
-        sex=spec.sex,
-        frames=spec.frame_window,
         reporter=context.reporter,
     )
 
@@ -117,11 +123,11 @@ def _ik_measures(results: dict) -> Measures:
 
 def _analysis(context: TrialContext) -> dict:
     motion = load_motion(context.step_folder("ik"), context.spec.forces, COM_CUTOFF_HZ)
-    return analysis_folder(
+    return WORKFLOWS["analyze"].run(
         motion,
         context.step_folder("analysis"),
-        mass_kg=context.spec.mass_kg,
-        reporter=context.reporter,
+        AnalysisSettings(mass_kg=context.spec.mass_kg),
+        context.reporter,
     )
 
 
@@ -161,11 +167,11 @@ def _analysis_measures(results: dict) -> Measures:
 
 def _reconstruction(context: TrialContext, settings: ReconstructionSettings | None = None):
     spec = context.spec
-    results = reconstruction_folder(
+    results = WORKFLOWS["reconstruct"].run(
         spec.path,
-        context.step_folder("ik"),
         context.step_folder("reconstruction"),
-        settings,
+        ReconstructionStepSettings(problem=settings or ReconstructionSettings()),
+        ik_path=context.step_folder("ik"),
         forces=spec.forces,
         reporter=context.reporter,
     )

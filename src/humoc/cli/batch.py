@@ -1,31 +1,22 @@
-"""``humoc batch COHORT_DIR --out DIR``: every trial of a cohort through IK, the analysis and
-the dynamic reconstruction.
+"""``humoc batch COHORT_DIR --out DIR``: the batch step (:mod:`humoc.batch.folder`) on the
+command line.
 
 The cohort layout is in :mod:`humoc.batch.cohort` (and ``humoc batch --help``); the per-trial
-steps in :mod:`humoc.batch.pipeline` (``--steps`` picks some). ``DIR`` gets ``batch.json``
-(the cohort it belongs to, written first), a folder per trial (``<trial>/ik``,
-``<trial>/analysis``, ``<trial>/reconstruction``, ``outcome.json`` written last, ``log.txt``),
-``cohort.parquet`` and ``cohort.csv`` (one row per trial and side) and ``results.json``
-(written at the end, ``status`` "failed" when a trial failed). Running the same command again
-skips the trials whose outcome is ok and lists every chosen step, and keeps the finished
-steps of the others.
+steps in :mod:`humoc.batch.pipeline` (``--steps`` picks some).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
-from humoc.batch.cohort import discover_cohort
-from humoc.batch.pipeline import PIPELINE, select_steps
-from humoc.batch.runner import run_cohort
+from humoc.batch import folder
+from humoc.batch.pipeline import PIPELINE
 from humoc.cli.common import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, add_common
-from humoc.cli.output import Reporter, write_results
-from humoc.errors import InputError
+from humoc.workflows.output import Reporter
 
-NAME = "batch"
-BATCH_FILE = "batch.json"
+NAME = folder.NAME
+BATCH_FILE = folder.BATCH_FILE
 
 EPILOG = """cohort folder (names of static trials contain "static" or "calibration"):
   COHORT_DIR/cohort.json        optional: per-trial or per-subject mass_kg, height_m, sex,
@@ -94,91 +85,15 @@ def add_parser(commands) -> argparse.ArgumentParser:
     return parser
 
 
-def _prepare(out: Path, cohort: Path, force: bool) -> None:
-    """Accept a new or empty folder, or one of an earlier batch of the same cohort."""
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", f"{out} is a file, not a folder", "give a folder path")
-    marker = out / BATCH_FILE
-    if out.is_dir() and any(out.iterdir()) and not force:
-        try:
-            previous = json.loads(marker.read_text()).get("cohort")
-        except (OSError, ValueError, AttributeError):
-            previous = None
-        if previous is None:
-            raise InputError(
-                "--out",
-                f"{out} already holds files and is no batch folder",
-                "choose a new folder, or pass --force to write into it",
-            )
-        if Path(previous) != cohort:
-            raise InputError(
-                "--out",
-                f"{out} holds the batch of {previous}",
-                "choose a new folder, or pass --force to write into it",
-            )
-    out.mkdir(parents=True, exist_ok=True)
-    marker.write_text(json.dumps({"command": NAME, "cohort": str(cohort)}, indent=2) + "\n")
-
-
 def run(args, reporter: Reporter) -> int:
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", f"must be at least 1, got {args.workers}")
-    steps = select_steps(args.steps)
-    cohort = args.cohort.resolve()
-    out = args.out.resolve()
-    specs = discover_cohort(cohort, exclude=out)  # bad input is refused before DIR is made
-    _prepare(out, cohort, args.force)
-    names = [step.name for step in steps]
-    reporter.progress(f"cohort {cohort}: {len(specs)} trials; steps {', '.join(names)}")
-    result = run_cohort(
-        specs,
-        out,
-        steps=steps,
+    settings = folder.BatchSettings(
+        steps=args.steps,
         scheduler=args.scheduler,
         workers=args.workers,
         redo=args.redo,
-        progress=reporter.progress,
+        force=args.force,
     )
-    failures = [
-        {
-            "trial": trial,
-            "step": result.outcomes[trial]["failed_step"],
-            "error": result.outcomes[trial]["error"],
-            "kind": result.outcomes[trial]["error_kind"],
-        }
-        for trial in result.failed
-    ]
-    parquet, csv_path = result.table_files
-    path = write_results(
-        out,
-        NAME,
-        {
-            "cohort": str(cohort),
-            "status": "failed" if failures else "ok",
-            "steps": names,
-            "n_trials": len(specs),
-            "n_ok": len(result.finished),
-            "n_failed": len(failures),
-            "ran": list(result.ran),
-            "skipped": list(result.skipped),
-            "failures": failures,
-            "table": parquet.name,
-            "table_csv": csv_path.name,
-            "scheduler": result.scheduler,
-            "workers": result.workers,
-            "wall_s": result.wall_s,
-        },
-    )
-    reporter.progress(
-        f"{len(result.finished)} ok ({len(result.skipped)} skipped), {len(failures)} failed "
-        f"of {len(specs)} trials in {result.wall_s:.1f} s; wrote {parquet}, {csv_path}, {path}"
-    )
-    if not failures:
+    results = folder.batch_folder(args.cohort, args.out, settings, reporter)
+    if not results["failures"]:
         return EXIT_OK
-    first = failures[0]
-    reporter.error(
-        f"{len(failures)} of {len(specs)} trials failed (first: {first['trial']}: "
-        f"{first['error']}); see {csv_path}"
-    )
-    unexpected = any(f["kind"] != "input" for f in failures)
-    return EXIT_FAILURE if unexpected else EXIT_BAD_INPUT
+    return EXIT_BAD_INPUT if folder.only_bad_input(results) else EXIT_FAILURE

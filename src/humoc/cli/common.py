@@ -1,7 +1,10 @@
 """Options and helpers shared by the subcommands of ``humoc``.
 
-A subcommand lives in its own module of this package with ``NAME``, ``add_parser(commands)``
-and ``run(args, reporter) -> int``, and is listed in ``humoc.cli.main.COMMAND_MODULES``.
+A subcommand lives in its own module of this package with ``NAME`` (the name of its workflow
+step in :data:`humoc.workflows.WORKFLOWS`), ``add_parser(commands)`` and
+``run(args, reporter) -> int``: it parses the arguments, builds the step's settings, calls the
+workflow function and turns the outcome into an exit status. It is listed in
+``humoc.cli.main.COMMAND_MODULES``.
 """
 
 from __future__ import annotations
@@ -11,7 +14,6 @@ from pathlib import Path
 
 from humoc.anthropometry import PRESETS, Subject, preset
 from humoc.anthropometry.subject import parse_age_group, parse_sex
-from humoc.cli.output import log_file
 from humoc.errors import InputError
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
@@ -82,3 +84,15 @@ def subject_from(args) -> Subject:
         mass_kg=args.mass,
         age_group=parse_age_group(args.age_group or "adult", "--age-group"),
     )
+
+
+def log_file(text: str) -> Path:
+    """The ``--log FILE`` argument: a path whose file can be appended to (created here)."""
+    path = Path(text)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("a", encoding="utf-8"):
+            pass
+    except OSError as error:
+        raise argparse.ArgumentTypeError(f"cannot write {path} ({error.strerror})") from None
+    return path

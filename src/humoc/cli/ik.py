@@ -1,52 +1,22 @@
-"""``humoc ik``: scale the gait model to a subject and fit its joint angles to a recording.
-
-Steps: read the trial (and the static trial) with the marker map; scale the 34-DoF model from
-the static trial (or build it from anthropometry when there is none); fill short gaps and
-low-pass the markers; inverse kinematics of every frame; gait events from the force plates and
-the kinematics, compared with the file's; write the IK folder (:mod:`humoc.mocap.ik_files`),
-``events.csv`` and ``results.json``.
-"""
+"""``humoc ik``: the inverse-kinematics step (:mod:`humoc.workflows.ik`) on the command line."""
 
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
-import numpy as np
-
 from humoc.cli.common import EXIT_OK, add_common
-from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
-from humoc.mocap import (
-    PLUG_IN_GAIT,
-    compare_with_file_events,
-    detect_gait_events,
-    fill_gaps,
-    load_trial,
-    low_pass,
-)
-from humoc.mocap.ik_files import write_ik_folder
-from humoc.mocap.inverse_kinematics import (
-    InverseKinematics,
-    absent_marker_weights,
-    ik_position_bounds,
-    lower_body_weights,
-    window,
-)
-from humoc.mocap.scaling import scale_model, subject_of
-from humoc.model import DofKind, build_gait_model
+from humoc.workflows import WORKFLOWS, ik
+from humoc.workflows.output import Reporter, prepare_output_folder
 
-NAME = "ik"
-EVENTS_FILE = "events.csv"
-#: Frames from which compiling the normal equations to C pays off (about 6 s of compilation).
-COMPILE_FROM_FRAMES = 5000
+NAME = ik.NAME
 
 
 def add_parser(commands) -> argparse.ArgumentParser:
     parser = commands.add_parser(
         NAME,
-        help="scale the gait model and fit joint angles to markers (inverse kinematics)",
+        help=WORKFLOWS[NAME].summary,
         description="Inverse kinematics of a C3D or TRC recording with the 34-DoF gait model, "
         "scaled to the subject from a static trial. Writes DIR/ik.mot (joint angles, degrees), "
         "ik_residuals.csv, ik_marker_residuals.sto, events.csv, model.bioMod, model.json and "
@@ -63,13 +33,13 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--range",
         dest="joint_range",
-        choices=("gait", "anatomical"),
+        choices=ik.JOINT_RANGES,
         default="gait",
         help="joint bounds: Table B.1 (gait, default) or wider anatomical ranges (sit-to-stand)",
     )
     parser.add_argument(
         "--body",
-        choices=("auto", "full", "lower"),
+        choices=ik.BODY_CHOICES,
         default="auto",
         help="lower: arm and head markers weighted out, those joints held (auto: lower when "
         "the trial lacks Plug-in-Gait's upper-body markers)",
@@ -82,188 +52,27 @@ def add_parser(commands) -> argparse.ArgumentParser:
     return parser
 
 
-def _frames(text: str | None) -> slice | None:
-    if not text:
-        return None
-    try:
-        start, stop = (int(v) if v else None for v in text.split(":"))
-    except ValueError:
-        raise InputError("--frames", f"{text!r} is not START:STOP", "e.g. --frames 0:100") from None
-    return slice(start, stop)
-
-
-def ik_folder(
-    trial_path: Path,
-    out: Path,
-    *,
-    static: Path | None = None,
-    mass_kg: float | None = None,
-    height_m: float | None = None,
-    sex: str = "female",
-    marker_map: str | None = None,
-    joint_range: str = "gait",
-    body: str = "auto",
-    cutoff_hz: float = 6.0,
-    frames: slice | None = None,
-    reporter: Reporter | None = None,
-) -> dict:
-    """Scale, fit and write the IK folder of one trial into ``out`` (an existing folder).
-
-    The steps of the module doc; ``results.json`` is written last, so a folder without it is
-    incomplete. Returns the results (without the header keys of ``results.json``).
-
-    Raises:
-        InputError: an unreadable trial, a missing subject mass or height, missing markers.
-    """
-    reporter = reporter or Reporter(echo=False)
-    trial = load_trial(trial_path, marker_map)
-    absent = absent_marker_weights(trial.markers)
-    recorded = [label for label in trial.markers.labels if label not in absent]
-    lower = body == "lower" or (
-        body == "auto"
-        and any(
-            entry not in PLUG_IN_GAIT.lower_body_required
-            for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
-        )
+def settings_from(args) -> ik.IKSettings:
+    return ik.IKSettings(
+        mass_kg=args.mass,
+        height_m=args.height,
+        sex=args.sex,
+        marker_map=args.marker_map,
+        joint_range=args.joint_range,
+        body=args.body,
+        cutoff_hz=args.cutoff,
+        frames=ik.parse_frames(args.frames),
     )
-    scaling = None
-    if static is not None:
-        static_trial = load_trial(static, marker_map)
-        if mass_kg is None and static_trial.mass_kg is None:
-            mass_kg = trial.mass_kg
-        if height_m is None and static_trial.height_m is None:
-            height_m = trial.height_m
-        subject = subject_of(static_trial, mass_kg, height_m, sex)
-        weights = lower_body_weights(build_gait_model(subject)) if lower else None
-        reporter.progress(f"scaling from {static} ...")
-        scaling = scale_model(
-            static_trial,
-            mass_kg=subject.mass_kg,
-            height_m=subject.height_m,
-            sex=sex,
-            weights=weights,
-        )
-        model = scaling.model
-    else:
-        model = build_gait_model(subject_of(trial, mass_kg, height_m, sex))
-    weights = {**absent, **(lower_body_weights(model) if lower else {})}
-
-    markers = fill_gaps(trial.markers)
-    if cutoff_hz > 0:
-        markers = low_pass(markers, cutoff_hz)
-    if frames is not None:
-        markers = window(markers, frames)
-    solver = InverseKinematics(
-        model,
-        markers.labels,
-        weights=weights,
-        joint_range=joint_range,
-        source=trial.source,
-        compile=markers.n_frames >= COMPILE_FROM_FRAMES,
-    )
-    reporter.progress(
-        f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
-    )
-    result = solver.solve(markers)
-    write_ik_folder(out, result, model)
-
-    detected = detect_gait_events(trial)
-    comparisons = compare_with_file_events(detected, trial.events)
-    events = [
-        {
-            "kind": str(c.detected.kind),
-            "side": str(c.detected.side),
-            "time_s": c.detected.time_s,
-            "source": c.detected.source,
-            "file_time_s": c.file_time_s,
-            "difference_s": c.difference_s,
-        }
-        for c in comparisons
-    ]
-    with open(out / EVENTS_FILE, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(events[0]) if events else ["kind"])
-        writer.writeheader()
-        writer.writerows(
-            {k: ("" if v is None else v) for k, v in event.items()} for event in events
-        )
-
-    summary = _summary(result, model, solver, joint_range, trial, scaling, events, lower)
-    path = write_results(out, NAME, summary)
-    reporter.result(
-        f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "
-        f"mean {summary['marker_mean_residual_m'] * 100:.2f} cm, RMS "
-        f"{summary['marker_rms_m'] * 100:.2f} cm; {len(events)} events"
-    )
-    reporter.progress(f"wrote {path}")
-    return summary
 
 
 def run(args, reporter: Reporter) -> int:
-    frames = _frames(args.frames)
+    settings = settings_from(args)
     existed = args.out.exists()
     out = prepare_output_folder(args.out, args.force)
     try:
-        ik_folder(
-            args.trial,
-            out,
-            static=args.static,
-            mass_kg=args.mass,
-            height_m=args.height,
-            sex=args.sex,
-            marker_map=args.marker_map,
-            joint_range=args.joint_range,
-            body=args.body,
-            cutoff_hz=args.cutoff,
-            frames=frames,
-            reporter=reporter,
-        )
+        WORKFLOWS[NAME].run(args.trial, out, settings, static=args.static, reporter=reporter)
     except InputError:
         if not existed and not any(out.iterdir()):
             out.rmdir()  # bad input leaves no folder behind
         raise
     return EXIT_OK
-
-
-def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:
-    bounds = ik_position_bounds(model, joint_range)
-    finite = np.isfinite(result.q).all(axis=1)
-    q = result.q[finite]
-    at_bound = np.isclose(q, bounds[:, 0]) | np.isclose(q, bounds[:, 1])
-    steps = np.abs(np.diff(q, axis=0))
-    rotations = [k for k, d in enumerate(model.tree.dofs) if d.kind is DofKind.ROTATION]
-    largest = steps[:, rotations].max(axis=0) if len(steps) else np.zeros(len(rotations))
-    return {
-        "trial": trial.source,
-        "frames": result.n_frames,
-        "time_s": [float(result.time_s[0]), float(result.time_s[-1])],
-        "frames_per_second": result.frames_per_second,
-        "compiled": solver.kinematics.compiled,
-        "marker_rms_m": float(np.nanmean(result.rms_m)),
-        "marker_mean_residual_m": result.mean_residual_m,
-        "markers": list(result.marker_names),
-        "marker_residuals_m": result.marker_statistics(),
-        "joint_range": joint_range,
-        "lower_body_only": lower,
-        "locked_dofs": list(result.locked_dofs),
-        "fraction_at_bound": {
-            name: float(f)
-            for name, f in zip(model.dof_names, at_bound.mean(axis=0), strict=True)
-            if f > 0 and name not in result.locked_dofs
-        },
-        "largest_frame_step_rad": {
-            model.dof_names[k]: float(v) for k, v in zip(rotations, largest, strict=True)
-        },
-        "events": events,
-        "frame_conversion": None if trial.frame is None else trial.frame.to_dict(),
-        "model": {
-            "kind": str(model.kind),
-            "subject": model.subject.to_dict(),
-            "n_dof": model.nq,
-            "dof_names": list(model.dof_names),
-            "n_markers": len(model.tree.markers),
-            "total_mass_kg": model.tree.total_mass_kg,
-            "biomod": "model.bioMod",
-            "notes": list(model.notes),
-        },
-        "scaling": None if scaling is None else scaling.to_dict(),
-    }

@@ -12,15 +12,9 @@ import argparse
 import json
 import sys
 import traceback
-from pathlib import Path
 
-from humoc.anthropometry import (
-    PROSTHETIC_SHANKS,
-    SegmentTable,
-    Subject,
-    preset,
-    segment_table,
-)
+from humoc.anthropometry import PROSTHETIC_SHANKS, segment_table
+from humoc.batch import demo as demo_step
 from humoc.cli import analyze, batch, design, ik, reconstruct, report, sts, synthetic
 from humoc.cli.common import (
     EXIT_BAD_INPUT,
@@ -30,17 +24,11 @@ from humoc.cli.common import (
     add_subject,
     subject_from,
 )
-from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
-from humoc.model import (
-    HumanModel,
-    ModelKind,
-    build_gait_model,
-    build_prosthetic_model,
-    build_sts_model,
-    write_biomod,
-)
-from humoc.report import write_report
+from humoc.model import ModelKind
+from humoc.workflows import WORKFLOWS, ModelSettings
+from humoc.workflows.models import anthropometry_json, format_segment_table
+from humoc.workflows.output import Reporter, prepare_output_folder
 
 # Subcommands kept in their own modules (see humoc.cli.common).
 COMMAND_MODULES: tuple = (synthetic, ik, analyze, reconstruct, sts, design, report, batch)
@@ -65,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     anthropometry = commands.add_parser(
         "anthropometry",
-        help="segment table of a subject (thesis section 2.4)",
+        help=WORKFLOWS["anthropometry"].summary,
         description="Print the segment table: length, mass, COM from the proximal joint, "
         "radii of gyration and principal moments of inertia (SI units).",
     )
@@ -75,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     model = commands.add_parser(
         "model",
-        help="write a human model as bioMod",
+        help=WORKFLOWS["model"].summary,
         description="Build a human model and write DIR/<kind>.bioMod and DIR/results.json "
         "(DoF names, bounds, contact points, markers).",
     )
@@ -115,159 +103,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def format_segment_table(table: SegmentTable) -> str:
-    """A fixed-width text table of every segment (SI units)."""
-    s = table.subject
-    lines = [
-        f"subject: {s.name or '-'} {s.sex}, {s.age_group}, height {s.height_m:.4g} m, "
-        f"mass {s.mass_kg:.4g} kg",
-    ]
-    if s.age_group == "elderly":
-        lines.append(
-            f"reconstructed adult height {table.adult_height_m:.4f} m (eq. 2.35), "
-            f"adult mass {table.adult_mass_kg:.3f} kg (eq. 2.37)"
-        )
-    lines.append(
-        f"foot height {table.foot_height_m:.4f} m; segment masses sum to "
-        f"{table.total_mass_kg:.3f} kg (arms and legs counted twice)"
-    )
-    header = (
-        f"{'segment':<12}{'length m':>10}{'mass kg':>9}{'com m':>8}"
-        f"{'r_x m':>8}{'r_y m':>8}{'r_z m':>8}{'I_x kgm2':>10}{'I_y kgm2':>10}{'I_z kgm2':>10}"
-    )
-    lines += [header, "-" * len(header)]
-    for name, p in table.segments.items():
-        radii = "".join(f"{r:8.4f}" for r in p.radii_of_gyration_m)
-        inertia = "".join(f"{i:10.5f}" for i in p.inertia_kgm2)
-        lines.append(f"{name:<12}{p.length_m:10.4f}{p.mass_kg:9.3f}{p.com_m:8.4f}{radii}{inertia}")
-    return "\n".join(lines)
-
-
-def anthropometry_json(table: SegmentTable) -> dict:
-    return {
-        "subject": table.subject.to_dict(),
-        "adult_height_m": table.adult_height_m,
-        "adult_mass_kg": table.adult_mass_kg,
-        "foot_height_m": table.foot_height_m,
-        "total_mass_kg": table.total_mass_kg,
-        "segments": {
-            name: {
-                "length_m": p.length_m,
-                "mass_kg": p.mass_kg,
-                "com_m": p.com_m,
-                "radii_of_gyration_m": list(p.radii_of_gyration_m),
-                "inertia_kgm2": list(p.inertia_kgm2),
-            }
-            for name, p in table.segments.items()
-        },
-    }
-
-
 def _run_anthropometry(args, reporter: Reporter) -> int:
-    table = segment_table(subject_from(args))
+    subject = subject_from(args)
+    table = segment_table(subject)
     out = prepare_output_folder(args.out, args.force) if args.out else None
     if args.json:
         reporter.result(json.dumps(anthropometry_json(table), indent=2))
     else:
         reporter.result(format_segment_table(table))
     if out:
-        path = write_results(out, "anthropometry", anthropometry_json(table))
-        reporter.progress(f"wrote {path}")
+        WORKFLOWS["anthropometry"].run(subject, out, reporter=reporter)
     return EXIT_OK
-
-
-def build_model(
-    kind: str, subject: Subject, prosthesis: str = "transfem-gen1", torque_limit_nm: float = 50.0
-) -> HumanModel:
-    kind = ModelKind(kind)
-    if kind is ModelKind.GAIT3D:
-        return build_gait_model(subject, torque_limit_nm=torque_limit_nm)
-    if kind is ModelKind.PROSTHETIC3D:
-        return build_prosthetic_model(
-            subject, PROSTHETIC_SHANKS[prosthesis], torque_limit_nm=torque_limit_nm
-        )
-    return build_sts_model(subject)
-
-
-def _write_model(model: HumanModel, out: Path, reporter: Reporter) -> dict:
-    path = write_biomod(model.tree, out / f"{model.kind}.bioMod", title=model.name)
-    reporter.progress(f"wrote {path}")
-    return {"biomod": path.name, **model.to_dict()}
 
 
 def _run_model(args, reporter: Reporter) -> int:
     subject = subject_from(args)
-    model = build_model(args.kind, subject, args.prosthesis, args.torque_limit)
-    out = prepare_output_folder(args.out, args.force)
-    entry = _write_model(model, out, reporter)
-    path = write_results(out, "model", {"model": entry})
-    reporter.progress(
-        f"{model.kind}: {model.nq} DoFs, {len(model.tree.contact_points)} contact "
-        f"points, {len(model.tree.markers)} markers; wrote {path}"
+    settings = ModelSettings(
+        kind=args.kind, prosthesis=args.prosthesis, torque_limit_nm=args.torque_limit
     )
+    out = prepare_output_folder(args.out, args.force)
+    WORKFLOWS["model"].run(subject, out, settings, reporter)
     return EXIT_OK
 
 
 def _run_demo(args, reporter: Reporter) -> int:
     out = prepare_output_folder(args.out, args.force)
-    models = [
-        build_sts_model(preset("elderly-male-p50")),
-        build_gait_model(preset("adult-male-average")),
-    ]
-    entries = []
-    for model in models:
-        reporter.result(f"\n== {model.kind}: {model.nq} DoFs ==")
-        reporter.result(format_segment_table(model.segment_table))
-        entries.append(_write_model(model, out, reporter))
-    steps = {} if args.models_only else _demo_pipeline(out, args, reporter)
-    path = write_results(out, "demo", {"models": entries, "steps": steps})
-    reporter.progress(f"wrote {path}")
-    if not args.models_only:
-        report_path = write_report([out], out / "report.html")
-        reporter.result(f"\nreport: {report_path.resolve()}")
-    failed = [name for name, code in steps.items() if code != EXIT_OK]
+    results = demo_step.demo_folder(out, demo_step.DemoSettings(args.models_only), reporter)
+    failed = [name for name, code in results["steps"].items() if code != EXIT_OK]
     if failed:
         reporter.error(f"demo steps failed: {', '.join(failed)}")
         return EXIT_FAILURE
     return EXIT_OK
-
-
-def _demo_pipeline(out: Path, args, reporter: Reporter) -> dict[str, int]:
-    """Synthetic walk -> ik -> analyze and reconstruct, sit-to-stand levels; exit status per
-    step."""
-    common = ["--force"] + (["--quiet"] if args.quiet else [])
-    steps = {
-        "synthetic": ["synthetic", "--out", str(out / "synthetic")],
-        "ik": [
-            "ik",
-            str(out / "synthetic" / "walk.c3d"),
-            "--static",
-            str(out / "synthetic" / "static.c3d"),
-            "--sex",
-            "male",
-            "--out",
-            str(out / "ik"),
-        ],
-        "analyze": ["analyze", str(out / "ik"), "--out", str(out / "analyze")],
-        "reconstruct": [
-            "reconstruct",
-            str(out / "synthetic" / "walk.c3d"),
-            "--ik",
-            str(out / "ik"),
-            "--out",
-            str(out / "reconstruct"),
-        ],
-        "sts": ["sts", "--level", "all", "--out", str(out / "sts")],
-    }
-    codes = {}
-    parser = build_parser()
-    for name, argv in steps.items():
-        reporter.result(f"\n== humoc {' '.join(argv)} ==")
-        step_args = parser.parse_args(argv + common)
-        codes[name] = _COMMANDS[step_args.command](step_args, reporter)
-        if codes[name] != EXIT_OK and name in ("synthetic", "ik"):
-            break  # analyze and reconstruct need both
-    return codes
 
 
 _COMMANDS = {"anthropometry": _run_anthropometry, "model": _run_model, "demo": _run_demo}

@@ -1,4 +1,4 @@
-"""``humoc report``: one self-contained HTML page of humoc result folders.
+"""``humoc report``: the report step (:mod:`humoc.report.step`) on the command line.
 
 Each DIR is a folder holding a ``results.json`` (written by humoc ik, analyze, sts, ...) or a
 folder whose direct subfolders hold them (such as ``humoc demo``'s output). The page has a
@@ -11,13 +11,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from humoc.cli.common import EXIT_OK
-from humoc.cli.output import Reporter, log_file
-from humoc.errors import InputError
-from humoc.report import write_report
-from humoc.report.html import GENERATOR
+from humoc.cli.common import EXIT_OK, log_file
+from humoc.report import step as report
+from humoc.workflows.output import Reporter
 
-NAME = "report"
+NAME = report.NAME
 
 
 def add_parser(commands) -> None:
@@ -43,19 +41,7 @@ def add_parser(commands) -> None:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on failure")
 
 
-def _check_target(path: Path, force: bool) -> None:
-    if path.is_dir():
-        raise InputError("--out", f"{path} is a folder", "give a file name such as report.html")
-    if path.exists() and not force and GENERATOR not in path.read_text(errors="replace")[:2000]:
-        raise InputError(
-            "--out", f"{path} exists and is not a humoc report", "choose another file or --force"
-        )
-
-
 def run(args, reporter: Reporter) -> int:
-    target = args.out if args.out is not None else args.folders[0] / "report.html"
-    _check_target(target, args.force)
-    reporter.progress(f"building the report of {', '.join(map(str, args.folders))} ...")
-    path = write_report(args.folders, target)
-    reporter.result(f"report: {path}")
+    settings = report.ReportSettings(force=args.force)
+    report.report_file(args.folders, args.out, settings, reporter)
     return EXIT_OK

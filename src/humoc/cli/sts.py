@@ -1,53 +1,26 @@
-"""``humoc sts``: optimal sit-to-stand of the planar 8-DoF model (thesis Chapter 6).
-
-One mobility level for one subject, all three levels side by side (``--level all``, Table 6.2,
-Figs. 6.6-6.7), or the assisted rising of the six percentile subjects of Table 6.3
-(``--percentiles``, Table 6.4, Fig. 6.8), whose support trajectories and forces are written as
-requirements files for device design.
-"""
+"""``humoc sts``: the sit-to-stand step (:mod:`humoc.workflows.sit_to_stand`) on the command
+line."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
-import numpy as np
-
-from humoc.anthropometry import PERCENTILE_SUBJECTS, preset
+from humoc.anthropometry import preset
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common, add_subject, subject_from
-from humoc.cli.output import Reporter, prepare_output_folder, write_results
-from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
-from humoc.figures import save_figure
-from humoc.mocap import load_ik_result
-from humoc.model import build_sts_model
 from humoc.ocp import Formulation
-from humoc.studies import sit_to_stand_files as files
-from humoc.studies.sit_to_stand import (
-    THESIS_TABLE_6_2,
-    THESIS_TABLE_6_4,
-    MobilityLevel,
-    SitToStand,
-    SitToStandResult,
-    SitToStandSettings,
-    chair_for_knee_flexion,
-    chair_of_height,
-    solve_series,
-)
-from humoc.studies.sit_to_stand_recording import (
-    comparison_rows,
-    recorded_rises,
-    seated_knee_flexion_rad,
-)
+from humoc.studies.sit_to_stand import SitToStandSettings
+from humoc.workflows import WORKFLOWS, sit_to_stand
+from humoc.workflows.output import Reporter, prepare_output_folder
 
-NAME = "sts"
-LEVELS = [str(level) for level in MobilityLevel]
+NAME = sit_to_stand.NAME
+LEVELS = sit_to_stand.LEVELS
 
 
 def add_parser(commands) -> None:
     parser = commands.add_parser(
         NAME,
-        help="optimal sit-to-stand (thesis ch. 6)",
+        help=WORKFLOWS[NAME].summary,
         description="Predict sit-to-stand motions by two-phase optimal control (preparation on "
         "the chair, transfer to upright standing) with the weights of Table 6.1. The subject "
         "defaults to the 50th-percentile elderly male; --sex/--height/--mass use the elderly "
@@ -57,7 +30,10 @@ def add_parser(commands) -> None:
         "  humoc sts --percentiles --out out/requirements",
     )
     parser.add_argument(
-        "--level", choices=[*LEVELS, "all"], default="unimpaired", help="mobility level"
+        "--level",
+        choices=[*LEVELS, sit_to_stand.ALL_LEVELS],
+        default="unimpaired",
+        help="mobility level",
     )
     parser.add_argument(
         "--percentiles",
@@ -99,156 +75,39 @@ def add_parser(commands) -> None:
 
 def _subject(args):
     if args.subject is None and args.sex is None and args.height is None and args.mass is None:
-        return preset("elderly-male-p50")
+        return preset(sit_to_stand.DEFAULT_SUBJECT)
     if args.subject is None and args.age_group is None:
         args.age_group = "elderly"
     return subject_from(args)
 
 
-def _study(model, level, args, settings, knee_flexion=None) -> SitToStand:
-    chair = None
-    functions = ModelFunctions(model)
-    if args.seat_height is not None:
-        chair = chair_of_height(functions, args.seat_height)
-    elif knee_flexion is not None:
-        chair = chair_for_knee_flexion(functions, knee_flexion)
-    return SitToStand(model, level, chair=chair, settings=settings)
-
-
-def _report_case(reporter: Reporter, label: str, result: SitToStandResult) -> None:
-    d = result.phase_durations_s
-    state = "converged" if result.converged else f"NOT CONVERGED ({result.solution.status})"
-    reporter.progress(
-        f"{label}: {state} in {result.solution.iterations} iterations, {result.wall_s:.1f} s; "
-        f"preparation {d['preparation']:.3f} s, transfer {d['transfer']:.3f} s"
+def settings_from(args) -> sit_to_stand.SitToStandStepSettings:
+    problem = SitToStandSettings(
+        intervals=tuple(args.intervals), formulation=Formulation(args.formulation)
     )
-
-
-def _case_entry(result: SitToStandResult, folder: str) -> dict:
-    entry = result.summary()
-    errors = result.interval_errors()
-    entry["max_interval_error_rad"] = float(max(e.max() for e in errors.values()))
-    entry["folder"] = folder
-    return entry
+    # the subject options count only for a prediction of one subject
+    one_subject = not args.percentiles and args.compare is None
+    subject = _subject(args) if one_subject else preset(sit_to_stand.DEFAULT_SUBJECT)
+    return sit_to_stand.SitToStandStepSettings(
+        level=args.level,
+        percentiles=args.percentiles,
+        subject=subject,
+        seat_height_m=args.seat_height,
+        compare=args.compare,
+        problem=problem,
+    )
 
 
 def run(args, reporter: Reporter) -> int:
     existed = Path(args.out).exists()
     out = prepare_output_folder(args.out, args.force)
     try:
-        return _run(args, out, reporter)
+        results = WORKFLOWS[NAME].run(out, settings_from(args), reporter)
     except InputError:
         if not existed and out.is_dir() and not any(out.iterdir()):
             out.rmdir()  # bad input leaves no folder that looks like a result
         raise
-
-
-def _run(args, out: Path, reporter: Reporter) -> int:
-    settings = SitToStandSettings(
-        intervals=tuple(args.intervals), formulation=Formulation(args.formulation)
-    )
-    started = time.perf_counter()
-    if args.percentiles:
-        cases = _run_percentiles(args, out, settings, reporter)
-        table = files.durations_rows(cases, THESIS_TABLE_6_4)
-        table_path = files.write_rows(table, out / "durations.csv")
-        results = [r for _, r in cases]
-        save_figure(files.support_figure(results, [c for c, _ in cases]), out, "support")
-    else:
-        rises, knee_flexion = None, None
-        if args.compare is not None:
-            recording = load_ik_result(args.compare)
-            rises = recorded_rises(recording.result)
-            knee_flexion = seated_knee_flexion_rad(rises)
-            subject = recording.model.subject
-            reporter.progress(
-                f"recording: {len(rises)} rises, seated knee flexion "
-                f"{np.degrees(knee_flexion):.0f} deg"
-            )
-        else:
-            subject = _subject(args)
-        model = build_sts_model(subject)
-        levels = LEVELS if args.level == "all" else [args.level]
-        cases = []
-        for level in levels:
-            reporter.progress(f"solving {level} ...")
-            study = _study(model, level, args, settings, knee_flexion)
-            result = study.solve(progress=reporter.solver_progress())
-            _report_case(reporter, level, result)
-            cases.append((level, result))
-        table = files.durations_rows(cases, THESIS_TABLE_6_2 if _is_thesis_subject(model) else {})
-        table_path = files.write_rows(table, out / "durations.csv")
-        results = [r for _, r in cases]
-        if rises is not None:
-            rows = comparison_rows(results[0], rises)
-            files.write_rows(rows, out / "recording_comparison.csv")
-            comparison = {"rises": len(rises), "rows": rows, "ik_folder": str(args.compare)}
-        if len(results) > 1:
-            labels = [c for c, _ in cases]
-            save_figure(files.joint_figure(results, "q", labels), out, "joint_angles")
-            save_figure(files.joint_figure(results, "tau", labels), out, "joint_torques")
-    entries = []
-    for case, result in cases:
-        folder = out / case
-        files.write_case(result, folder)
-        entries.append(_case_entry(result, case))
-    if args.percentiles:
-        requirements = out / "requirements"
-        requirements.mkdir(exist_ok=True)
-        for case, result in cases:
-            files.write_requirements(result, requirements / f"{case}.json")
-    converged = all(r.converged for _, r in cases)
-    payload = {
-        "converged": converged,
-        "cases": entries,
-        "durations_table": table_path.name,
-        "wall_s": time.perf_counter() - started,
-    }
-    if not args.percentiles and rises is not None:
-        payload["recording_comparison"] = comparison
-    if len(entries) == 1:
-        single = entries[0]
-        payload.update(
-            {
-                key: single[key]
-                for key in (
-                    "phase_durations_s",
-                    "iterations",
-                    "max_constraint_violation",
-                    "peak_torques_nm",
-                    "peak_support_forces_n",
-                    "max_interval_error_rad",
-                )
-            }
-        )
-    else:
-        payload["iterations"] = int(np.sum([e["iterations"] for e in entries]))
-        payload["max_constraint_violation"] = max(e["max_constraint_violation"] for e in entries)
-    path = write_results(out, NAME, payload)
-    reporter.progress(f"wrote {path}")
-    if not converged:
+    if not results["converged"]:
         reporter.error("some cases did not converge: their files are marked converged=false")
         return EXIT_FAILURE
     return EXIT_OK
-
-
-def _is_thesis_subject(model) -> bool:
-    return model.subject.name == "elderly-male-p50"
-
-
-def _run_percentiles(args, out: Path, settings, reporter: Reporter):
-    models = [build_sts_model(preset(name)) for name in PERCENTILE_SUBJECTS]
-    done = []
-
-    def progress(result):
-        done.append(result)
-        _report_case(reporter, PERCENTILE_SUBJECTS[len(done) - 1], result)
-
-    level = (
-        MobilityLevel.MODERATELY_IMPAIRED
-        if args.level == str(MobilityLevel.MODERATELY_IMPAIRED)
-        else MobilityLevel.SEVERELY_IMPAIRED
-    )
-    reporter.progress(f"solving the assisted ({level}) rising of the six percentile subjects ...")
-    results = solve_series(models, level, settings, progress, reporter.solver_progress())
-    return list(zip(PERCENTILE_SUBJECTS, results, strict=True))

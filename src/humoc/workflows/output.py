@@ -1,8 +1,13 @@
-"""Result folders and ``results.json``: never overwrite a user's files without ``--force``."""
+"""Result folders, ``results.json`` and progress reporting, shared by every workflow step.
+
+A result folder holds the files of one step and its ``results.json`` (written last, so a
+folder without it is incomplete). :func:`prepare_output_folder` never lets a step overwrite a
+user's files unless asked to; :class:`Reporter` carries progress, results and errors to the
+terminal and a log file.
+"""
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import json
 import math
@@ -121,15 +126,3 @@ class Reporter:
         self._write_log("error", message)
         if self.echo:
             print(f"humoc: error: {message}", file=sys.stderr, flush=True)
-
-
-def log_file(text: str) -> Path:
-    """The ``--log FILE`` argument: a path whose file can be appended to (created here)."""
-    path = Path(text)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("a", encoding="utf-8"):
-            pass
-    except OSError as error:
-        raise argparse.ArgumentTypeError(f"cannot write {path} ({error.strerror})") from None
-    return path

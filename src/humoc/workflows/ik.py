@@ -1,0 +1,251 @@
+"""The inverse-kinematics step: scale the gait model to a subject and fit its joint angles to
+a recording.
+
+Steps: read the trial (and the static trial) with the marker map; scale the 34-DoF model from
+the static trial (or build it from anthropometry when there is none); fill short gaps and
+low-pass the markers; inverse kinematics of every frame; gait events from the force plates and
+the kinematics, compared with the file's; write the IK folder (:mod:`humoc.mocap.ik_files`:
+``ik.mot`` in degrees, residuals in m, ``model.bioMod``), ``events.csv`` (times in s) and
+``results.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from humoc.errors import InputError
+from humoc.mocap import (
+    PLUG_IN_GAIT,
+    compare_with_file_events,
+    detect_gait_events,
+    fill_gaps,
+    load_trial,
+    low_pass,
+)
+from humoc.mocap.ik_files import write_ik_folder
+from humoc.mocap.inverse_kinematics import (
+    InverseKinematics,
+    absent_marker_weights,
+    ik_position_bounds,
+    lower_body_weights,
+    window,
+)
+from humoc.mocap.scaling import scale_model, subject_of
+from humoc.model import DofKind, build_gait_model
+from humoc.workflows.output import Reporter, write_results
+
+NAME = "ik"
+EVENTS_FILE = "events.csv"
+#: Frames from which the normal equations are compiled to C (the compilation costs seconds,
+#: so it pays off on long trials only).
+COMPILE_FROM_FRAMES = 5000
+JOINT_RANGES = ("gait", "anatomical")
+BODY_CHOICES = ("auto", "full", "lower")
+
+
+def parse_frames(text: str | None) -> slice | None:
+    """A ``START:STOP`` frame window (either end may be empty) as a slice; None for none.
+
+    Raises:
+        InputError: text that is not ``START:STOP`` with integer ends.
+    """
+    if not text:
+        return None
+    try:
+        start, stop = (int(v) if v else None for v in text.split(":"))
+    except ValueError:
+        raise InputError("--frames", f"{text!r} is not START:STOP", "e.g. --frames 0:100") from None
+    return slice(start, stop)
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Subject, markers and filtering of the inverse kinematics.
+
+    Attributes:
+        mass_kg: body mass [kg] (default: the trial file's).
+        height_m: body height [m] (default: the trial file's).
+        sex: ``"female"`` or ``"male"``: which de Leva table scales the segment masses.
+        marker_map: a JSON/CSV file renaming the trial's labels, or a bundled map's name.
+        joint_range: ``"gait"`` (Table B.1 bounds) or ``"anatomical"`` (wider, sit-to-stand).
+        body: ``"lower"``: arm and head markers weighted out and those joints held;
+            ``"full"``; ``"auto"``: lower when the trial lacks Plug-in-Gait's upper-body markers.
+        cutoff_hz: marker low-pass cut-off [Hz] (0: no filtering).
+        frames: a window of frames only (None: all).
+
+    Raises:
+        InputError: an unknown ``joint_range`` or ``body``, a negative cut-off.
+    """
+
+    mass_kg: float | None = None
+    height_m: float | None = None
+    sex: str = "female"
+    marker_map: str | None = None
+    joint_range: str = "gait"
+    body: str = "auto"
+    cutoff_hz: float = 6.0
+    frames: slice | None = None
+
+    def __post_init__(self):
+        if self.joint_range not in JOINT_RANGES:
+            raise InputError(
+                "--range", f"unknown joint range {self.joint_range!r}", "use gait or anatomical"
+            )
+        if self.body not in BODY_CHOICES:
+            raise InputError("--body", f"unknown body {self.body!r}", "use auto, full or lower")
+        if not self.cutoff_hz >= 0:
+            raise InputError("--cutoff", f"must be 0 or positive, got {self.cutoff_hz}")
+
+
+def ik_folder(
+    trial_path: Path,
+    out: Path,
+    settings: IKSettings | None = None,
+    *,
+    static: Path | None = None,
+    reporter: Reporter | None = None,
+) -> dict:
+    """Scale, fit and write the IK folder of one trial into ``out`` (created when missing).
+
+    The steps of the module doc, with the static trial ``static`` (.c3d or .trc) scaling the
+    model when given; ``results.json`` is written last, so a folder without it is incomplete.
+    Returns the results (without the header keys of ``results.json``).
+
+    Raises:
+        InputError: an unreadable trial, a missing subject mass or height, missing markers.
+    """
+    settings = settings or IKSettings()
+    reporter = reporter or Reporter(echo=False)
+    mass_kg, height_m, sex = settings.mass_kg, settings.height_m, settings.sex
+    marker_map, joint_range, body = settings.marker_map, settings.joint_range, settings.body
+    cutoff_hz, frames = settings.cutoff_hz, settings.frames
+    trial = load_trial(trial_path, marker_map)
+    absent = absent_marker_weights(trial.markers)
+    recorded = [label for label in trial.markers.labels if label not in absent]
+    lower = body == "lower" or (
+        body == "auto"
+        and any(
+            entry not in PLUG_IN_GAIT.lower_body_required
+            for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
+        )
+    )
+    scaling = None
+    if static is not None:
+        static_trial = load_trial(static, marker_map)
+        if mass_kg is None and static_trial.mass_kg is None:
+            mass_kg = trial.mass_kg
+        if height_m is None and static_trial.height_m is None:
+            height_m = trial.height_m
+        subject = subject_of(static_trial, mass_kg, height_m, sex)
+        weights = lower_body_weights(build_gait_model(subject)) if lower else None
+        reporter.progress(f"scaling from {static} ...")
+        scaling = scale_model(
+            static_trial,
+            mass_kg=subject.mass_kg,
+            height_m=subject.height_m,
+            sex=sex,
+            weights=weights,
+        )
+        model = scaling.model
+    else:
+        model = build_gait_model(subject_of(trial, mass_kg, height_m, sex))
+    weights = {**absent, **(lower_body_weights(model) if lower else {})}
+
+    markers = fill_gaps(trial.markers)
+    if cutoff_hz > 0:
+        markers = low_pass(markers, cutoff_hz)
+    if frames is not None:
+        markers = window(markers, frames)
+    solver = InverseKinematics(
+        model,
+        markers.labels,
+        weights=weights,
+        joint_range=joint_range,
+        source=trial.source,
+        compile=markers.n_frames >= COMPILE_FROM_FRAMES,
+    )
+    reporter.progress(
+        f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
+    )
+    result = solver.solve(markers)
+    out.mkdir(parents=True, exist_ok=True)
+    write_ik_folder(out, result, model)
+
+    detected = detect_gait_events(trial)
+    comparisons = compare_with_file_events(detected, trial.events)
+    events = [
+        {
+            "kind": str(c.detected.kind),
+            "side": str(c.detected.side),
+            "time_s": c.detected.time_s,
+            "source": c.detected.source,
+            "file_time_s": c.file_time_s,
+            "difference_s": c.difference_s,
+        }
+        for c in comparisons
+    ]
+    with open(out / EVENTS_FILE, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(events[0]) if events else ["kind"])
+        writer.writeheader()
+        writer.writerows(
+            {k: ("" if v is None else v) for k, v in event.items()} for event in events
+        )
+
+    summary = _summary(result, model, solver, joint_range, trial, scaling, events, lower)
+    path = write_results(out, NAME, summary)
+    reporter.result(
+        f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "
+        f"mean {summary['marker_mean_residual_m'] * 100:.2f} cm, RMS "
+        f"{summary['marker_rms_m'] * 100:.2f} cm; {len(events)} events"
+    )
+    reporter.progress(f"wrote {path}")
+    return summary
+
+
+def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:
+    bounds = ik_position_bounds(model, joint_range)
+    finite = np.isfinite(result.q).all(axis=1)
+    q = result.q[finite]
+    at_bound = np.isclose(q, bounds[:, 0]) | np.isclose(q, bounds[:, 1])
+    steps = np.abs(np.diff(q, axis=0))
+    rotations = [k for k, d in enumerate(model.tree.dofs) if d.kind is DofKind.ROTATION]
+    largest = steps[:, rotations].max(axis=0) if len(steps) else np.zeros(len(rotations))
+    return {
+        "trial": trial.source,
+        "frames": result.n_frames,
+        "time_s": [float(result.time_s[0]), float(result.time_s[-1])],
+        "frames_per_second": result.frames_per_second,
+        "compiled": solver.kinematics.compiled,
+        "marker_rms_m": float(np.nanmean(result.rms_m)),
+        "marker_mean_residual_m": result.mean_residual_m,
+        "markers": list(result.marker_names),
+        "marker_residuals_m": result.marker_statistics(),
+        "joint_range": joint_range,
+        "lower_body_only": lower,
+        "locked_dofs": list(result.locked_dofs),
+        "fraction_at_bound": {
+            name: float(f)
+            for name, f in zip(model.dof_names, at_bound.mean(axis=0), strict=True)
+            if f > 0 and name not in result.locked_dofs
+        },
+        "largest_frame_step_rad": {
+            model.dof_names[k]: float(v) for k, v in zip(rotations, largest, strict=True)
+        },
+        "events": events,
+        "frame_conversion": None if trial.frame is None else trial.frame.to_dict(),
+        "model": {
+            "kind": str(model.kind),
+            "subject": model.subject.to_dict(),
+            "n_dof": model.nq,
+            "dof_names": list(model.dof_names),
+            "n_markers": len(model.tree.markers),
+            "total_mass_kg": model.tree.total_mass_kg,
+            "biomod": "model.bioMod",
+            "notes": list(model.notes),
+        },
+        "scaling": None if scaling is None else scaling.to_dict(),
+    }

@@ -92,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
         "synthetic walking trial (DIR/synthetic), run inverse kinematics (DIR/ik), the "
         "stability analysis (DIR/analyze) and the dynamic reconstruction of a stride "
         "(DIR/reconstruct) on it, the sit-to-stand of the three mobility levels (DIR/sts), "
-        "and write the report DIR/report.html (about two minutes).",
+        "and write the report DIR/report.html (a few minutes).",
     )
     demo.add_argument(
         "--models-only", action="store_true", help="only the models (a second or two)"

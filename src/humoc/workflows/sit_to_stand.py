@@ -61,7 +61,7 @@ class SitToStandStepSettings:
         problem: the optimal control problem's settings (intervals, formulation).
 
     Raises:
-        InputError: an unknown level, a non-positive seat height.
+        InputError: an unknown level.
     """
 
     level: str = str(MobilityLevel.UNIMPAIRED)
@@ -76,8 +76,6 @@ class SitToStandStepSettings:
             raise InputError(
                 "--level", f"unknown level {self.level!r}", "use one of " + ", ".join(LEVELS)
             )
-        if self.seat_height_m is not None and not self.seat_height_m > 0:
-            raise InputError("--seat-height", f"must be positive, got {self.seat_height_m}")
 
 
 def _study(model, level, step: SitToStandStepSettings, knee_flexion=None) -> SitToStand:

@@ -4,6 +4,7 @@ and reconstruction measures (docs/batch.md).
 """
 
 from humoc.batch.cohort import TrialSpec, discover_cohort
+from humoc.batch.folder import BatchSettings, batch_folder
 from humoc.batch.pipeline import (
     PIPELINE,
     Step,
@@ -19,10 +20,12 @@ from humoc.batch.table import cohort_table, write_cohort_table
 __all__ = [
     "PIPELINE",
     "BatchResult",
+    "BatchSettings",
     "Step",
     "StepResultError",
     "TrialContext",
     "TrialSpec",
+    "batch_folder",
     "cohort_table",
     "discover_cohort",
     "reconstruction_step",

@@ -30,7 +30,7 @@ LAYER_OF = {package: rank for rank, packages in enumerate(LAYERS) for package in
 
 #: Imports inside functions that cross layers, each with its reason; keep this short.
 FUNCTION_LEVEL_EXCEPTIONS = {
-    # a plot's numbers only; to be moved to module level when the study files are split
+    # the numbers of a plot of the gait reconstruction's files only
     ("studies", "humoc.stability.contact"),
 }
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
+from humoc.ocp import Ipopt
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
     FOREFOOT_CONTACTS,
@@ -132,9 +133,6 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
         torque_limit_nm=args.torque_limit,
         marker_weight=args.marker_weight,
         grf_weight=args.grf_weight,
-        max_iterations=args.max_iterations,
-        parallel_threads=args.threads,
-        codegen=args.codegen,
     )
     return reconstruction.ReconstructionStepSettings(
         problem=problem,
@@ -163,5 +161,8 @@ def run(args, reporter: Reporter) -> int:
         ik_settings=ik_settings,
         forces=args.forces,
         reporter=reporter,
+        solver=Ipopt(max_iterations=args.max_iterations),
+        parallel_threads=args.threads,
+        codegen=args.codegen,
     )
     return EXIT_OK if results["converged"] else EXIT_FAILURE

@@ -20,19 +20,19 @@ from pathlib import Path
 from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.errors import InputError
 from humoc.figures import save_figure
-from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.mocap import load_ik_result, load_trial
 from humoc.model import (
     PROSTHETIC_RIGID_JOINTS,
     joints_without_observed_dofs,
     prosthetic_variant,
     with_rigid_joints,
 )
-from humoc.studies import gait_reconstruction_files as files
 from humoc.studies.gait_reconstruction import (
     GaitReconstruction,
     ReconstructionResult,
     ReconstructionSettings,
     consecutive_strides,
+    files,
     grf_validation,
     reconstruction_events,
     stability_analysis,
@@ -198,6 +198,9 @@ def reconstruction_folder(
     *,
     forces: Path | None = None,
     reporter: Reporter | None = None,
+    solver=None,
+    parallel_threads: int = 1,
+    codegen: bool = False,
 ) -> dict:
     """Reconstruct the strides of a trial from its IK folder into ``out`` (created when
     missing): the files of the module doc, ``results.json`` last. Returns the results (without
@@ -209,6 +212,9 @@ def reconstruction_folder(
             model and its joint angles).
         settings: strides, model and problem (default :class:`ReconstructionStepSettings`).
         forces: with a .trc, the ground reactions recorded with it (.mot/.sto).
+        solver: the solver of each stride's problem (None: the study's default IPOPT).
+        parallel_threads: threads for the node functions of the solve.
+        codegen: compile the node derivatives to C (cached) for the solve.
     Raises:
         InputError: an unreadable trial or IK folder, missing or out-of-order events, too
             few strides, an unknown prosthesis.
@@ -234,21 +240,11 @@ def reconstruction_folder(
     events = reconstruction_events(trial)
     starts = stride_starts(events, strides, start_s, one_by_one, trial.source)
     joint = 1 if one_by_one else strides
-    markers = low_pass(fill_gaps(trial.markers)) if problem.marker_weight > 0 else None
     entries, converged = [], True
     for index, start in enumerate(starts):
         started = time.perf_counter()
-        study = GaitReconstruction(
-            model,
-            ik.result.time_s,
-            ik_q,
-            events,
-            problem,
-            start_s=start,
-            markers=markers,
-            plates=trial.force_plates,
-            source=trial.source,
-            strides=joint,
+        study = GaitReconstruction.from_trial(
+            trial, ik, problem, start_s=start, strides=joint, model=model, ik_q=ik_q
         )
         label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
         reporter.progress(
@@ -256,7 +252,12 @@ def reconstruction_folder(
             f" s, {len(study.stages)} phases ({problem.sequence}, forefoot"
             f" {problem.forefoot_contact}), solving ..."
         )
-        result = study.solve(progress=reporter.solver_progress(every_s=2.0))
+        result = study.solve(
+            solver,
+            progress=reporter.solver_progress(every_s=2.0),
+            parallel_threads=parallel_threads,
+            codegen=codegen,
+        )
         folder = out if len(starts) == 1 else out / f"stride_{index + 1}"
         entry = write_stride(result, trial.force_plates, folder)
         entry["wall_s"] = time.perf_counter() - started
@@ -307,10 +308,14 @@ def reconstruct_trial(
     ik_settings: IKSettings | None = None,
     forces: Path | None = None,
     reporter: Reporter | None = None,
+    solver=None,
+    parallel_threads: int = 1,
+    codegen: bool = False,
 ) -> dict:
     """:func:`reconstruction_folder` of a trial, with the inverse kinematics into ``out/ik``
     first when no IK folder ``ik_path`` is given (``ik_settings``, the static trial
-    ``static``; the marker map of ``settings``). The trial is read first, so that a bad trial is
+    ``static``; the marker map of ``settings``); ``solver``, ``parallel_threads`` and
+    ``codegen`` are the solve's runtime options. The trial is read first, so that a bad trial is
     refused before the inverse kinematics runs.
 
     Raises:
@@ -323,5 +328,13 @@ def reconstruct_trial(
         ik_path = out / "ik"
         ik_folder(trial_path, ik_path, ik_settings, static=static, reporter=reporter)
     return reconstruction_folder(
-        trial_path, ik_path, out, settings, forces=forces, reporter=reporter
+        trial_path,
+        ik_path,
+        out,
+        settings,
+        forces=forces,
+        reporter=reporter,
+        solver=solver,
+        parallel_threads=parallel_threads,
+        codegen=codegen,
     )

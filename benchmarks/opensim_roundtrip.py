@@ -40,10 +40,11 @@ def main(folder: Path, trial: Path) -> dict:
                 folder, Path(scratch) / "id_nodes"
             ),
             "ik": opensim_compare.inverse_kinematics_figures(
-                Path(results["ik"]), trial, Path(scratch) / "ik", stride
+                Path(results["ik"]).resolve(), trial, Path(scratch) / "ik", stride
             ),
         }
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(Path(sys.argv[1]), Path(sys.argv[2])), indent=1))
+    # absolute paths: OpenSim runs in a scratch folder (where it leaves its opensim.log)
+    print(json.dumps(main(Path(sys.argv[1]).resolve(), Path(sys.argv[2]).resolve()), indent=1))

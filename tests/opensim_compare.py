@@ -31,7 +31,7 @@ from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind
 from humoc.ocp.solution import Solution
 
-PROBE = Path(__file__).with_name("opensim_probe.py")
+PROBE = Path(__file__).resolve().with_name("opensim_probe.py")
 #: The weight of humoc's IK prior toward the neutral pose (its default) [m/rad].
 HUMOC_NEUTRAL_WEIGHT_M_PER_RAD = (
     inspect.signature(InverseKinematics.solve).parameters["neutral_weight_m_per_rad"].default
@@ -61,11 +61,12 @@ def run_probe(request: dict, timeout_s: float = 900.0) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         asked, answer = Path(folder) / "request.json", Path(folder) / "response.json"
         asked.write_text(json.dumps(request))
-        done = subprocess.run(
+        done = subprocess.run(  # in the scratch folder, where OpenSim leaves its opensim.log
             [sys.executable, str(PROBE), str(asked), str(answer)],
             capture_output=True,
             text=True,
             timeout=timeout_s,
+            cwd=folder,
         )
         if done.returncode != 0:
             raise RuntimeError(

@@ -32,6 +32,7 @@ from humoc.model.osim import TRANSLATION_SUFFIX, osim_text, write_osim
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.studies.gait_reconstruction import ReconstructionResult
 from humoc.studies.gait_reconstruction.opensim import foot_loads, write_opensim_files
+from humoc.workflows.reconstruction import reconstruct_trial
 from opensim_compare import (
     inverse_dynamics_at_nodes,
     inverse_dynamics_tool,
@@ -327,11 +328,10 @@ def test_opensim_applies_the_exported_loads_as_humoc(gait, tmp_path):
 def pig_reconstruction(tmp_path_factory):
     if not WALK.is_file():
         pytest.skip(f"recording not found: {WALK}")
-    from humoc.cli.main import main  # the one entry point that runs IK and reconstruction
-
     out = tmp_path_factory.mktemp("opensim_pig") / "recon"
-    code = main(["reconstruct", str(WALK), "--static", str(STATIC), "--out", str(out), "--quiet"])
-    assert code == 0
+    out.mkdir()
+    results = reconstruct_trial(WALK, out, static=STATIC)  # humoc reconstruct's defaults
+    assert results["converged"]
     return out
 
 

@@ -32,11 +32,13 @@ import scipy.sparse
 
 from humoc.ocp.codegen import compiled_derivative
 
-#: How each kind of node derivative is built (looked up at call time).
+#: How each kind of node derivative is built (looked up at call time); ``fixed`` trailing
+#: inputs are not differentiated and follow the derivative's own inputs (the constants of a
+#: node function lifted by :func:`humoc.ocp.codegen.lift_constants`).
 BUILDERS = {
-    "hessian": lambda f: _node_hessian(f, False),
-    "gauss_newton": lambda f: _node_hessian(f, True),
-    "jacobian": lambda f: _node_jacobian(f),
+    "hessian": lambda f, fixed=0: _node_hessian(f, False, fixed),
+    "gauss_newton": lambda f, fixed=0: _node_hessian(f, True, fixed),
+    "jacobian": lambda f, fixed=0: _node_jacobian(f, fixed),
 }
 
 
@@ -80,19 +82,27 @@ def derivative_requests(transcription, kinds: set[str]) -> list[tuple]:
     return out
 
 
-def _node_hessian(function: ca.Function, gauss_newton: bool) -> ca.Function:
-    """(z_1, ..., z_m, mu) -> d2/dz2 mu^T F(z), or 2 J^T J for Gauss-Newton (mu ignored)."""
-    inputs = [ca.SX.sym(f"z{i}", function.size_in(i)) for i in range(function.n_in())]
+def _fixed_inputs(function: ca.Function, fixed: int) -> list:
+    n = function.n_in() - fixed
+    return [ca.SX.sym(f"c{i}", function.sparsity_in(n + i)) for i in range(fixed)]
+
+
+def _node_hessian(function: ca.Function, gauss_newton: bool, fixed: int = 0) -> ca.Function:
+    """(z_1, ..., z_m, mu, c...) -> d2/dz2 mu^T F(z, c), or 2 J^T J for Gauss-Newton (mu
+    ignored); the last ``fixed`` inputs ``c`` of F are not differentiated."""
+    n = function.n_in() - fixed
+    inputs = [ca.SX.sym(f"z{i}", function.size_in(i)) for i in range(n)]
+    extra = _fixed_inputs(function, fixed)
     mu = ca.SX.sym("mu", function.numel_out(0))
     z = ca.vertcat(*[ca.vec(i) for i in inputs])
-    value = ca.vec(function(*inputs))
+    value = ca.vec(function(*inputs, *extra))
     if gauss_newton:
         jacobian = ca.jacobian(value, z)
         hessian = 2 * ca.mtimes(jacobian.T, jacobian)
     else:
         hessian, _ = ca.hessian(ca.dot(mu, value), z)
     kind = "gauss_newton" if gauss_newton else "hessian"
-    return ca.Function(f"{function.name()}_{kind}", [*inputs, mu], [hessian])
+    return ca.Function(f"{function.name()}_{kind}", [*inputs, mu, *extra], [hessian])
 
 
 class _Assembly:
@@ -299,11 +309,15 @@ def lagrangian_hessian(
     )
 
 
-def _node_jacobian(function: ca.Function) -> ca.Function:
-    inputs = [ca.SX.sym(f"z{i}", function.size_in(i)) for i in range(function.n_in())]
+def _node_jacobian(function: ca.Function, fixed: int = 0) -> ca.Function:
+    n = function.n_in() - fixed
+    inputs = [ca.SX.sym(f"z{i}", function.size_in(i)) for i in range(n)]
+    extra = _fixed_inputs(function, fixed)
     z = ca.vertcat(*[ca.vec(i) for i in inputs])
     return ca.Function(
-        f"{function.name()}_jacobian", inputs, [ca.jacobian(ca.vec(function(*inputs)), z)]
+        f"{function.name()}_jacobian",
+        [*inputs, *extra],
+        [ca.jacobian(ca.vec(function(*inputs, *extra)), z)],
     )
 
 

@@ -1,0 +1,114 @@
+"""The compiled-derivative cache is keyed by a problem's structure, not by its numbers.
+
+Two subjects (other segment lengths, masses and marker offsets) give node functions of one
+structure: the first compiles, the second loads the same libraries, and both give the numbers
+of the non-compiled path.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from humoc.anthropometry import preset
+from humoc.dynamics import ModelFunctions
+from humoc.model import build_gait_model
+from humoc.ocp import Ipopt, codegen, hessian
+from test_contact_ocp import stepping_problem
+
+from ocp_models import planar_biped
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("HUMOC_CACHE", str(tmp_path))
+    monkeypatch.setattr(codegen, "_loaded", {})
+    return tmp_path
+
+
+def _dynamics_node(functions: ModelFunctions, points) -> ca.Function:
+    """An implicit-dynamics node function as the transcription builds one."""
+    nq = functions.nq
+    q, qd, a = (ca.SX.sym(s, nq) for s in ("q", "qd", "a"))
+    lam = ca.SX.sym("lam", 2 * len(points))
+    axes = tuple((p, axis) for p in points for axis in ("x", "z"))
+    _, jacobian, bias = functions.axis_rows(axes)(q, qd)
+    residual = functions.inverse_dynamics(q, qd, a) - ca.mtimes(jacobian.T, lam)
+    return ca.Function("dynamics", [q, qd, a, lam], [ca.vertcat(residual, jacobian @ a + bias)])
+
+
+@pytest.fixture(scope="module")
+def two_subjects():
+    """The gait model of two presets (other heights, masses, proportions)."""
+    return tuple(
+        ModelFunctions(build_gait_model(preset(name)))
+        for name in ("adult-male-average", "adult-female-prosthetic")
+    )
+
+
+def test_two_subjects_share_the_structure_and_differ_in_numbers(two_subjects):
+    points = ("heel_right", "hallux_left")
+    first, second = (codegen.lift_constants(_dynamics_node(f, points)) for f in two_subjects)
+    assert first.key == second.key
+    assert first.constants.shape == second.constants.shape
+    assert not np.allclose(first.constants, second.constants)
+    # the replayed graph with each subject's constants is each subject's function
+    parametric = first.parametric()
+    rng = np.random.default_rng(1)
+    for lifted in (first, second):
+        args = [rng.normal(size=lifted.function.size1_in(i)) for i in range(4)]
+        expected = np.asarray(lifted.function(*args))
+        replayed = np.asarray(parametric(*args, lifted.constants))
+        assert np.abs(replayed - expected).max() <= 1e-12 * (1 + np.abs(expected).max())
+    other = codegen.lift_constants(_dynamics_node(two_subjects[0], ("heel_right",)))
+    assert other.key != first.key
+
+
+def test_cache_folder_follows_the_settings(monkeypatch, tmp_path):
+    monkeypatch.delenv("HUMOC_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert codegen.cache_folder() == tmp_path / "xdg" / "humoc" / "codegen"
+    monkeypatch.setenv("HUMOC_CACHE", str(tmp_path / "mine"))
+    assert codegen.cache_folder() == tmp_path / "mine"
+
+
+def test_second_subject_loads_the_first_ones_library_with_its_own_numbers(cache):
+    """A node Hessian and Jacobian compiled for one subject serve another: one library per
+    kind, and each subject's compiled derivative equals its symbolic one (1e-10)."""
+    subjects = (planar_biped(4.4, 20.5), planar_biped(5.3, 23.7))
+    nodes = [_dynamics_node(f, ("foot_left", "foot_right")) for f in subjects]
+    before = codegen.compilations
+    reports = []
+    requests = [(nodes[0], kind, hessian.BUILDERS[kind]) for kind in ("hessian", "jacobian")]
+    assert codegen.compile_derivatives(requests, progress=lambda *a: reports.append(a)) == 2
+    assert [r[:2] for r in reports] == [(0, 2), (1, 2), (2, 2)]
+    rng = np.random.default_rng(2)
+    for node in nodes:
+        args = [rng.normal(size=node.size1_in(i)) for i in range(node.n_in())]
+        mu = rng.normal(size=node.numel_out(0))
+        for kind, extra in (("hessian", [mu]), ("jacobian", [])):
+            compiled = codegen.compiled_derivative(node, kind, hessian.BUILDERS[kind])
+            symbolic = hessian.BUILDERS[kind](node)
+            expected = np.asarray(ca.densify(symbolic(*args, *extra)))
+            value = np.asarray(ca.densify(compiled(*args, *extra)))
+            assert np.abs(value - expected).max() <= 1e-10 * (1 + np.abs(expected).max())
+    assert codegen.compilations - before == 2
+    assert len(list(cache.glob("*.so"))) == 2
+
+
+def test_a_new_subject_solves_without_compiling_and_as_without_codegen(cache):
+    """The stepping biped of two subjects: the second one's solve with compiled derivatives
+    compiles nothing and equals its solve without them (objective and solution, 1e-6)."""
+    first = stepping_problem(planar_biped(4.4, 20.5)).solve(Ipopt(), codegen=True)
+    assert first.success
+    compiled = codegen.compilations
+    codegen._loaded.clear()  # as in a new process (the fixture restores the dictionary)
+    other = planar_biped(4.6, 22.3)
+    second = stepping_problem(other).solve(Ipopt(), codegen=True)
+    assert codegen.compilations == compiled
+    plain = stepping_problem(other).solve(Ipopt())
+    assert second.success and plain.success
+    assert second.objective == pytest.approx(plain.objective, rel=1e-6)
+    assert np.abs(second.x - plain.x).max() <= 1e-6 * np.abs(plain.x).max()
+    assert abs(second.objective - first.objective) > 1e-3 * abs(first.objective)

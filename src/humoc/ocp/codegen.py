@@ -38,7 +38,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -138,34 +138,53 @@ def _instructions(function: ca.Function):
     """The function's instructions without its constants: (op, operands, outputs) with each
     operand the index of the instruction (in this list) that computed it, or -1 for a
     constant; and the constants' values, use after use."""
+    op_of, inputs_of = function.instruction_id, function.instruction_input
+    outputs_of, constant_of = function.instruction_output, function.instruction_constant
+    const, source, sink = ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT
+    if ca.OP_PARAMETER in {op_of(k) for k in range(function.n_instructions())}:
+        raise ValueError(f"{function.name()} has free variables")
     producer: dict[int, int] = {}  # work slot -> instruction (in the list), -1: a constant
     values: dict[int, float] = {}
     instructions, constants = [], []
     for k in range(function.n_instructions()):
-        op = function.instruction_id(k)
-        args = function.instruction_input(k)
-        result = function.instruction_output(k)
-        if op == ca.OP_CONST:
-            producer[result[0]] = -1
-            values[result[0]] = function.instruction_constant(k)
+        op = op_of(k)
+        if op == const:
+            slot = outputs_of(k)[0]
+            producer[slot] = -1
+            values[slot] = constant_of(k)
             continue
-        if op == ca.OP_PARAMETER:
-            raise ValueError(f"{function.name()} has free variables")
-        if op == ca.OP_INPUT:
-            operands = tuple(args)
-        else:
-            operands = tuple(producer[a] for a in args)
+        args = inputs_of(k)
+        if op == source:
+            producer[outputs_of(k)[0]] = len(instructions)
+            instructions.append((op, tuple(args), ()))
+            continue
+        operands = tuple(producer[a] for a in args)
+        if -1 in operands:
             constants += [values[a] for a in args if producer[a] == -1]
-        if op == ca.OP_OUTPUT:
-            instructions.append((op, operands, tuple(result)))
+        if op == sink:
+            instructions.append((op, operands, tuple(outputs_of(k))))
         else:
-            producer[result[0]] = len(instructions)
+            producer[outputs_of(k)[0]] = len(instructions)
             instructions.append((op, operands, ()))
     return instructions, np.asarray(constants, dtype=float)
 
 
+#: Lifted node functions of this process, by the function's id (the entry keeps it alive).
+_lifted: dict[int, LiftedFunction] = {}
+
+
 def lift_constants(function: ca.Function) -> LiftedFunction:
-    """Split an SX ``function`` into the key of its structure and its constants' values."""
+    """Split an SX ``function`` into the key of its structure and its constants' values
+    (computed once per function object in a process)."""
+    known = _lifted.get(id(function))
+    if known is not None and known.function is function:
+        return known
+    lifted = _lift(function)
+    _lifted[id(function)] = lifted
+    return lifted
+
+
+def _lift(function: ca.Function) -> LiftedFunction:
     if not function.is_a("SXFunction"):
         raise ValueError(f"{function.name()}: only SX functions are lifted")
     instructions, constants = _instructions(function)
@@ -328,14 +347,27 @@ def compile_derivatives(
     report = progress or (lambda *args: None)
     report(0, total, "", 0.0)
     started = time.perf_counter()
+    done = 0
+    lock = threading.Lock()
+
+    def finished(name):
+        def tell(job):
+            nonlocal done
+            if job.exception() is None:
+                with lock:
+                    done += 1
+                    report(done, total, name, time.perf_counter() - started)
+
+        return tell
+
     workers = workers or os.cpu_count() or 1
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        jobs = {}
+        jobs = []
         for lifted, kind, build, library in missing.values():
             derivative = _built(lifted, kind, build)
             job = pool.submit(_compile, derivative.name(), _source(derivative), library)
-            jobs[job] = derivative.name()
-        for done, job in enumerate(as_completed(jobs), start=1):
+            job.add_done_callback(finished(derivative.name()))
+            jobs.append(job)
+        for job in jobs:
             job.result()
-            report(done, total, jobs[job], time.perf_counter() - started)
     return total

@@ -21,7 +21,7 @@ from humoc.anthropometry import (
     preset,
     segment_table,
 )
-from humoc.cli import analyze, batch, design, ik, reconstruct, report, sts, synthetic
+from humoc.cli import analyze, batch, design, ik, prepare, reconstruct, report, sts, synthetic
 from humoc.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -43,7 +43,7 @@ from humoc.model import (
 from humoc.report import write_report
 
 # Subcommands kept in their own modules (see humoc.cli.common).
-COMMAND_MODULES: tuple = (synthetic, ik, analyze, reconstruct, sts, design, report, batch)
+COMMAND_MODULES: tuple = (synthetic, ik, analyze, reconstruct, sts, design, report, batch, prepare)
 
 EXAMPLES = """examples:
   humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly

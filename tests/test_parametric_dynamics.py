@@ -168,3 +168,50 @@ def test_layout_names_every_entry_and_refuses_another_structure(all_models):
     assert theta[names.index("gravity_z")] == tree.gravity[2]
     with pytest.raises(ValueError, match="differ"):
         layout.vector(all_models["sts2d"].tree)
+
+
+def test_a_body_number_identified_from_a_motion():
+    """The same functions make a body number an unknown: a pendulum's centre-of-mass
+    distance recovered from its unforced swing (the period depends on nothing else)."""
+    from scipy.integrate import solve_ivp
+
+    from humoc.model import Axis, DegreeOfFreedom, DofKind, Marker, Segment, SegmentTree
+    from humoc.ocp import LeastSquares, OptimalControlProblem, Phase, SharedParameter, guess
+
+    true_length, swing_s, intervals = 0.8, 1.5, 60
+    rod = Segment(
+        "rod",
+        None,
+        (0.0, 0.0, 0.0),
+        (DegreeOfFreedom("angle", DofKind.ROTATION, Axis.Y, (-3, 3), (-20, 20), None),),
+        2.0,
+        (0.0, 0.0, -1.1),  # the template's guess; the solve finds the true one
+        (0.0, 0.0, 0.0),
+    )
+    tree = SegmentTree((rod,), markers=(Marker("tip", "rod", (0.0, 0.0, -1.0)),))
+    functions = ParametricModelFunctions(tree)
+    theta = parameter_vector(tree)
+    com_z = functions.layout.names.index("rod/com_z")
+    lower, upper = theta.copy(), theta.copy()
+    lower[com_z], upper[com_z] = -2.0, -0.3
+
+    def pendulum(_, state):  # a point mass at distance L: angle'' = -(g / L) sin(angle)
+        return [state[1], -9.81 / true_length * np.sin(state[0])]
+
+    times = np.linspace(0.0, swing_s, intervals + 1)
+    measured = solve_ivp(pendulum, (0, swing_s), [0.6, 0.0], t_eval=times, rtol=1e-12).y[0]
+
+    def track(node):
+        index = ca.floor(node.t / swing_s * intervals + 0.5)
+        basis = ca.vertcat(*[ca.if_else(index == k, 1.0, 0.0) for k in range(intervals + 1)])
+        return node.q - ca.dot(ca.DM(measured), basis)
+
+    problem = OptimalControlProblem()
+    problem.add_parameter(SharedParameter("body", theta.size, theta, lower, upper))
+    problem.add_phase(Phase("swing", functions, intervals, swing_s, model_parameter="body"))
+    problem.add_objective("track", LeastSquares(track, "swing"))
+    problem.set_initial_guess("swing", "q", guess.linear([0.6], [float(measured[-1])]))
+    solution = problem.solve()
+    assert solution.success
+    found = -solution.parameters["body"][com_z]
+    assert found == pytest.approx(true_length, rel=2e-3)

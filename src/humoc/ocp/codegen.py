@@ -141,7 +141,7 @@ def _instructions(function: ca.Function):
     op_of, inputs_of = function.instruction_id, function.instruction_input
     outputs_of, constant_of = function.instruction_output, function.instruction_constant
     const, source, sink = ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT
-    if ca.OP_PARAMETER in {op_of(k) for k in range(function.n_instructions())}:
+    if function.has_free():
         raise ValueError(f"{function.name()} has free variables")
     producer: dict[int, int] = {}  # work slot -> instruction (in the list), -1: a constant
     values: dict[int, float] = {}

@@ -4,9 +4,10 @@ The same problem and solver as ``stride_three_phase.implicit_ipopt_exact`` (node
 exact Hessian, MUMPS), with only the KKT solve changed: MUMPS orderings, scalings and pivot
 tolerance, and SPRAL (built into CasADi's IPOPT). The HSL solvers (MA27, MA57, MA86, MA97) and
 Pardiso are loaded at run time from user-provided libraries that no package registry carries
-freely, so they are not here. IPOPT's own timing statistics give the time spent in the
-scaling, symbolic and numeric factorisations and back-solves of the KKT systems
-(``linear_s``, wall) next to the whole solve.
+freely, so they are not here. IPOPT's own timing statistics give its CPU and wall time in the
+primal-dual (KKT) system solves (``kkt_cpu_s``: factorisations, back-solves, iterative
+refinement), in the function evaluations and overall; on a shared machine the CPU times are
+the ones to compare.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/kkt_solvers.py [case ...]
 """
@@ -25,7 +26,16 @@ from humoc.ocp import Ipopt
 
 from harness import report, run_cases
 
-COLUMNS = ["case", "status", "iterations", "wall_s", "solve_s", "linear_s", "peak_rss_mb"]
+COLUMNS = [
+    "case",
+    "status",
+    "iterations",
+    "wall_s",
+    "solve_s",
+    "ipopt_cpu_s",
+    "kkt_cpu_s",
+    "evaluations_cpu_s",
+]
 
 
 def _run(**options) -> dict:
@@ -39,22 +49,24 @@ def _run(**options) -> dict:
         }
         solution = build().solve(Ipopt(hessian="exact", options=options))
         text = log.read_text()
-    linear = 0.0
-    for name in (
-        "LinearSystemScaling",
-        "LinearSystemSymbolicFactorization",
-        "LinearSystemFactorization",
-        "LinearSystemBackSolve",
+    timings = {}
+    for key, name in (
+        ("kkt", "PDSystemSolverTotal"),
+        ("ipopt", "OverallAlgorithm"),
+        ("evaluations", "Function Evaluations"),
     ):
-        found = re.search(rf"^\s*{name}\.*:.*wall:\s*([\d.]+)\)", text, re.MULTILINE)
+        found = re.search(
+            rf"^\s*{name}\.*:\s*([\d.]+) \(sys:\s*[\d.]+ wall:\s*([\d.]+)\)", text, re.MULTILINE
+        )
         if found:
-            linear += float(found.group(1))
+            timings[f"{key}_cpu_s"] = float(found.group(1))
+            timings[f"{key}_wall_s"] = float(found.group(2))
     return {
         "status": solution.status,
         "iterations": solution.iterations,
         "objective": solution.objective,
         "solve_s": solution.timings_s["solve"],
-        "linear_s": linear,
+        **timings,
     }
 
 
@@ -107,7 +119,7 @@ def spral_matching():
     """SPRAL with matching-based ordering and scaling (for indefinite systems)."""
     os.environ.setdefault("OMP_CANCELLATION", "TRUE")
     os.environ.setdefault("OMP_PROC_BIND", "TRUE")
-    return _run(linear_solver="spral", spral_ordering="matching", spral_scaling="matching")
+    return _run(linear_solver="spral", spral_order="matching", spral_scaling="matching")
 
 
 CASES = [

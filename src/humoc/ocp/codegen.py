@@ -37,6 +37,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -169,18 +170,23 @@ def _instructions(function: ca.Function):
     return instructions, np.asarray(constants, dtype=float)
 
 
-#: Lifted node functions of this process, by the function's id (the entry keeps it alive).
-_lifted: dict[int, LiftedFunction] = {}
+#: The node functions lifted last in this process, by the function's id (an entry keeps its
+#: function alive; the oldest go beyond ``_LIFTED_KEPT``, a few transcriptions' worth).
+_lifted: OrderedDict[int, LiftedFunction] = OrderedDict()
+_LIFTED_KEPT = 512
 
 
 def lift_constants(function: ca.Function) -> LiftedFunction:
     """Split an SX ``function`` into the key of its structure and its constants' values
-    (computed once per function object in a process)."""
+    (computed once per function object, for the last few hundred functions of a process)."""
     known = _lifted.get(id(function))
     if known is not None and known.function is function:
+        _lifted.move_to_end(id(function))
         return known
     lifted = _lift(function)
     _lifted[id(function)] = lifted
+    while len(_lifted) > _LIFTED_KEPT:
+        _lifted.popitem(last=False)
     return lifted
 
 

@@ -22,11 +22,7 @@ from humoc.mocap import (
 )
 from humoc.mocap.synthetic import synthetic_walk
 from humoc.ocp import codegen, solvers
-from humoc.studies.gait_reconstruction import (
-    GaitReconstruction,
-    ReconstructionSettings,
-    reconstruction_events,
-)
+from humoc.studies.gait_reconstruction import GaitReconstruction, reconstruction_events
 from humoc.studies.preparation import _template_q
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
@@ -39,15 +35,12 @@ pytestmark = [
 ]
 
 
-CODEGEN = ReconstructionSettings(codegen=True)
-
-
 class _StoppedBeforeCompilingError(Exception):
     pass
 
 
 def _libraries(study, monkeypatch) -> set[str]:
-    """The library names ``study.solve()`` (with compiled derivatives) would compile or load."""
+    """The library names ``study.solve(codegen=True)`` would compile or load."""
     asked = []
 
     def capture(requests, *args, **kwargs):
@@ -56,7 +49,7 @@ def _libraries(study, monkeypatch) -> set[str]:
 
     monkeypatch.setattr(solvers, "compile_derivatives", capture)
     with pytest.raises(_StoppedBeforeCompilingError):
-        study.solve()
+        study.solve(codegen=True)
     return {codegen.library_path(f, kind).name for f, kind, _ in asked}
 
 
@@ -75,7 +68,7 @@ def test_another_subject_needs_no_other_library(recorded, monkeypatch):
     events = reconstruction_events(trial)
     ours, theirs = (
         _libraries(
-            GaitReconstruction(model, ik.time_s, ik.q, events, CODEGEN, plates=trial.force_plates),
+            GaitReconstruction(model, ik.time_s, ik.q, events, plates=trial.force_plates),
             monkeypatch,
         )
         for model in (first, second)
@@ -93,7 +86,7 @@ def test_the_prepared_template_covers_a_recorded_stride_but_its_fitting_terms(
     trial, first, _, ik = recorded
     events = reconstruction_events(trial)
     recorded_libraries = _libraries(
-        GaitReconstruction(first, ik.time_s, ik.q, events, CODEGEN, plates=trial.force_plates),
+        GaitReconstruction(first, ik.time_s, ik.q, events, plates=trial.force_plates),
         monkeypatch,
     )
     walk = synthetic_walk()
@@ -106,7 +99,6 @@ def test_the_prepared_template_covers_a_recorded_stride_but_its_fitting_terms(
             walk.time_s,
             _template_q(walk.time_s, walk.q),
             walk.events,
-            CODEGEN,
             start_s=start,
             plates=walk.plates,
         ),

@@ -25,6 +25,7 @@ from humoc.mocap import EventKind, Side
 from humoc.mocap.synthetic import synthetic_walk
 from humoc.ocp import codegen
 from humoc.studies.gait_reconstruction import GaitReconstruction, ReconstructionSettings
+from humoc.studies.gait_reconstruction.problem import DEFAULT_SOLVER
 
 TEMPLATE_OFFSET_RAD = 1e-3
 
@@ -63,14 +64,14 @@ def _template_q(time_s: np.ndarray, q: np.ndarray) -> np.ndarray:
 def prepare_reconstruction(
     settings: ReconstructionSettings | None = None,
     sides: tuple[Side, ...] = (Side.LEFT, Side.RIGHT),
+    solver=None,
 ) -> Preparation:
     """Compile the node derivatives of a one-stride reconstruction with ``settings`` (default
-    :class:`ReconstructionSettings`, compiled derivatives switched on) for strides starting
-    with each of ``sides``' toe off; progress goes to standard error
-    (:func:`humoc.ocp.codegen.report_to_stderr`)."""
-    settings = dataclasses.replace(
-        settings or ReconstructionSettings(), codegen=True, max_iterations=0
-    )
+    :class:`ReconstructionSettings`) solved by ``solver`` (default: the study's) with compiled
+    derivatives, for strides starting with each of ``sides``' toe off; progress goes to
+    standard error (:func:`humoc.ocp.codegen.report_to_stderr`)."""
+    settings = settings or ReconstructionSettings()
+    solver = dataclasses.replace(solver or DEFAULT_SOLVER, max_iterations=0)
     started = time.perf_counter()
     before = codegen.compilations
     walk = synthetic_walk()
@@ -90,7 +91,7 @@ def prepare_reconstruction(
             plates=walk.plates,
             source="synthetic template",
         )
-        study.solve()
+        study.solve(solver, codegen=True)
         done.append(str(side))
     return Preparation(
         codegen.cache_folder(),

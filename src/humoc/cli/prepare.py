@@ -11,9 +11,9 @@ import os
 from pathlib import Path
 
 from humoc.cli.common import EXIT_OK, add_common
-from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.mocap import Side
 from humoc.studies.preparation import prepare_reconstruction
+from humoc.workflows.output import Reporter, prepare_output_folder, write_results
 
 NAME = "prepare"
 

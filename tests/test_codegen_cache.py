@@ -112,3 +112,15 @@ def test_a_new_subject_solves_without_compiling_and_as_without_codegen(cache):
     assert second.objective == pytest.approx(plain.objective, rel=1e-6)
     assert np.abs(second.x - plain.x).max() <= 1e-6 * np.abs(plain.x).max()
     assert abs(second.objective - first.objective) > 1e-3 * abs(first.objective)
+
+
+def test_preparation_settings_check_the_sides():
+    from humoc.errors import InputError
+    from humoc.mocap import Side
+    from humoc.workflows.preparation import PreparationSettings
+
+    assert PreparationSettings(sides=("left",)).sides == (Side.LEFT,)
+    with pytest.raises(InputError, match="side"):
+        PreparationSettings(sides=("up",))
+    with pytest.raises(InputError, match="side"):
+        PreparationSettings(sides=())

@@ -12,7 +12,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from humoc.workflows import analysis, design, ik, models, reconstruction, sit_to_stand, synthetic
+from humoc.workflows import (
+    analysis,
+    design,
+    ik,
+    models,
+    preparation,
+    reconstruction,
+    sit_to_stand,
+    synthetic,
+)
 
 
 @dataclass(frozen=True)
@@ -73,6 +82,12 @@ WORKFLOWS: dict[str, Workflow] = {
             design.design_folder,
             design.DesignSettings,
             "optimal design of sit-to-stand assistance devices (thesis ch. 7)",
+        ),
+        Workflow(
+            preparation.NAME,
+            preparation.preparation_folder,
+            preparation.PreparationSettings,
+            "compile the reconstruction's node derivatives once, for every subject",
         ),
     )
 }

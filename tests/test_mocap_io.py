@@ -51,6 +51,14 @@ RECORDINGS = {
     "gait_trc_mot/osm_rajagopal_static_walk_1.trc": ("+y", False),
     STS: ("+y", False),
     "sit_to_stand/nimble_Subject4_static1.trc": ("+y", False),
+    "labs/ezc3d_BTS_walk.c3d": ("+y", True),
+    "labs/c3dorg_codamotion_gaitwands.c3d": ("+z", True),
+    "labs/c3dorg_ist_gait.c3d": ("+z", True),
+    "labs/c3dorg_ist_static.c3d": ("+z", False),
+    "labs/c3dorg_vicon_cgm24_walk.c3d": ("+z", True),
+    "labs/c3dorg_gait_pig_prefixed.c3d": ("+z", True),
+    "labs/c3dorg_newwalk_duplicates.c3d": ("+z", True),
+    "labs/c3dorg_nexgen_noplates.c3d": ("+y", False),
 }
 FORCES = {RAJAGOPAL_WALK: RAJAGOPAL_GRF, STS: STS_GRF}
 
@@ -102,7 +110,9 @@ def test_recording_loads_in_the_internal_frame(name):
     if "LFHD" in markers.labels and not np.isnan(markers["LFHD"]).all():
         head = np.nanmean(markers["LFHD"][:, 2]) - floor
         assert 1.4 < head < 2.0
-    progression = np.diff(pelvis_centre(markers)[[0, -1], :], axis=0).ravel()
+    centre = pelvis_centre(markers)
+    seen = np.flatnonzero(np.isfinite(centre).all(axis=1))  # first and last recorded frames
+    progression = np.diff(centre[[seen[0], seen[-1]], :], axis=0).ravel()
     if walks:
         assert progression[0] > 1.0  # walking along +x
         assert abs(progression[1]) < 0.3 * progression[0]

@@ -34,9 +34,9 @@ import numpy as np
 
 from humoc.errors import InputError
 from humoc.mocap.frames import check_body_size, detect_frame, to_internal
+from humoc.mocap.marker_definitions import resolve_markers
 from humoc.mocap.marker_sets import (
     MarkerMap,
-    as_marker_map,
     is_model_output,
     is_position_output,
     strip_prefix,
@@ -181,10 +181,9 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
     marker_columns = [i for i, o in enumerate(is_output) if not o]
     if not marker_columns:
         raise InputError("POINT", "no marker points (only model outputs)", "", source)
-    renaming = as_marker_map(marker_map, [bare[i] for i in marker_columns])
-    marker_labels = [renaming.rename(bare[i]) for i in marker_columns]
-    _check_unique(marker_labels, source)
-    marker_xyz = scale * xyz[:, marker_columns, :]
+    marker_labels, marker_xyz, notes, used = resolve_markers(
+        [bare[i] for i in marker_columns], scale * xyz[:, marker_columns, :], marker_map, source
+    )
 
     check_body_size(marker_xyz, unit, source, "POINT:UNITS")
     plates_raw = list(c3d["data"].get("platform", []))
@@ -224,6 +223,10 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
         height_m=height,
         frame=frame,
         model_outputs=outputs,
+        notes=tuple(notes),
+        marker_set=used,
+        mass_source=None if mass is None else "file",
+        height_source=None if height is None else "file",
     )
 
 
@@ -280,18 +283,6 @@ def _check_data_section(path: Path, words: dict, parameters: Mapping, source: st
     size = path.stat().st_size
     if size < expected:
         raise _truncated(source, size, expected)
-
-
-def _check_unique(labels: list[str], source: str) -> None:
-    seen = set()
-    duplicates = sorted({label for label in labels if label in seen or seen.add(label)})
-    if duplicates:
-        raise InputError(
-            "marker labels",
-            f"{', '.join(duplicates)} appear more than once after renaming",
-            "fix the marker map so that each humoc label comes from one file label",
-            source,
-        )
 
 
 def _plate(index: int, raw: Mapping, frame, first_time: float, analog_rate: float):

@@ -10,7 +10,8 @@ import numpy as np
 from humoc.errors import InputError
 from humoc.mocap.c3d import read_c3d
 from humoc.mocap.frames import check_body_size, detect_frame, to_internal
-from humoc.mocap.marker_sets import MarkerMap, as_marker_map, is_model_output, strip_prefix
+from humoc.mocap.marker_definitions import resolve_markers
+from humoc.mocap.marker_sets import MarkerMap, is_model_output, strip_prefix
 from humoc.mocap.opensim_files import (
     ground_reaction_columns,
     ground_reactions,
@@ -71,16 +72,11 @@ def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
     columns = [i for i, label in enumerate(bare) if not is_model_output(label)]
     if not columns:
         raise InputError("markers", "no marker columns", "", source)
-    renaming = as_marker_map(marker_map, [bare[i] for i in columns])
-    labels = [renaming.rename(bare[i]) for i in columns]
-    if len(set(labels)) != len(labels):
-        raise InputError(
-            "marker labels", "duplicate labels after renaming", "fix the marker map", source
-        )
     scale = _LENGTH_SCALE[trc.units]
     xyz = trc.positions[:, columns, :].copy()
     xyz[np.all(xyz == 0.0, axis=2) | np.any(np.isnan(xyz), axis=2)] = np.nan
     xyz *= scale
+    labels, xyz, notes, used = resolve_markers([bare[i] for i in columns], xyz, marker_map, source)
     check_body_size(xyz, trc.units, source, "TRC Units")
 
     storage, raw_forces = None, []
@@ -108,4 +104,11 @@ def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
                 str(forces),
             )
         plates = ground_reactions(storage, frame, str(forces))
-    return Trial(source=source, markers=markers, force_plates=plates, frame=frame)
+    return Trial(
+        source=source,
+        markers=markers,
+        force_plates=plates,
+        frame=frame,
+        notes=tuple(trc.notes) + tuple(notes),
+        marker_set=used,
+    )

@@ -11,7 +11,10 @@ Marker-map files (two formats, both ``file_label -> humoc_label``):
 * CSV with two columns ``file_label,humoc_label``; blank lines, lines starting with ``#`` and a
   header row ``file_label,humoc_label`` are ignored.
 
-Labels are compared after stripping a subject prefix (``"Subject:LASI"`` -> ``"LASI"``).
+Labels are compared by :func:`humoc.mocap.labels.normalise_label`: without a subject prefix
+(``"Subject:LASI"`` -> ``"LASI"``), case, blanks, dots, underscores or hyphens.
+Marker-set *definitions* (a label, the mean of several labels, clusters on a segment, weights)
+are in :mod:`humoc.mocap.marker_definitions`.
 Maps for the OpenSim Rajagopal gait set and the nimblephysics sit-to-stand set ship with humoc
 (``humoc/mocap/marker_maps/*.json``); :func:`choose_marker_map` picks one when the caller
 gives none.
@@ -31,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from humoc.errors import InputError
+from humoc.mocap.labels import normalise_label, strip_prefix
 from humoc.model.plug_in_gait import PLUG_IN_GAIT_FULL_BODY
 
 _MAP_FOLDER = Path(__file__).parent / "marker_maps"
@@ -89,6 +93,10 @@ PLUG_IN_GAIT = MarkerSet(
     ),
 )
 
+#: humoc labels of medial landmarks (CGM 2 names): medial femoral epicondyle and medial
+#: malleolus, paired with the lateral KNE and ANK for joint centres.
+MEDIAL_MARKERS = {"knee": "KNM", "ankle": "MED"}
+
 #: Plug-in-Gait labels of the pelvis, heel and toe markers the frame and event code uses.
 PELVIS_MARKERS = ("LASI", "RASI", "LPSI", "RPSI", "SACR")
 FOOT_MARKERS = ("LHEE", "RHEE", "LTOE", "RTOE", "LANK", "RANK")
@@ -112,21 +120,21 @@ class MarkerMap:
     description: str = ""
 
     def rename(self, label: str) -> str:
+        """The humoc label of a file label (compared by :func:`normalise_label`)."""
         bare = strip_prefix(label)
-        return self.labels.get(bare, bare)
+        return self._normalised().get(normalise_label(bare), bare)
 
     def matches(self, labels: Iterable[str]) -> int:
         """How many of ``labels`` this map renames."""
-        return sum(strip_prefix(label) in self.labels for label in labels)
+        table = self._normalised()
+        return sum(normalise_label(label) in table for label in labels)
+
+    def _normalised(self) -> dict[str, str]:
+        return {normalise_label(key): value for key, value in self.labels.items()}
 
 
 #: No renaming beyond stripping subject prefixes.
 IDENTITY_MAP = MarkerMap(name="identity")
-
-
-def strip_prefix(label: str) -> str:
-    """``"Subject:LASI"`` -> ``"LASI"``; surrounding blanks removed."""
-    return label.strip().rsplit(":", 1)[-1].strip()
 
 
 def _map_from_mapping(data: Mapping, name: str, source: str | None) -> MarkerMap:
@@ -247,13 +255,14 @@ _MODEL_OUTPUT_PATTERNS = tuple(
         # Plug-in-Gait segment axes: origin/anterior/lateral/proximal of each segment.
         r"^[LR]?(PEL|FE|TI|FO|TO|HN|HU|RA|CL|HED|TRX|trx|HEAD|THO)[OALP]$",
         r"_GOM[OALP]?$",
+        r"_CGM_?\d",  # CGM 2.x outputs: PELVIS_CGM_2.4O, LHipAngles_CGM_2.4, ...
         r"^[LR](LongFoot|FemFun|FemPat)[OALP]$",
     )
 )
 #: Model outputs whose values are positions (converted to metres and the internal frame).
 _POSITION_OUTPUT = re.compile(
     r"^(CentreOfMass|CenterOfMass)|^[LR]?(PEL|FE|TI|FO|TO|HN|HU|RA|CL|HED|TRX|trx|HEAD|THO)[OALP]$"
-    r"|_GOM[OALP]$|^[LR](LongFoot|FemFun|FemPat)[OALP]$"
+    r"|_GOM[OALP]$|^[LR](LongFoot|FemFun|FemPat)[OALP]$|_CGM_?[\d.]+[OALP]$"
 )
 
 

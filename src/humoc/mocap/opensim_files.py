@@ -4,7 +4,9 @@
   line 3, labels on line 4 (``Frame#``, ``Time``, then one label per marker), ``X1 Y1 Z1 ...``
   on line 5, then tab-separated rows; an empty field is a gap. Units (mm, cm or m) come
   from the header. The ``Time`` column is the clock (absolute time of frame 0 = its first
-  value); ``DataRate`` must agree with it within 1 %.
+  value). The rate is ``DataRate``; the Time column must agree with it to its printed
+  precision (OpenSim rounds it, e.g. 0.017 s steps at 60 Hz), and the clock is then
+  ``time[0] + k / DataRate``.
 * **MOT/STO**: optional name line, ``key=value`` lines (``nRows``, ``nColumns``,
   ``inDegrees``, ``version``, ...) up to ``endheader``, a tab-separated label row whose first
   label is ``time``, then rows of numbers. :func:`read_storage` returns the columns as they
@@ -44,6 +46,7 @@ class TrcData:
     time_s: np.ndarray
     rate_hz: float
     units: str
+    notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -112,18 +115,53 @@ def read_trc(path: str | Path) -> TrcData:
     if not rows:
         raise InputError("TRC data", "no frames", "", source)
     data = np.asarray(rows)
-    time = data[:, 1]
+    time, notes = data[:, 1], []
     if len(time) > 1:
-        step = np.median(np.diff(time))
-        if not np.isfinite(step) or abs(step * rate - 1.0) > 0.01:
-            raise InputError(
-                "TRC DataRate",
-                f"{rate:g} Hz but the Time column advances by {step:g} s",
-                "make DataRate match the Time column",
-                source,
-            )
+        decimals = _decimals([line.split()[1] for line in lines[5:] if len(line.split()) > 1])
+        time, note = regular_clock(time, rate, decimals, "TRC Time", source)
+        notes += [note] if note else []
     positions = data[:, 2:].reshape(len(data), n_markers, 3)
-    return TrcData(labels, positions, time, rate, units)
+    return TrcData(labels, positions, time, rate, units, tuple(notes))
+
+
+def _decimals(cells: Sequence[str]) -> int:
+    """The most digits after the decimal point among ``cells`` (the printed precision)."""
+    most = 0
+    for cell in cells:
+        mantissa = cell.strip().lower().split("e")[0]
+        if "." in mantissa:
+            most = max(most, len(mantissa.split(".", 1)[1]))
+    return most
+
+
+def regular_clock(
+    time: np.ndarray, rate_hz: float, decimals: int, field: str, source: str
+) -> tuple[np.ndarray, str]:
+    """The clock ``time[0] + k / rate_hz`` when ``time`` agrees with it to its printed
+    precision (half a unit of the last of ``decimals`` digits, and 1 % of a step), with a
+    note when the printed times were rounded; InputError when they disagree.
+    """
+    regular = time[0] + np.arange(len(time)) / rate_hz
+    tolerance = 0.5 * 10.0 ** (-decimals) + 0.01 / rate_hz + 1e-9
+    error = np.abs(time - regular)
+    worst = int(np.argmax(error))
+    if not np.isfinite(error[worst]) or error[worst] > tolerance:
+        step = float(np.median(np.diff(time)))
+        raise InputError(
+            field,
+            f"the rate {rate_hz:g} Hz gives {regular[worst]:.6g} s at row {worst + 1} but the "
+            f"column says {time[worst]:.6g} s (it advances by {step:g} s per row; printed "
+            f"with {decimals} decimals, it must agree to {tolerance:.2g} s)",
+            "make the rate (DataRate) match the time column, or export the file again",
+            source,
+        )
+    note = ""
+    if error.max() > 1e-9:
+        note = (
+            f"{field} is printed to {decimals} decimals: used {time[0]:g} s + k / "
+            f"{rate_hz:g} Hz (agrees to {error.max():.2g} s)"
+        )
+    return regular, note
 
 
 def read_storage(path: str | Path) -> Storage:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
@@ -131,6 +132,11 @@ class Trial:
     ``model_outputs`` holds points the capture software computed (Vicon's CentreOfMass,
     joint angles, moments, ...) by label, each (n_frames, 3), in the internal frame and in SI
     units for positions; they are not markers. ``source`` is the file path.
+
+    ``notes`` says what the reader resolved on its own (a duplicated label, a rounded time
+    column); ``marker_set`` how the file's labels became humoc's markers;
+    ``mass_source``/``height_source`` where ``mass_kg``/``height_m`` came from (``"file"``,
+    ``"given"``, ``"force plates"``, ``"static markers"``), None when unknown.
     """
 
     source: str
@@ -141,3 +147,7 @@ class Trial:
     height_m: float | None = None
     frame: FrameConversion | None = None
     model_outputs: dict[str, np.ndarray] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    marker_set: Any = None  # humoc.mocap.marker_sets.MarkerSetUse (defined above this module)
+    mass_source: str | None = None
+    height_source: str | None = None

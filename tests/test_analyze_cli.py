@@ -65,7 +65,22 @@ def ik_analysis(tmp_path_factory):
         pytest.skip(f"recordings not found: {PIG.parent}")
     folder = tmp_path_factory.mktemp("ik")
     ik, out = folder / "ik", folder / "analysis"
-    assert main(["ik", str(PIG), "--static", str(STATIC), "--out", str(ik), "--quiet"]) == EXIT_OK
+    assert (
+        main(
+            [
+                "ik",
+                str(PIG),
+                "--static",
+                str(STATIC),
+                "--sex",
+                "female",
+                "--out",
+                str(ik),
+                "--quiet",
+            ]
+        )
+        == EXIT_OK
+    )
     assert main(["analyze", str(ik), "--out", str(out), "--quiet"]) == EXIT_OK
     return out
 

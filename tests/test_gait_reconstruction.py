@@ -69,7 +69,7 @@ def _event(kind, side, t, source="force_plate"):
 def pig(tmp_path_factory):
     """The Plug-in-Gait walk: trial, scaled model, IK (folder too) and detected events."""
     static = load_trial(PIG_STATIC)
-    scaling = scale_model(static, mass_kg=47.5, height_m=1.505)
+    scaling = scale_model(static, mass_kg=47.5, height_m=1.505, sex="female")
     trial = load_trial(PIG_MOTION)
     ik = inverse_kinematics(scaling.model, low_pass(fill_gaps(trial.markers)))
     folder = tmp_path_factory.mktemp("pig_ik")
@@ -459,6 +459,8 @@ def test_trc_walk_with_its_forces_through_the_cli(tmp_path):
         "75",
         "--height",
         "1.8",
+        "--sex",
+        "female",
         "--max-iterations",
         "2",
         "--quiet",
@@ -629,7 +631,7 @@ def rch():
     """The multi-stride walk (5 plates, lower body and trunk markers): IK and events."""
     static = load_trial(RCH_STATIC)
     trial = load_trial(RCH_MOTION)
-    scaling = scale_model(static, mass_kg=trial.mass_kg, height_m=trial.height_m)
+    scaling = scale_model(static, mass_kg=trial.mass_kg, height_m=trial.height_m, sex="female")
     ik = inverse_kinematics(scaling.model, low_pass(fill_gaps(trial.markers)))
     model, q, rigid = observed_model_and_q(scaling.model, ik.q, ik.locked_dofs)
     return {
@@ -653,7 +655,7 @@ def test_lower_body_recording_reconstructs_with_rigid_arms_and_head(rch, tmp_pat
     assert not any(n.startswith(tuple(rch["rigid"])) for n in rch["model"].dof_names)
     assert rch["ik"].q.shape == (rch["ik"].time_s.size, expected)
     # through a folder: results.json names the held DoFs
-    full = scale_model(load_trial(RCH_STATIC), mass_kg=48.8, height_m=1.629).model
+    full = scale_model(load_trial(RCH_STATIC), mass_kg=48.8, height_m=1.629, sex="female").model
     folder = tmp_path / "ik"
     ik = inverse_kinematics(full, low_pass(fill_gaps(rch["trial"].markers)))
     write_ik_folder(folder, ik, full)

@@ -69,7 +69,7 @@ def prepared(trial):
 
 @pytest.fixture(scope="module")
 def pig_scaling():
-    return scale_model(load_trial(PIG_STATIC))
+    return scale_model(load_trial(PIG_STATIC), sex="female")
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +132,7 @@ def test_every_recording_scales_and_tracks_a_window(case):
     static_file, motion_file, subject, joint_range = LOWER_BODY_CASES[case]
     static = load_trial(DATA / static_file)
     motion = load_trial(DATA / motion_file)
-    scaling = scale_model(static, **subject, weights=lower_body_weights(TEMPLATE))
+    scaling = scale_model(static, **subject, sex="female", weights=lower_body_weights(TEMPLATE))
     model = scaling.model
     weights = lower_body_weights(model)
     markers = prepared(motion)
@@ -155,7 +155,7 @@ def test_every_recording_scales_and_tracks_a_window(case):
 def test_missing_mass_and_missing_pelvis_markers_are_input_errors(pig_scaling):
     static = load_trial(DATA / LOWER_BODY_CASES["rajagopal"][0])
     with pytest.raises(InputError, match="mass") as error:
-        scale_model(static)
+        scale_model(static, sex="female")
     assert "osm_rajagopal_static_walk_1.trc" in str(error.value)
     motion = load_trial(PIG_MOTION)
     keep = [k for k, label in enumerate(motion.markers.labels) if label[1:] not in ("ASI", "PSI")]
@@ -183,6 +183,8 @@ def test_cli_writes_the_ik_folder_and_load_ik_result_reads_it_back(tmp_path, cap
             str(PIG_STATIC),
             "--frames",
             "100:160",
+            "--sex",
+            "female",
             "--out",
             str(out),
             "--quiet",
@@ -235,7 +237,18 @@ def test_cli_writes_the_ik_folder_and_load_ik_result_reads_it_back(tmp_path, cap
 def test_cli_bad_input_is_one_line_and_exit_two(tmp_path, capsys):
     static = DATA / LOWER_BODY_CASES["rajagopal"][0]
     motion = DATA / LOWER_BODY_CASES["rajagopal"][1]
-    code = main(["ik", str(motion), "--static", str(static), "--out", str(tmp_path / "o")])
+    code = main(
+        [
+            "ik",
+            str(motion),
+            "--static",
+            str(static),
+            "--sex",
+            "female",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == EXIT_BAD_INPUT
     lines = err.strip().splitlines()

@@ -221,6 +221,8 @@ def recorded_ik(tmp_path_factory):
             "62.6",
             "--height",
             "1.68",
+            "--sex",
+            "female",
             "--range",
             "anatomical",
             "--out",

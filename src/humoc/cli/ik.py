@@ -1,7 +1,8 @@
 """``humoc ik``: scale the gait model to a subject and fit its joint angles to a recording.
 
-Steps: read the trial (and the static trial) with the marker map; scale the 34-DoF model from
-the static trial (or build it from anthropometry when there is none); fill short gaps and
+Steps: read the trial (and the static trial) with its marker set; find the body mass and
+height (given, in the file, from the plates or the static markers); scale the 34-DoF model
+from the static trial (or from a frame of the walk when there is none); fill short gaps and
 low-pass the markers; inverse kinematics of every frame; gait events from the force plates and
 the kinematics, compared with the file's; write the IK folder (:mod:`humoc.mocap.ik_files`),
 ``events.csv`` and ``results.json``.
@@ -26,6 +27,7 @@ from humoc.mocap import (
     load_trial,
     low_pass,
 )
+from humoc.mocap.body_size import body_size
 from humoc.mocap.ik_files import write_ik_folder
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
@@ -34,7 +36,8 @@ from humoc.mocap.inverse_kinematics import (
     lower_body_weights,
     window,
 )
-from humoc.mocap.scaling import scale_model, subject_of
+from humoc.mocap.loading import loading_notes, marker_choice
+from humoc.mocap.scaling import scale_model, scale_model_from_walk, subject_of
 from humoc.model import DofKind, build_gait_model
 
 NAME = "ik"
@@ -56,9 +59,16 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument("--static", type=Path, help="static trial for scaling (.c3d or .trc)")
     parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: the file's)")
     parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
-    parser.add_argument("--sex", default="female", help="female (default) or male: de Leva table")
+    parser.add_argument(
+        "--sex", choices=("female", "male"), help="de Leva table (default: the file's)"
+    )
     parser.add_argument(
         "--marker-map", metavar="FILE", help="JSON/CSV renaming of labels, or a bundled map name"
+    )
+    parser.add_argument(
+        "--marker-set",
+        metavar="NAME|FILE",
+        help="marker-set definition (default: recognised from the labels; docs/mocap.md)",
     )
     parser.add_argument(
         "--range",
@@ -99,13 +109,14 @@ def ik_folder(
     static: Path | None = None,
     mass_kg: float | None = None,
     height_m: float | None = None,
-    sex: str = "female",
+    sex: str | None = None,
     marker_map: str | None = None,
     joint_range: str = "gait",
     body: str = "auto",
     cutoff_hz: float = 6.0,
     frames: slice | None = None,
     reporter: Reporter | None = None,
+    forces: Path | None = None,
 ) -> dict:
     """Scale, fit and write the IK folder of one trial into ``out`` (an existing folder).
 
@@ -116,7 +127,12 @@ def ik_folder(
         InputError: an unreadable trial, a missing subject mass or height, missing markers.
     """
     reporter = reporter or Reporter(echo=False)
-    trial = load_trial(trial_path, marker_map)
+    trial = load_trial(trial_path, marker_map, forces)
+    static_trial = None if static is None else load_trial(static, marker_map)
+    size = body_size(trial, static_trial, mass_kg, height_m)
+    for line in [*loading_notes(trial), *loading_notes(static_trial), size.describe()]:
+        reporter.progress(line)
+    mass_kg, height_m = size.mass_kg, size.height_m
     absent = absent_marker_weights(trial.markers)
     recorded = [label for label in trial.markers.labels if label not in absent]
     lower = body == "lower" or (
@@ -126,27 +142,20 @@ def ik_folder(
             for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
         )
     )
-    scaling = None
-    if static is not None:
-        static_trial = load_trial(static, marker_map)
-        if mass_kg is None and static_trial.mass_kg is None:
-            mass_kg = trial.mass_kg
-        if height_m is None and static_trial.height_m is None:
-            height_m = trial.height_m
-        subject = subject_of(static_trial, mass_kg, height_m, sex)
-        weights = lower_body_weights(build_gait_model(subject)) if lower else None
-        reporter.progress(f"scaling from {static} ...")
-        scaling = scale_model(
-            static_trial,
-            mass_kg=subject.mass_kg,
-            height_m=subject.height_m,
-            sex=sex,
-            weights=weights,
-        )
-        model = scaling.model
-    else:
-        model = build_gait_model(subject_of(trial, mass_kg, height_m, sex))
-    weights = {**absent, **(lower_body_weights(model) if lower else {})}
+    subject = subject_of(static_trial or trial, mass_kg, height_m, sex or trial.sex)
+    weights = lower_body_weights(build_gait_model(subject)) if lower else None
+    reporter.progress(f"scaling from {static or 'the walk (no static trial)'} ...")
+    scale = scale_model if static_trial is not None else scale_model_from_walk
+    scaling = scale(
+        static_trial or trial,
+        mass_kg=subject.mass_kg,
+        height_m=subject.height_m,
+        sex=subject.sex,
+        weights=weights,
+    )
+    model = scaling.model
+    set_weights = {} if trial.marker_set is None else dict(trial.marker_set.weights)
+    weights = {**set_weights, **absent, **(lower_body_weights(model) if lower else {})}
 
     markers = fill_gaps(trial.markers)
     if cutoff_hz > 0:
@@ -188,6 +197,9 @@ def ik_folder(
         )
 
     summary = _summary(result, model, solver, joint_range, trial, scaling, events, lower)
+    summary["body"] = size.to_dict()
+    summary["marker_set"] = None if trial.marker_set is None else trial.marker_set.to_dict()
+    summary["loading_notes"] = loading_notes(trial) + loading_notes(static_trial)
     path = write_results(out, NAME, summary)
     reporter.result(
         f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "
@@ -210,12 +222,13 @@ def run(args, reporter: Reporter) -> int:
             mass_kg=args.mass,
             height_m=args.height,
             sex=args.sex,
-            marker_map=args.marker_map,
+            marker_map=marker_choice(args.marker_map, getattr(args, "marker_set", None)),
             joint_range=args.joint_range,
             body=args.body,
             cutoff_hz=args.cutoff,
             frames=frames,
             reporter=reporter,
+            forces=getattr(args, "forces", None),
         )
     except InputError:
         if not existed and not any(out.iterdir()):

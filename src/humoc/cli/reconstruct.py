@@ -22,6 +22,8 @@ from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.figures import save_figure
 from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.mocap.body_size import check_walking
+from humoc.mocap.loading import marker_choice
 from humoc.model import (
     PROSTHETIC_RIGID_JOINTS,
     joints_without_observed_dofs,
@@ -71,8 +73,9 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument("--ik", type=Path, metavar="DIR", help="use this humoc ik folder")
     parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: file's)")
     parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
-    parser.add_argument("--sex", default="female", help="female (default) or male")
+    parser.add_argument("--sex", choices=("female", "male"), help="default: the file's")
     parser.add_argument("--marker-map", metavar="FILE", help="label renaming (see humoc ik)")
+    parser.add_argument("--marker-set", metavar="NAME|FILE", help="marker set (see humoc ik)")
     parser.add_argument(
         "--strides",
         type=int,
@@ -158,6 +161,8 @@ def _ik(args, out: Path, reporter: Reporter) -> None:
         height=args.height,
         sex=args.sex,
         marker_map=args.marker_map,
+        marker_set=args.marker_set,
+        forces=args.forces,
         joint_range="gait",
         body="auto",
         cutoff=6.0,
@@ -394,7 +399,8 @@ def reconstruction_folder(
 
 def run(args, reporter: Reporter) -> int:
     out = prepare_output_folder(args.out, args.force)
-    load_trial(args.trial, args.marker_map, args.forces)  # refused before the IK runs
+    marker_set = marker_choice(args.marker_map, args.marker_set)
+    check_walking(load_trial(args.trial, marker_set, args.forces))  # refused before the IK
     _check_prosthesis(args.prosthesis)
     if args.ik is None:
         _ik(args, out, reporter)
@@ -406,7 +412,7 @@ def run(args, reporter: Reporter) -> int:
         strides=args.strides,
         start_s=args.start,
         one_by_one=args.one_by_one,
-        marker_map=args.marker_map,
+        marker_map=marker_set,
         forces=args.forces,
         prosthesis=args.prosthesis,
         prosthesis_side=args.prosthesis_side,

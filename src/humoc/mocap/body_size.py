@@ -16,12 +16,14 @@ that a walking trial is one.
 
 **Height from a static trial** (:func:`height_from_markers`): the median height above the
 floor (z = 0) of the head markers / 0.96, else C7 / 0.87, else the ASIS / 0.58 (ratios of the
-recordings with a stored height; about 2 % for the head and C7, 5 % for the ASIS).
+recordings with a stored height; about 2 % for the head and C7, 5 % for the ASIS). Without a
+static trial, the frames of the walk where the pelvis is highest (mid-stance, within 1 cm)
+stand in for it (``"walk markers"``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -167,22 +169,45 @@ def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
     )
 
 
-def height_from_markers(static: Trial) -> BodySizeEstimate | None:
-    """Body height from a static trial's markers (module doc), or None without them."""
+def _mean_z(values: np.ndarray) -> np.ndarray:
+    """Mean over axis 1 of the finite values (NaN where none), without warnings."""
+    count = np.isfinite(values).sum(axis=1)
+    total = np.nansum(values, axis=1)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def _standing(trial: Trial) -> Trial:
+    """The frames of a walk within 1 cm of the pelvis markers' highest point (mid-stance)."""
+    markers = trial.markers
+    present = [markers.index(p) for p in ("LASI", "RASI") if p in markers.labels]
+    if not present:
+        return trial
+    z = _mean_z(markers.positions_m[:, present, 2])
+    if not np.isfinite(z).any():
+        return trial
+    keep = np.flatnonzero(z >= np.nanmax(z) - 0.01)
+    frames = replace(markers, positions_m=markers.positions_m[keep])
+    return replace(trial, markers=frames)
+
+
+def height_from_markers(static: Trial, source: str = "static markers") -> BodySizeEstimate | None:
+    """Body height from a static trial's markers (module doc), or None without them.
+
+    Given a walk (``source="walk markers"``), the frames where the pelvis is highest stand
+    in for the static trial."""
     markers = static.markers
     for labels, ratio, name in (*_HEIGHT_RATIOS, (("LASI", "RASI"), _ASIS_RATIO, "ASIS")):
         present = [label for label in labels if label in markers.labels]
         if not present:
             continue
-        z = markers.positions_m[:, [markers.index(p) for p in present], 2]
-        with np.errstate(all="ignore"):
-            per_frame = np.nanmean(z, axis=1) / ratio
+        per_frame = _mean_z(markers.positions_m[:, [markers.index(p) for p in present], 2])
+        per_frame = per_frame / ratio
         per_frame = per_frame[np.isfinite(per_frame)]
         if len(per_frame):
             return BodySizeEstimate(
                 float(np.median(per_frame)),
                 float(np.std(per_frame)),
-                "static markers",
+                source,
                 f"{name} height / {ratio}",
                 len(per_frame),
             )
@@ -228,7 +253,7 @@ def check_walking(trial: Trial) -> None:
 
 @dataclass(frozen=True)
 class BodySize:
-    """The subject's mass [kg], height [m] and sex, and where each came from (``"given"``,
+    """The subject's mass [kg] and height [m], and where each came from (``"given"``,
     ``"file"``, ``"force plates"``, ``"static markers"``); the estimates when found in the
     data."""
 
@@ -299,9 +324,13 @@ def body_size(
         height_estimate = height_from_markers(static)
         if height_estimate is not None:
             height, height_source = height_estimate.value, "static markers"
+    if height is None and static is None:
+        height_estimate = height_from_markers(_standing(trial), "walk markers")
+        if height_estimate is not None:
+            height, height_source = height_estimate.value, "walk markers"
     for name, value, flag, why in (
         ("mass", mass, "--mass KG", "and no force plate weighs the subject"),
-        ("height", height, "--height M", "and there is no static trial to measure it on"),
+        ("height", height, "--height M", "and its markers do not show it"),
     ):
         if value is None:
             raise InputError(

@@ -136,6 +136,25 @@ def read_subject(parameters: Mapping) -> tuple[float | None, float | None]:
     return mass, height
 
 
+def read_sex(parameters: Mapping) -> str | None:
+    """``"female"``/``"male"`` from SUBJECTS (GENDER or SEX) or PROCESSING (Gender, Sex)."""
+    for group, name in (
+        ("SUBJECTS", "GENDER"),
+        ("SUBJECTS", "SEX"),
+        ("PROCESSING", "Gender"),
+        ("PROCESSING", "Sex"),
+    ):
+        value = _value(parameters, group, name)
+        if value is None or isinstance(value, int | float) or not len(value):
+            continue
+        text = str(list(value)[0]).strip().lower()
+        if text in ("f", "female", "woman", "w"):
+            return "female"
+        if text in ("m", "male", "man"):
+            return "male"
+    return None
+
+
 def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | None = None) -> Trial:
     """Read a C3D file into a :class:`Trial` in the internal frame (module doc).
 
@@ -182,7 +201,11 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
     if not marker_columns:
         raise InputError("POINT", "no marker points (only model outputs)", "", source)
     marker_labels, marker_xyz, notes, used = resolve_markers(
-        [bare[i] for i in marker_columns], scale * xyz[:, marker_columns, :], marker_map, source
+        [bare[i] for i in marker_columns],
+        scale * xyz[:, marker_columns, :],
+        marker_map,
+        source,
+        [i + 1 for i in marker_columns],
     )
 
     check_body_size(marker_xyz, unit, source, "POINT:UNITS")
@@ -227,6 +250,7 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
         marker_set=used,
         mass_source=None if mass is None else "file",
         height_source=None if height is None else "file",
+        sex=read_sex(parameters),
     )
 
 

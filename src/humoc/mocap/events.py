@@ -85,7 +85,9 @@ def _foot_midpoints(trial: Trial) -> dict[Side, np.ndarray]:
         ]
         if labels:
             block = markers.positions_m[:, [markers.index(label) for label in labels], :]
-            feet[side] = np.nanmean(block, axis=1)
+            count = np.isfinite(block).sum(axis=1)
+            with np.errstate(all="ignore"):
+                feet[side] = np.nansum(block, axis=1) / np.where(count > 0, count, np.nan)
     return feet
 
 

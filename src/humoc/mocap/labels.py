@@ -34,7 +34,10 @@ def normalise_label(label: str) -> str:
 
 
 def merge_duplicates(
-    labels: Sequence[str], positions: np.ndarray, source: str | None = None
+    labels: Sequence[str],
+    positions: np.ndarray,
+    source: str | None = None,
+    points: Sequence[int] | None = None,
 ) -> tuple[list[str], np.ndarray, list[str]]:
     """Resolve labels that appear more than once (compared by :func:`normalise_label`).
 
@@ -42,6 +45,8 @@ def merge_duplicates(
         labels: one label per column of ``positions``.
         positions: (n_frames, n_labels, 3) [m]; NaN is a gap.
         source: the file, named in errors.
+        points: the file's point number of each column (1-based), named in messages;
+            default the column numbers.
     Returns:
         (labels, positions, notes): one column per distinct label, in the order of first
         appearance, keeping the spelling of the copy kept; a note for each resolved label.
@@ -56,6 +61,7 @@ def merge_duplicates(
     if all(len(columns) == 1 for columns in groups.values()):
         return list(labels), positions, []
     recorded = np.isfinite(positions).all(axis=2)
+    number = list(points) if points is not None else [c + 1 for c in range(len(labels))]
     kept_labels, kept_columns, notes = [], [], []
     merged = {}
     for columns in groups.values():
@@ -63,7 +69,7 @@ def merge_duplicates(
             kept_labels.append(labels[columns[0]])
             kept_columns.append(columns[0])
             continue
-        names = " and ".join(f"{labels[c]!r} (point {c + 1})" for c in columns)
+        names = " and ".join(f"{labels[c]!r} (point {number[c]})" for c in columns)
         holding = [c for c in columns if recorded[:, c].any()]
         if len(holding) <= 1:
             keep = holding[0] if holding else columns[0]
@@ -71,11 +77,11 @@ def merge_duplicates(
             kept_columns.append(keep)
             notes.append(
                 f"{labels[keep]} is stored {len(columns)} times ({names}): kept point "
-                f"{keep + 1}, the "
+                f"{number[keep]}, the "
                 + ("copy that holds data" if holding else "first (no copy holds data)")
             )
             continue
-        _check_same(labels, positions, recorded, holding, source)
+        _check_same(labels, positions, recorded, holding, source, number)
         values = positions[:, holding[0], :].copy()
         for c in holding[1:]:
             fill = ~recorded[:, holding[0]] & recorded[:, c]
@@ -93,7 +99,7 @@ def merge_duplicates(
     return kept_labels, out, notes
 
 
-def _check_same(labels, positions, recorded, holding, source) -> None:
+def _check_same(labels, positions, recorded, holding, source, number) -> None:
     first = holding[0]
     for other in holding[1:]:
         both = recorded[:, first] & recorded[:, other]
@@ -105,8 +111,8 @@ def _check_same(labels, positions, recorded, holding, source) -> None:
         if gap > SAME_DATA_TOLERANCE_M:
             raise InputError(
                 "marker labels",
-                f"{labels[first]!r} (point {first + 1}) and {labels[other]!r} (point "
-                f"{other + 1}) are the same label and both hold data, but they differ by up to "
+                f"{labels[first]!r} (point {number[first]}) and {labels[other]!r} (point "
+                f"{number[other]}) are the same label and both hold data, but they differ by up to "
                 f"{gap:.4g} m in {int(both.sum())} frames recorded in both",
                 "rename or delete one of them in the capture software, or give a marker set "
                 "that uses only one",

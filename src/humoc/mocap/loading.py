@@ -33,14 +33,16 @@ def load_trial(
 
     Args:
         path: a ``.c3d`` (markers, plates, events, subject data) or ``.trc`` (markers).
-        marker_map: renaming of file labels to humoc labels: a :class:`MarkerMap`, a dict, a
-            JSON/CSV file (format: :mod:`humoc.mocap.marker_sets`) or the name of a bundled
-            map; None picks a bundled map when one fits (:func:`choose_marker_map`).
+        marker_map: the marker set: a definition or the name or file of one
+            (:mod:`humoc.mocap.marker_definitions`), or a renaming map (a
+            :class:`MarkerMap`, a dict, a JSON/CSV file of :mod:`humoc.mocap.marker_sets`, or
+            a bundled map's name); None recognises a bundled set from the labels.
         forces: for a TRC, the ground-reaction ``.mot``/``.sto`` recorded with it (same lab
             axes and clock); ignored plates are not read.
     Raises:
         InputError: missing file, unknown suffix, unreadable or truncated file, no marker
-            points, mismatched rates, a forces file that does not overlap the markers in time.
+            points, mismatched rates, a forces file that does not overlap the markers in time,
+            duplicated labels holding different data, no marker set that fits.
     """
     path = Path(path)
     source = str(path)
@@ -65,6 +67,24 @@ def load_trial(
     return _read_trc_trial(path, marker_map, forces)
 
 
+def marker_choice(marker_map, marker_set):
+    """The one of ``--marker-map`` and ``--marker-set`` given (both is an InputError)."""
+    if marker_map is not None and marker_set is not None:
+        raise InputError("--marker-set", "given together with --marker-map", "give one of the two")
+    return marker_set if marker_set is not None else marker_map
+
+
+def loading_notes(trial: Trial | None) -> list[str]:
+    """What reading ``trial`` resolved on its own, and the marker set it used, as lines."""
+    if trial is None:
+        return []
+    name = Path(trial.source).name
+    lines = [f"{name}: {note}" for note in trial.notes]
+    if trial.marker_set is not None:
+        lines.append(f"{name}: {trial.marker_set.describe()}")
+    return lines
+
+
 def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
     source = str(path)
     trc = read_trc(path)
@@ -76,7 +96,9 @@ def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
     xyz = trc.positions[:, columns, :].copy()
     xyz[np.all(xyz == 0.0, axis=2) | np.any(np.isnan(xyz), axis=2)] = np.nan
     xyz *= scale
-    labels, xyz, notes, used = resolve_markers([bare[i] for i in columns], xyz, marker_map, source)
+    labels, xyz, notes, used = resolve_markers(
+        [bare[i] for i in columns], xyz, marker_map, source, [i + 1 for i in columns]
+    )
     check_body_size(xyz, trc.units, source, "TRC Units")
 
     storage, raw_forces = None, []

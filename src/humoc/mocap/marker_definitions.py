@@ -308,6 +308,8 @@ def fit(definition: MarkerSetDefinition, labels: Sequence[str], recorded=None):
     return len(used), missing
 
 
+#: humoc's own marker names: the set preferred when several explain as many labels.
+NATIVE_SET = "plug-in-gait"
 #: A set that lacks required markers is still chosen when it explains at least this share
 #: of a recording's labels (and 3 of them): the recording then just has few markers.
 PARTIAL_SHARE = 0.5
@@ -321,7 +323,8 @@ def choose_marker_set(
     labels: Sequence[str], recorded=None, source: str | None = None
 ) -> tuple[MarkerSetDefinition, dict[str, int]]:
     """The bundled set that fits ``labels`` (all required markers present) and explains most
-    of them, with the number of labels each set explained. When none fits, the set that
+    of them (ties go to :data:`NATIVE_SET`, then to the smaller set), with the number of
+    labels each set explained. When none fits, the set that
     explains most labels if it explains at least :data:`PARTIAL_SHARE` of them (its
     ``missing`` then lists what it lacks); otherwise InputError naming every set tried and
     what it lacked."""
@@ -349,7 +352,7 @@ def choose_marker_set(
             HOW_TO,
             source,
         )
-    best = max(fitting, key=lambda d: scores[d.name])
+    best = max(fitting, key=lambda d: (scores[d.name], d.name == NATIVE_SET, -len(d.markers)))
     return best, scores
 
 
@@ -358,6 +361,7 @@ def resolve_markers(
     positions_m: np.ndarray,
     marker_set=None,
     source: str | None = None,
+    points: Sequence[int] | None = None,
 ) -> tuple[list[str], np.ndarray, list[str], MarkerSetUse]:
     """Turn a file's marker columns into humoc's markers.
 
@@ -366,6 +370,7 @@ def resolve_markers(
         positions_m: (n_frames, n_labels, 3) [m] in the file's axes; NaN gaps.
         marker_set: None (recognise a bundled set), or what :func:`as_marker_set` takes.
         source: the file, named in messages.
+        points: the file's point number of each label (1-based), named in messages.
     Returns:
         (labels, positions, notes, use): the markers in file order (a label the set renames
         takes its humoc name; labels it does not mention keep theirs) followed by markers
@@ -374,7 +379,7 @@ def resolve_markers(
         InputError: conflicting duplicated labels, no known set fits, a given set whose
             required markers are missing, or two labels that become one marker.
     """
-    labels, positions_m, notes = merge_duplicates(list(labels), positions_m, source)
+    labels, positions_m, notes = merge_duplicates(list(labels), positions_m, source, points)
     recorded = np.isfinite(positions_m).all(axis=2).any(axis=0)
     tried: dict[str, int] = {}
     if marker_set is None:

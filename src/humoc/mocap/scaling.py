@@ -8,7 +8,10 @@ Steps (thesis §5.2: a subject-specific model before inverse kinematics):
    :class:`humoc.model.BodyProportions`). Knee and ankle centres lie medial of the lateral
    KNE and ANK markers by half the knee (ankle) width plus the marker radius, along the
    pelvis's lateral axis (the knee axis of a subject standing with parallel feet), as in
-   Plug-in-Gait. Widths come from the C3D ``PROCESSING`` group (``RKneeWidth``,
+   Plug-in-Gait; where the trial has the medial landmark too (``KNM`` medial epicondyle,
+   ``MED`` medial malleolus: :data:`humoc.mocap.marker_sets.MEDIAL_MARKERS`), the centre is
+   the midpoint of the lateral and medial markers instead. Widths come from the C3D
+   ``PROCESSING`` group (``RKneeWidth``,
    ``LAnkleWidth``, ... in mm, ``Marker Diameter``) when the trial stored them, otherwise
    from :data:`DEFAULT_KNEE_WIDTH_PER_HEIGHT` and :data:`DEFAULT_ANKLE_WIDTH_PER_HEIGHT`
    times body height and a 14 mm marker.
@@ -40,6 +43,7 @@ from humoc.anthropometry import SegmentParameters, Subject, segment_table
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap.inverse_kinematics import InverseKinematics, InverseKinematicsResult
+from humoc.mocap.marker_sets import MEDIAL_MARKERS
 from humoc.mocap.trial import MarkerTrajectories, Trial
 from humoc.model import BodyProportions, HumanModel, Marker, build_gait_model
 
@@ -171,9 +175,18 @@ def static_pose(trial: Trial) -> dict[str, np.ndarray]:
 
 
 def subject_of(
-    trial: Trial, mass_kg: float | None, height_m: float | None, sex: str, name: str = ""
+    trial: Trial, mass_kg: float | None, height_m: float | None, sex: str | None, name: str = ""
 ) -> Subject:
-    """The subject from the given values or the trial's; InputError naming the file if none."""
+    """The subject from the given values or the trial's; InputError naming the file if none
+    (the sex too: de Leva's female and male tables differ)."""
+    sex = sex if sex is not None else trial.sex
+    if sex is None:
+        raise InputError(
+            "sex",
+            "the trial does not store the subject's sex and none was given",
+            "give --sex female or --sex male (it selects de Leva's segment tables)",
+            trial.source,
+        )
     mass = mass_kg if mass_kg is not None else trial.mass_kg
     height = height_m if height_m is not None else trial.height_m
     for field_name, value, flag in (("mass", mass, "--mass KG"), ("height", height, "--height M")):
@@ -262,7 +275,10 @@ def joint_centres(
             ("ankle", "ANK", measurements.ankle_width_m),
         ):
             label = _PREFIX[side] + marker
-            if label in pose:
+            medial_label = _PREFIX[side] + MEDIAL_MARKERS[joint]
+            if label in pose and medial_label in pose:
+                centres[f"{joint}_{side}"] = 0.5 * (pose[label] + pose[medial_label])
+            elif label in pose:
                 medial = -sign * lateral_axis
                 centres[f"{joint}_{side}"] = pose[label] + (0.5 * widths[side] + radius) * medial
     centres.update(stored or {})
@@ -288,7 +304,7 @@ def scale_model(
     *,
     mass_kg: float | None = None,
     height_m: float | None = None,
-    sex: str = "female",
+    sex: str | None,
     measurements: BodyMeasurements | None = None,
     attach: Mapping[str, str] | str | None = "auto",
     iterations: int = 3,
@@ -300,13 +316,16 @@ def scale_model(
     Args:
         static: the static trial, labels renamed to the model's marker names.
         mass_kg, height_m: the subject's; default the trial's (``Trial.mass_kg``/``height_m``).
-        sex: selects de Leva's female or male tables for the masses and default lengths.
+        sex: selects de Leva's female or male tables for the masses and default lengths;
+            required (None takes ``static.sex``, an InputError when the file has none).
         measurements: knee and ankle widths; default from the C3D file when it stores them,
             else anthropometric defaults.
         attach: trial labels the model has no marker for, mapped to the segment they are on
             (e.g. ``{"R.TH1": "thigh_right"}``); they become model markers. ``"auto"``
             (default) attaches every such label to the nearest segment in the static pose
-            (:func:`nearest_segments`); None attaches none.
+            (:func:`nearest_segments`), except the clusters of the trial's marker set and
+            the markers of :data:`KNOWN_SEGMENTS` (SACR, medial landmarks), which go to their
+            segment; None attaches none.
         iterations: alternations of static IK and marker placement.
         neutral_weight_m_per_rad: pull of the static pose's joint angles toward 0 (the
             subject stands in the neutral pose; ``static_weight_m_per_rad`` of
@@ -415,6 +434,10 @@ def scale_model(
         subject, table=table, proportions=proportions, side_segments=side_segments
     )
     explicit = {} if attach is None or isinstance(attach, str) else dict(attach)
+    if attach == "auto":
+        present = set(static.markers.labels)
+        sets = {} if static.marker_set is None else static.marker_set.attachments
+        explicit = {k: v for k, v in {**KNOWN_SEGMENTS, **sets}.items() if k in present}
     if isinstance(attach, str) and attach != "auto":
         raise InputError("attach", f"unknown value {attach!r}", "give 'auto', a mapping or None")
     model = _with_landmarks_and_attachments(model, explicit, static.source)
@@ -471,6 +494,63 @@ def scale_model(
         notes=tuple(notes),
     )
 
+
+#: humoc markers the model has no place for but whose segment is known.
+KNOWN_SEGMENTS = {
+    "SACR": "pelvis",
+    **{f"{_PREFIX[side]}{MEDIAL_MARKERS['knee']}": f"thigh_{side}" for side in SIDES},
+    **{f"{_PREFIX[side]}{MEDIAL_MARKERS['ankle']}": f"shank_{side}" for side in SIDES},
+}
+
+#: Pull toward the neutral pose when scaling from a walking frame (the subject is not in the
+#: neutral pose there, so the markers decide the pose).
+WALK_NEUTRAL_WEIGHT_M_PER_RAD = 0.005
+
+
+def standing_frame(trial: Trial) -> int:
+    """The frame of a walk closest to standing: among frames with the most markers recorded,
+    the one where the pelvis markers are highest (mid-stance, the stance leg straight)."""
+    positions = trial.markers.positions_m
+    recorded = np.isfinite(positions).all(axis=2)
+    counts = recorded.sum(axis=1)
+    full = counts >= counts.max()
+    pelvis = [k for k, label in enumerate(trial.markers.labels) if label in _PELVIS_LABELS]
+    if not pelvis:
+        return int(np.flatnonzero(full)[0])
+    with np.errstate(all="ignore"):
+        height = np.nanmean(positions[:, pelvis, 2], axis=1)
+    height = np.where(full & np.isfinite(height), height, -np.inf)
+    return int(np.argmax(height))
+
+
+def scale_model_from_walk(
+    trial: Trial, *, sex: str | None, mass_kg: float | None = None, height_m=None, **options
+) -> ScalingResult:
+    """Scale the model from the walking trial itself when no static trial exists.
+
+    The "static pose" is one frame of the walk, :func:`standing_frame`, fitted with a weak
+    pull toward the neutral pose (:data:`WALK_NEUTRAL_WEIGHT_M_PER_RAD`): segment lengths
+    and marker positions come from that frame (joint centres as in :func:`scale_model`), so
+    markers the anthropometric model lacks (SACR, clusters) are placed on their segments.
+    Options are those of :func:`scale_model`.
+    """
+    k = standing_frame(trial)
+    markers = trial.markers
+    frame = MarkerTrajectories(
+        markers.labels,
+        markers.positions_m[k : k + 1],
+        markers.rate_hz,
+        float(markers.time_s[k]),
+    )
+    single = dataclasses.replace(trial, markers=frame, model_outputs={})
+    options.setdefault("neutral_weight_m_per_rad", WALK_NEUTRAL_WEIGHT_M_PER_RAD)
+    result = scale_model(single, sex=sex, mass_kg=mass_kg, height_m=height_m, **options)
+    note = f"scaled from frame {k} of the walk ({markers.time_s[k]:.3f} s): no static trial"
+    model = dataclasses.replace(result.model, notes=result.model.notes + (note,))
+    return dataclasses.replace(result, model=model, notes=(*result.notes, note))
+
+
+_PELVIS_LABELS = ("LASI", "RASI", "LPSI", "RPSI", "SACR")
 
 #: Landmark marker names of the joint centres (the hip ones are built by the model).
 _LANDMARK = {"hip": "hip_joint_centre", "knee": "knee_joint_centre", "ankle": "ankle_joint_centre"}

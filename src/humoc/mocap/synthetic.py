@@ -24,7 +24,7 @@ lie under three consecutive steps in the middle of the trial.
 
 Files (:func:`write_synthetic_trial`): ``walk.c3d`` (points in mm with 1 mm noise and a few
 gaps, analog plate channels with FORCE_PLATFORM parameters, EVENT group, PROCESSING
-Bodymass/Height), ``static.c3d`` (standing), ``walk_truth.mot`` (the joint angles that made
+Bodymass/Height/Gender), ``static.c3d`` (standing), ``walk_truth.mot`` (the joint angles that made
 the markers, degrees, OpenSim storage).
 """
 
@@ -526,6 +526,7 @@ def _new_c3d(labels, positions_m, rate_hz, subject: Subject):
     c3d["data"]["meta_points"]["residuals"] = residuals
     c3d.add_parameter("PROCESSING", "Bodymass", [subject.mass_kg])
     c3d.add_parameter("PROCESSING", "Height", [subject.height_m * 1000.0])
+    c3d.add_parameter("PROCESSING", "Gender", [str(subject.sex)])
     return c3d
 
 

@@ -136,7 +136,8 @@ class Trial:
     ``notes`` says what the reader resolved on its own (a duplicated label, a rounded time
     column); ``marker_set`` how the file's labels became humoc's markers;
     ``mass_source``/``height_source`` where ``mass_kg``/``height_m`` came from (``"file"``,
-    ``"given"``, ``"force plates"``, ``"static markers"``), None when unknown.
+    ``"given"``, ``"force plates"``, ``"static markers"``), None when unknown; ``sex``
+    (``"female"``/``"male"``) when the file stores it.
     """
 
     source: str
@@ -151,3 +152,4 @@ class Trial:
     marker_set: Any = None  # humoc.mocap.marker_sets.MarkerSetUse (defined above this module)
     mass_source: str | None = None
     height_source: str | None = None
+    sex: str | None = None

@@ -31,10 +31,10 @@ EXPECTED = {
     "truncated.c3d": ("file: truncated", "file: truncated"),
     "nan_gaps.c3d": ("only 0 pelvis marker(s) found", "no frame gives the centre of mass"),
     "zeros.c3d": ("only 0 pelvis marker(s) found", "no frame gives the centre of mass"),
-    "duplicate.c3d": ("LASI appear more than once", "LASI appear more than once"),
-    "duplicate.trc": ("duplicate labels", "duplicate labels"),
+    "duplicate.c3d": ("'LASI' (point 24) and 'LASI' (point 39)", "'LASI' (point 24) and"),
+    "duplicate.trc": ("'LASI' (point 24) and 'LASI' (point 39)", "'LASI' (point 24) and"),
     # the analysis needs no mass: impulses per unit mass, and it says so
-    "no_mass.c3d": ("stores no subject mass and none was given (give --mass KG)", None),
+    "no_mass.c3d": ("no force plate weighs the subject (give --mass KG)", None),
     "wrong_units.trc": ("TRC Units: the markers span 0.00", "TRC Units: the markers span 0.00"),
     "wrong_scale.c3d": ("the values look like mm", "the values look like mm"),
     "unreadable.trc": ("first line is not 'PathFileType", "first line is not 'PathFileType"),
@@ -63,6 +63,8 @@ def _check_refusal(code, captured, expected: str, name: str, out: Path) -> None:
 def test_each_defect_is_one_line_and_exit_two(corpus, name, command, tmp_path, capsys):
     out = tmp_path / "out"
     argv = [command, str(corpus[name]), "--out", str(out), "--quiet"]
+    if command == "ik":
+        argv += ["--sex", "female"]  # no file here stores it
     if command == "ik" and name.endswith(".trc"):
         argv += ["--mass", "60", "--height", "1.7"]  # TRC files store no subject
     code = main(argv)

@@ -57,6 +57,9 @@ def add_parser(commands) -> argparse.ArgumentParser:
     )
     parser.add_argument("trial", type=Path, help="the motion: .c3d or .trc")
     parser.add_argument("--static", type=Path, help="static trial for scaling (.c3d or .trc)")
+    parser.add_argument(
+        "--forces", type=Path, help="ground-reaction .mot/.sto of a TRC trial (weighs the subject)"
+    )
     parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: the file's)")
     parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
     parser.add_argument(
@@ -196,7 +199,9 @@ def ik_folder(
             {k: ("" if v is None else v) for k, v in event.items()} for event in events
         )
 
-    summary = _summary(result, model, solver, joint_range, trial, scaling, events, lower)
+    from_static = scaling if static_trial is not None else None
+    summary = _summary(result, model, solver, joint_range, trial, from_static, events, lower)
+    summary["walk_scaling"] = None if from_static is not None else scaling.to_dict()
     summary["body"] = size.to_dict()
     summary["marker_set"] = None if trial.marker_set is None else trial.marker_set.to_dict()
     summary["loading_notes"] = loading_notes(trial) + loading_notes(static_trial)

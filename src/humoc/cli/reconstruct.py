@@ -10,6 +10,7 @@ and residual orbital energies (Table 5.6) of the reconstructed motion; figures; 
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import time
 from pathlib import Path
@@ -392,6 +393,11 @@ def reconstruction_folder(
     if len(entries) > 1:
         results["strides"] = entries
         results["converged"] = converged
+    ik_results = Path(ik_path) / "results.json"
+    if ik_results.is_file():  # where the mass and height came from, the marker set used
+        ik_summary = json.loads(ik_results.read_text())
+        results["body"] = ik_summary.get("body")
+        results["marker_set"] = ik_summary.get("marker_set")
     path = write_results(out, NAME, results)
     reporter.progress(f"wrote {path}")
     return results

@@ -219,7 +219,9 @@ def check_walking(trial: Trial) -> None:
 
     Raises:
         InputError: the pelvis markers (or, without them, all markers) travel less than
-            :data:`MIN_WALK_DISTANCE_M` horizontally over the trial.
+            :data:`MIN_WALK_DISTANCE_M` horizontally over the trial; the message gives the
+            distance, the duration, the largest frame-to-frame marker step and the markers'
+            span (a body's 1-2 m says the length unit is right).
     """
     markers = trial.markers
     present = [label for label in _PELVIS if label in markers.labels]
@@ -233,6 +235,14 @@ def check_walking(trial: Trial) -> None:
         return
     largest = float(np.nanmax(steps)) if np.isfinite(steps).any() else 0.0
     still = largest < 1e-4
+    finite = np.isfinite(markers.positions_m).all(axis=2)
+    spans = [
+        np.linalg.norm(np.ptp(markers.positions_m[k][finite[k]], axis=0))
+        for k in range(markers.n_frames)
+        if finite[k].sum() >= 2
+    ]
+    span = float(np.median(spans)) if spans else 0.0
+    unit = "" if trial.frame is None else f" in the file's unit {trial.frame.length_unit!r}"
     what = "the pelvis markers" if present else "the markers"
     raise InputError(
         "markers",
@@ -244,7 +254,8 @@ def check_walking(trial: Trial) -> None:
             ": the coordinates are constant, as in a static pose or a file whose values were "
             "not scaled (check POINT:UNITS and POINT:SCALE)"
             if still
-            else ": a static or non-walking trial"
+            else f"; the markers span {span:.3g} m per frame{unit}, a body's size, so the "
+            "units are right and this is a static or non-walking trial"
         ),
         "give a walking trial (the subject crossing the capture volume)",
         trial.source,

@@ -16,8 +16,9 @@ Labels are compared by :func:`humoc.mocap.labels.normalise_label`: without a sub
 Marker-set *definitions* (a label, the mean of several labels, clusters on a segment, weights)
 are in :mod:`humoc.mocap.marker_definitions`.
 Maps for the OpenSim Rajagopal gait set and the nimblephysics sit-to-stand set ship with humoc
-(``humoc/mocap/marker_maps/*.json``); :func:`choose_marker_map` picks one when the caller
-gives none.
+(``humoc/mocap/marker_maps/*.json``) and are given by name; :func:`choose_marker_map` picks
+the map renaming most labels. The readers use marker-set definitions
+(:mod:`humoc.mocap.marker_definitions`), which take these maps as renaming-only sets.
 
 Capture software also stores computed points beside the markers (joint angles, forces,
 moments, powers, segment axes such as ``PELO``/``LFEA``, ``CentreOfMass``):

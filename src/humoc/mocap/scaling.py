@@ -533,9 +533,28 @@ def scale_model_from_walk(
     and marker positions come from that frame (joint centres as in :func:`scale_model`), so
     markers the anthropometric model lacks (SACR, clusters) are placed on their segments.
     Options are those of :func:`scale_model`.
+
+    Raises:
+        InputError: that frame lacks LASI, RASI and a posterior pelvis marker; as
+            :func:`scale_model` otherwise.
     """
     k = standing_frame(trial)
     markers = trial.markers
+    recorded = [
+        label
+        for label in _PELVIS_LABELS
+        if label in markers.labels and np.isfinite(markers[label][k]).all()
+    ]
+    back = [label for label in recorded if label in ("LPSI", "RPSI", "SACR")]
+    if not ({"LASI", "RASI"} <= set(recorded) and back):
+        raise InputError(
+            "markers",
+            f"only {len(recorded)} pelvis marker(s) found ({', '.join(recorded) or 'none'}) "
+            "in the walk's fullest frame; scaling without a static trial needs LASI, RASI and "
+            "LPSI/RPSI or SACR",
+            "give a static trial (--static), or check the pelvis labels (--marker-set)",
+            trial.source,
+        )
     frame = MarkerTrajectories(
         markers.labels,
         markers.positions_m[k : k + 1],

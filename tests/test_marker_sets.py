@@ -13,6 +13,7 @@ import ezc3d
 import numpy as np
 import pytest
 
+from humoc.cli.main import EXIT_BAD_INPUT, main
 from humoc.errors import InputError
 from humoc.mocap import ForcePlateRecord, load_trial
 from humoc.mocap.body_size import body_size, check_walking, height_from_markers, mass_from_plates
@@ -390,3 +391,72 @@ def test_scaling_from_the_walk_itself_agrees_with_the_static_trial(synthetic_fil
     window = type(markers)(markers.labels, markers.positions_m[40:80], markers.rate_hz, 0.0)
     result = InverseKinematics(from_walk.model, window.labels, source=walk.source).solve(window)
     assert float(np.nanmean(result.rms_m)) < 0.01
+
+
+# ---------------------------------------------------------------- the shared recordings
+
+needs_data = pytest.mark.skipif(not DATA.is_dir(), reason=f"recordings not found at {DATA}")
+
+#: recording -> (the set recognised, labels it must leave out of the set)
+RECOGNISED = {
+    "labs/ezc3d_BTS_walk.c3d": ("helen-hayes", {"SCR1", "SCR2", "SCL1", "SCL2"}),
+    "labs/c3dorg_codamotion_gaitwands.c3d": ("codamotion", {"Marker56"}),
+    "labs/c3dorg_ist_gait.c3d": ("c-motion", {"ROFF"}),
+    "labs/c3dorg_ist_static.c3d": ("c-motion", {"ROFF"}),
+    "labs/c3dorg_vicon_cgm24_walk.c3d": ("plug-in-gait", set()),
+    "labs/c3dorg_gait_pig_prefixed.c3d": ("plug-in-gait", set()),
+    "labs/c3dorg_newwalk_duplicates.c3d": ("helen-hayes", set()),
+    "gait_trc_mot/osm_rajagopal_motion_capture_walk.trc": ("opensim-rajagopal", {"R.Clavicle"}),
+    "sit_to_stand/nimble_Subject4_static1.trc": ("nimble-sts", {"L_HJC", "R_Sternum"}),
+}
+
+
+@needs_data
+@pytest.mark.parametrize("name", sorted(RECOGNISED))
+def test_the_lab_recordings_are_recognised(name):
+    trial = load_trial(DATA / name)
+    expected, unused = RECOGNISED[name]
+    assert trial.marker_set.name == expected
+    assert unused <= set(trial.marker_set.unused)
+    for label in ("LASI", "RASI", "LKNE", "RKNE", "LTOE", "RTOE"):
+        assert label in trial.markers.labels, label
+    if name.endswith("duplicates.c3d"):
+        assert sum("stored 2 times" in note for note in trial.notes) == 4
+    if "cgm24" in name:
+        assert trial.marker_set.attachments["LTHAP"] == "thigh_left"
+        assert not any("CGM" in label for label in trial.markers.labels)  # model outputs
+
+
+@needs_data
+@pytest.mark.parametrize(
+    "name, tolerance",
+    [
+        ("labs/c3dorg_vicon_cgm24_walk.c3d", 0.02),
+        ("gait_multistride/btk_FunctionalWalk.c3d", 0.02),
+        ("gait_multistride/btk_FunctionalStatic.c3d", 0.01),
+        ("gait_fullbody/btk_PiG_Calibration-FlatFoot-Full.c3d", 0.03),
+        ("gait_fullbody/btk_PiG_Motion-FlatFoot-Full.c3d", 0.05),
+        ("gait_multistride/c3dparser_RCH.08.c3d", 0.05),
+    ],
+)
+def test_the_plates_weigh_the_subjects_whose_files_store_a_mass(name, tolerance):
+    trial = load_trial(DATA / name)
+    estimate = mass_from_plates(trial)
+    assert estimate.value == pytest.approx(trial.mass_kg, rel=tolerance)
+
+
+@needs_data
+def test_the_nexgen_standing_file_is_refused_as_no_walk():
+    trial = load_trial(DATA / "labs/c3dorg_nexgen_noplates.c3d")
+    with pytest.raises(InputError, match="not a walking trial") as error:
+        check_walking(trial)
+    assert "travel 0 m" in str(error.value) and "span 1.7" in str(error.value)
+    assert mass_from_plates(trial) is None
+
+
+def test_marker_set_and_marker_map_together_are_refused(tmp_path, capsys):
+    path = write_trc(tmp_path / "t.trc", list(PIG_LOWER), _frames(PIG_LOWER, 5))
+    argv = ["ik", str(path), "--marker-set", "plug-in-gait", "--marker-map", "x.json"]
+    assert main([*argv, "--sex", "male", "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
+    assert "--marker-set: given together with --marker-map" in capsys.readouterr().err
+    assert load_trial(path, "plug-in-gait").marker_set.chosen_by == "given"

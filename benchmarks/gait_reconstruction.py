@@ -47,7 +47,7 @@ def prepare_ik() -> None:
 
     if (IK_FOLDER / "ik.mot").is_file():
         return
-    scaling = scale_model(load_trial(STATIC), mass_kg=47.5, height_m=1.505)
+    scaling = scale_model(load_trial(STATIC), mass_kg=47.5, height_m=1.505, sex="female")
     trial = load_trial(MOTION)
     result = inverse_kinematics(scaling.model, low_pass(fill_gaps(trial.markers)))
     write_ik_folder(IK_FOLDER, result, scaling.model)

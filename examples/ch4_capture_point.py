@@ -25,7 +25,9 @@ def main(smoke: bool = False) -> None:
     if not walk.is_file():
         sys.exit(f"the recording is not at {walk}: put ../shared beside the repository")
     trial = load_trial(walk)  # markers, plates, events, 47.5 kg and 1.505 m from the file
-    scaling = scale_model(load_trial(static), mass_kg=trial.mass_kg, height_m=trial.height_m)
+    scaling = scale_model(
+        load_trial(static), mass_kg=trial.mass_kg, height_m=trial.height_m, sex="female"
+    )
     markers = low_pass(fill_gaps(trial.markers))
     frames = slice(0, 120) if smoke else None
     ik = inverse_kinematics(scaling.model, markers, frames=frames)

@@ -29,7 +29,9 @@ def main(smoke: bool = False) -> None:
     if not walk.is_file():
         sys.exit(f"the recording is not at {walk}: put ../shared beside the repository")
     trial = load_trial(walk)
-    scaling = scale_model(load_trial(static), mass_kg=trial.mass_kg, height_m=trial.height_m)
+    scaling = scale_model(
+        load_trial(static), mass_kg=trial.mass_kg, height_m=trial.height_m, sex="female"
+    )
     ik = inverse_kinematics(scaling.model, low_pass(fill_gaps(trial.markers)))
     settings = ReconstructionSettings(max_iterations=2) if smoke else ReconstructionSettings()
     study = GaitReconstruction(

@@ -39,6 +39,7 @@ renaming map) to a recording.
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -217,8 +218,9 @@ def load_marker_set(path: str | Path) -> MarkerSetDefinition:
     return marker_set_from_dict(data, path.stem, str(path))
 
 
+@functools.cache
 def bundled_marker_sets() -> tuple[MarkerSetDefinition, ...]:
-    """The definitions shipped in ``humoc/mocap/marker_set_definitions``."""
+    """The definitions shipped in ``humoc/mocap/marker_set_definitions`` (read once)."""
     return tuple(load_marker_set(p) for p in sorted(_FOLDER.glob("*.json")))
 
 

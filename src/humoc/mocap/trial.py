@@ -17,9 +17,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from humoc.mocap.marker_definitions import MarkerSetUse
 
 
 class Side(StrEnum):
@@ -149,7 +152,7 @@ class Trial:
     frame: FrameConversion | None = None
     model_outputs: dict[str, np.ndarray] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
-    marker_set: Any = None  # humoc.mocap.marker_sets.MarkerSetUse (defined above this module)
+    marker_set: MarkerSetUse | None = None
     mass_source: str | None = None
     height_source: str | None = None
     sex: str | None = None

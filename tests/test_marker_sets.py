@@ -20,6 +20,7 @@ from humoc.mocap.body_size import body_size, check_walking, height_from_markers,
 from humoc.mocap.inverse_kinematics import InverseKinematics
 from humoc.mocap.labels import merge_duplicates, normalise_label
 from humoc.mocap.marker_definitions import bundled_marker_sets, resolve_markers
+from humoc.mocap.opensim_files import read_storage
 from humoc.mocap.scaling import (
     BodyMeasurements,
     joint_centres,
@@ -144,6 +145,21 @@ def test_trc_time_that_disagrees_with_its_rate_is_refused(tmp_path):
     with pytest.raises(InputError, match="TRC Time.*60 Hz gives") as error:
         load_trial(path)
     assert "DataRate" in error.value.fix
+
+
+def test_mot_time_rounded_to_its_printed_precision_becomes_the_regular_clock(tmp_path):
+    def write(path, times):
+        rows = [f"{t:.3f}\t{np.sin(t):.6f}" for t in times]
+        path.write_text("grf\nversion=1\nendheader\ntime\tvalue\n" + "\n".join(rows) + "\n")
+        return read_storage(path)
+
+    rounded = write(tmp_path / "rounded.mot", np.arange(601) / 600.0)
+    np.testing.assert_allclose(np.diff(rounded.time_s), 1.0 / 600.0, rtol=1e-9)
+    assert "printed to 3 decimals" in rounded.notes[0]
+    variable = np.cumsum(np.r_[0.0, np.full(50, 0.01), np.full(50, 0.002)])
+    kept = write(tmp_path / "variable.mot", variable)
+    np.testing.assert_allclose(kept.time_s, np.round(variable, 3))  # a variable step is kept
+    assert kept.notes == ()
 
 
 # ---------------------------------------------------------------- label spellings and sets

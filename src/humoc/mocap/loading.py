@@ -131,6 +131,6 @@ def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
         markers=markers,
         force_plates=plates,
         frame=frame,
-        notes=tuple(trc.notes) + tuple(notes),
+        notes=tuple(trc.notes) + tuple(notes) + (() if storage is None else storage.notes),
         marker_set=used,
     )

@@ -10,7 +10,9 @@
 * **MOT/STO**: optional name line, ``key=value`` lines (``nRows``, ``nColumns``,
   ``inDegrees``, ``version``, ...) up to ``endheader``, a tab-separated label row whose first
   label is ``time``, then rows of numbers. :func:`read_storage` returns the columns as they
-  are; :func:`write_storage` writes a file it reads back (version 1 header).
+  are, except a time column rounded to its printed precision (600 Hz printed with 3
+  decimals), which becomes the regular clock it stands for; :func:`write_storage` writes a
+  file it reads back (version 1 header).
 * **Ground reactions in a MOT**: columns named ``<p>force_<id>_v{x,y,z}`` (force on the
   subject), ``<p>force_<id>_p{x,y,z}`` (centre of pressure) and ``<p>torque_<id>_{x,y,z}`` or
   ``<p>force_<id>_m{x,y,z}`` (free moment), as in the OpenSim Rajagopal files
@@ -58,6 +60,7 @@ class Storage:
     columns: dict[str, np.ndarray]
     in_degrees: bool | None = None
     header: dict[str, str] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
 
 def _number(text: str) -> float:
@@ -203,13 +206,33 @@ def read_storage(path: str | Path) -> Storage:
             "data", f"rows do not have {len(labels)} values (one per label)", "", source
         )
     in_degrees = header.get("inDegrees")
+    time, notes = _storage_clock(data[:, 0].copy(), lines[label_index + 1 :], source)
     return Storage(
         name=name,
-        time_s=data[:, 0].copy(),
+        time_s=time,
         columns={label: data[:, i].copy() for i, label in enumerate(labels[1:], start=1)},
         in_degrees=None if in_degrees is None else in_degrees.lower() == "yes",
         header=header,
+        notes=notes,
     )
+
+
+def _storage_clock(time: np.ndarray, rows: Sequence[str], source: str):
+    """A time column printed with too few decimals for its rate (1000 Hz rounded to 2
+    decimals, 600 Hz to 3) is the regular clock from its first to its last value when it
+    agrees with it to its printed precision; other (variable-step) time columns are kept."""
+    if len(time) < 3 or not np.isfinite(time).all() or time[-1] <= time[0]:
+        return time, ()
+    steps = np.diff(time)
+    if np.ptp(steps) <= 1e-9 * max(abs(time[-1]), 1.0):
+        return time, ()
+    decimals = _decimals([row.split()[0] for row in rows if row.strip()])
+    rate = (len(time) - 1) / (time[-1] - time[0])
+    try:
+        regular, note = regular_clock(time, rate, decimals, "MOT time", source)
+    except InputError:
+        return time, ()  # a variable step: the times are what they say
+    return regular, (note,) if note else ()
 
 
 def write_storage(

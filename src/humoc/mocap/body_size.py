@@ -1,7 +1,7 @@
 """Body mass from the force plates, body height from a static trial's markers, and the check
 that a walking trial is one.
 
-**Mass from the plates** (:func:`mass_from_plates`; g = :data:`GRAVITY`):
+**Mass from the plates** (:func:`mass_from_plates`; g = ``STANDARD_GRAVITY_M_S2``):
 
 * *Quiet standing*: the longest stretch of at least :data:`QUIET_WINDOW_S` in which the summed
   vertical plate force varies by less than :data:`QUIET_VARIATION` (coefficient of variation)
@@ -32,8 +32,8 @@ from humoc.mocap.events import detect_gait_events, plate_contacts
 from humoc.mocap.gaps import fill_gaps, low_pass
 from humoc.mocap.plates import resample_force_plate
 from humoc.mocap.trial import EventKind, Side, Trial
+from humoc.model import STANDARD_GRAVITY_M_S2
 
-GRAVITY = 9.81
 QUIET_WINDOW_S = 0.5
 QUIET_VARIATION = 0.02
 #: Fewer plate-supported frames than this give no mass.
@@ -147,7 +147,7 @@ def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
         return None
     frames = _quiet(total, trial.markers.rate_hz)
     if frames is not None:
-        values = total[frames] / GRAVITY
+        values = total[frames] / STANDARD_GRAVITY_M_S2
         return BodySizeEstimate(
             float(values.mean()), float(values.std()), "force plates", "quiet standing", len(frames)
         )
@@ -157,7 +157,7 @@ def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
     use = _supported(trial) & np.isfinite(total) & np.isfinite(acceleration) & (total > 50.0)
     if use.sum() < MIN_SUPPORTED_FRAMES:
         return None
-    load = GRAVITY + acceleration[use]
+    load = STANDARD_GRAVITY_M_S2 + acceleration[use]
     mass = float(np.sum(total[use] * load) / np.sum(load * load))
     per_frame = total[use] / load
     return BodySizeEstimate(

@@ -60,8 +60,12 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--forces", type=Path, help="ground-reaction .mot/.sto of a TRC trial (weighs the subject)"
     )
-    parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: the file's)")
-    parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
+    parser.add_argument(
+        "--mass", type=float, metavar="KG", help="body mass (default: the file's, else the plates')"
+    )
+    parser.add_argument(
+        "--height", type=float, metavar="M", help="body height (default: the file's, else markers')"
+    )
     parser.add_argument(
         "--sex", choices=("female", "male"), help="de Leva table (default: the file's)"
     )

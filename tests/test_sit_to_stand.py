@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -19,7 +20,11 @@ from humoc.studies.sit_to_stand import (
     BODY_JOINTS,
     CHAIR_FRICTION,
     POWER_SMOOTHING_W,
+    THESIS_DURATION_BOUNDS_S,
+    THESIS_TABLE_6_2,
+    ProblemVariant,
     SitToStand,
+    SitToStandSettings,
     chair_of_height,
     default_chair,
     sitting_pose_on,
@@ -254,3 +259,76 @@ def test_cli_compares_a_prediction_with_the_recording(recorded_ik, tmp_path):
     assert abs(rows["hip_flexion_range_deg"]["difference"]) < 20
     assert abs(rows["knee_flexion_range_deg"]["difference"]) < 20
     assert (out / "recording_comparison.csv").is_file()
+
+
+# --- the thesis's problem, Table 6.2 and the smoothing bound ----------------------------------
+
+
+def test_smooth_power_shortfall_is_the_stated_relative_bound():
+    """The module docstring's figures: sqrt(p^2 + eps^2) - eps falls short of |p| = x eps by
+    (1 + x - sqrt(1 + x^2)) / x, 22 % at 4 eps, under 10 % beyond 10 eps, under 2.5 % beyond
+    39.5 eps and not before 39.4 eps."""
+    eps = POWER_SMOOTHING_W
+    p = np.linspace(eps / 10, 100 * eps, 20001)
+    smooth = np.array([float(smooth_abs(v)) for v in p])
+    shortfall = (p - smooth) / p
+    x = p / eps
+    assert np.allclose(shortfall, (1 + x - np.sqrt(1 + x**2)) / x, atol=1e-12)
+    assert np.all(np.diff(shortfall) < 0)  # the relative shortfall only shrinks
+    assert float(np.interp(4.0, x, shortfall)) == pytest.approx(0.219, abs=1e-3)
+    assert np.all(shortfall[x >= 10.0] < 0.10)
+    assert np.all(shortfall[x >= 39.5] < 0.025)
+    assert np.all(shortfall[x <= 39.4] > 0.025)
+
+
+def test_default_problem_durations_against_table_6_2(solved, assisted):
+    """The default problem against Table 6.2 (docs/sit-to-stand.md): the assisted rise within
+    15 % of the thesis in each phase; the unassisted rises 20-35 % short of the thesis's totals
+    (measured 27 % and 30 %: their preparations are 0.4 s where the thesis has 0.9-1.1 s, which
+    no element of the problem changes, see the docs)."""
+    thesis_phases = THESIS_TABLE_6_2["severely-impaired"]
+    for phase, thesis in zip(("preparation", "transfer"), thesis_phases, strict=True):
+        assert assisted.phase_durations_s[phase] == pytest.approx(thesis, rel=0.15)
+    for level in ("high-dynamic", "unimpaired"):
+        total = sum(solved[level].phase_durations_s.values())
+        assert 0.65 < total / sum(THESIS_TABLE_6_2[level]) < 0.80
+        assert solved[level].phase_durations_s["preparation"] < 0.5 * THESIS_TABLE_6_2[level][0]
+
+
+def _fixed_transfer(model, level, duration_s):
+    settings = SitToStandSettings.for_problem(
+        ProblemVariant.THESIS, intervals=(30, round(duration_s / 0.02))
+    )
+    study = SitToStand(model, level, settings=settings)
+    phases = study.problem.phases
+    phases[1] = dataclasses.replace(phases[1], duration=duration_s)
+    return study.solve()
+
+
+@pytest.mark.slow
+def test_thesis_problem_has_no_finite_transfer_duration(model):
+    """(6.2a) as written charges nothing for standing still and less for a slower rise: with
+    the transfer fixed, its optimum falls from 1 s to 2 s, and left free the transfer runs to
+    the upper bound of its duration (so Table 6.2's 0.78 s cannot be its optimum); the
+    preparation stays near 0.4 s, not the thesis's 1.09 s."""
+    study = SitToStand(model, "unimpaired", settings=SitToStandSettings.for_problem("thesis"))
+    assert "duration" not in study.problem.objectives
+    free = study.solve()
+    assert free.converged
+    low, high = THESIS_DURATION_BOUNDS_S
+    assert free.phase_durations_s["transfer"] == pytest.approx(high, abs=1e-3)
+    assert 0.3 < free.phase_durations_s["preparation"] < 0.5
+    assert max(e.max() for e in free.interval_errors().values()) < 5e-3  # resolved
+    one, two = (_fixed_transfer(model, "unimpaired", d) for d in (1.0, 2.0))
+    assert one.converged and two.converged
+    assert two.solution.objective < one.solution.objective
+    assert free.summary()["problem"] == "thesis"
+
+
+def test_thesis_settings_keep_given_changes_and_reject_unknown_problems():
+    settings = SitToStandSettings.for_problem("thesis", intervals=(10, 20))
+    assert settings.intervals == (10, 20)
+    assert settings.duration_bounds_s == THESIS_DURATION_BOUNDS_S
+    assert SitToStandSettings.for_problem("default") == SitToStandSettings()
+    with pytest.raises(ValueError, match="nonsense"):
+        SitToStandSettings.for_problem("nonsense")

@@ -24,9 +24,11 @@ from humoc.model import build_sts_model
 from humoc.ocp import Formulation
 from humoc.studies import sit_to_stand_files as files
 from humoc.studies.sit_to_stand import (
+    THESIS_INTERVALS,
     THESIS_TABLE_6_2,
     THESIS_TABLE_6_4,
     MobilityLevel,
+    ProblemVariant,
     SitToStand,
     SitToStandResult,
     SitToStandSettings,
@@ -84,8 +86,16 @@ def add_parser(commands) -> None:
         type=int,
         nargs=2,
         metavar=("PREPARATION", "TRANSFER"),
-        default=list(SitToStandSettings().intervals),
-        help="shooting intervals of the two phases (default %(default)s)",
+        default=None,
+        help=f"shooting intervals of the two phases (default {list(SitToStandSettings().intervals)}"
+        f", with --problem thesis {list(THESIS_INTERVALS)})",
+    )
+    parser.add_argument(
+        "--problem",
+        choices=[str(p) for p in ProblemVariant],
+        default=str(ProblemVariant.DEFAULT),
+        help="default: (6.2a) plus a cost per second and phases of at most 1.2 s; thesis: "
+        "(6.2a) and §6.2 as written, phases within 0.1-3 s (see docs/sit-to-stand.md)",
     )
     parser.add_argument(
         "--formulation",
@@ -144,9 +154,10 @@ def run(args, reporter: Reporter) -> int:
 
 
 def _run(args, out: Path, reporter: Reporter) -> int:
-    settings = SitToStandSettings(
-        intervals=tuple(args.intervals), formulation=Formulation(args.formulation)
-    )
+    changes = {"formulation": Formulation(args.formulation)}
+    if args.intervals is not None:
+        changes["intervals"] = tuple(args.intervals)
+    settings = SitToStandSettings.for_problem(ProblemVariant(args.problem), **changes)
     started = time.perf_counter()
     if args.percentiles:
         cases = _run_percentiles(args, out, settings, reporter)

@@ -18,19 +18,22 @@ the cervicale, since every joint of the model turns about the same axis).
 
 The absolute value of the joint power is not differentiable where the power changes sign, which
 happens at every reversal of a joint, and IPOPT's Newton steps need second derivatives. It is
-replaced by the smooth ``sqrt(p^2 + eps^2) - eps`` with ``eps = POWER_SMOOTHING_W`` = 10 W: it
-underestimates ``|p|`` by less than ``eps`` per joint, and by less than 2.5% where
-``|p| > 4 eps``. Its curvature, ``1/eps`` at ``p = 0``, is what costs iterations: with 1 W
-IPOPT needed several hundred iterations, with 10 W about sixty. The exact split form
+replaced by the smooth ``sqrt(p^2 + eps^2) - eps`` with ``eps = POWER_SMOOTHING_W`` = 10 W. It
+underestimates ``|p|`` by less than ``eps`` per joint; at ``|p| = x eps`` it falls short by the
+fraction ``(1 + x - sqrt(1 + x^2)) / x``, which shrinks as ``x`` grows: 22% at ``4 eps``, under
+10% beyond ``10 eps``, under 2.5% only beyond ``39.5 eps`` (395 W). Its curvature, ``1/eps`` at
+``p = 0``, is what costs iterations: with 1 W IPOPT needed several hundred iterations, with
+10 W about sixty. The exact split form
 (``p = p+ - p-`` with non-negative slack controls) would add 16 controls per node.
 
 Three choices that the thesis does not state, each needed for a well-posed problem:
 
 * ``DURATION_COST`` per second of motion: standing upright at rest costs nothing in (6.2a),
-  so without it the transfer duration is undetermined (any amount of standing still can be
-  appended) and a free duration stretches the grid. At 100 per second the objective was still
-  so flat in the transfer's length that the node-only formulation ran it to its bound; at 300
-  both formulations agree within 0.1 s.
+  and a slower transfer costs a little less, so without it the transfer runs to the upper
+  bound of its duration. At 100 per second the objective was still so flat in the transfer's
+  length that the node-only formulation ran it to its bound; at 300 both formulations agree
+  within 0.1 s. :attr:`ProblemVariant.THESIS` drops it (docs/sit-to-stand.md: the
+  measurements).
 * The grid and the accelerations: the light pelvis between hip and lumbo-sacral joint gives
   the model fast modes (unstable passive modes up to about 28 1/s at standing). On intervals
   of 30-80 ms the optimiser finds node-to-node oscillations of pelvis and trunk that the
@@ -65,7 +68,6 @@ from enum import StrEnum
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
@@ -84,6 +86,7 @@ from humoc.ocp import (
     Solution,
     guess,
 )
+from humoc.ocp.interval_errors import problem_interval_errors
 
 GRAVITY = 9.81
 
@@ -124,6 +127,27 @@ THESIS_TABLE_6_4: dict[str, tuple[float, float]] = {
 SUPPORT_POINTS = ("support_mid_trunk", "support_knee", "support_forearm")
 
 PREPARATION, TRANSFER = "preparation", "transfer"
+
+
+class ProblemVariant(StrEnum):
+    """Which sit-to-stand problem to solve (docs/sit-to-stand.md compares both).
+
+    ``DEFAULT``: (6.2a) plus ``DURATION_COST`` per second, each phase at most 1.2 s, on 30 + 40
+    intervals. ``THESIS``: (6.2a) and §6.2 as written, without a duration term; the phase
+    durations are bounded only by ``THESIS_DURATION_BOUNDS_S`` (the thesis states no bounds; a
+    finite NLP needs some), on ``THESIS_INTERVALS`` so that a transfer at its upper bound is
+    still resolved (25 ms intervals). Both keep the chair friction, the acceleration bound and
+    the assisted arm posture of the module docstring."""
+
+    DEFAULT = "default"
+    THESIS = "thesis"
+
+
+#: Phase-duration bounds [s] of :attr:`ProblemVariant.THESIS`.
+THESIS_DURATION_BOUNDS_S = (0.1, 3.0)
+
+#: Shooting intervals (preparation, transfer) of :attr:`ProblemVariant.THESIS`.
+THESIS_INTERVALS = (30, 120)
 
 
 class MobilityLevel(StrEnum):
@@ -247,6 +271,24 @@ class SitToStandSettings:
     """Bound on every joint acceleration [rad/s^2] (see the module docstring)."""
     solver: Ipopt = field(default_factory=lambda: Ipopt(tolerance=1e-6, max_iterations=500))
     formulation: Formulation = Formulation.IMPLICIT
+    problem: ProblemVariant = ProblemVariant.DEFAULT
+    """Without given weights, ``THESIS`` drops the duration cost (:class:`ProblemVariant`)."""
+
+    def __post_init__(self):
+        object.__setattr__(self, "problem", ProblemVariant(self.problem))
+
+    @classmethod
+    def for_problem(cls, problem: ProblemVariant | str, **changes) -> SitToStandSettings:
+        """The settings of ``problem``: for ``THESIS`` its grid and duration bounds, ``changes``
+        (any field) applied last."""
+        problem = ProblemVariant(problem)
+        if problem is ProblemVariant.THESIS:
+            changes = {
+                "intervals": THESIS_INTERVALS,
+                "duration_bounds_s": THESIS_DURATION_BOUNDS_S,
+                **changes,
+            }
+        return cls(problem=problem, **changes)
 
 
 def sitting_pose_on(model: ModelFunctions, chair: Chair) -> np.ndarray:
@@ -382,6 +424,8 @@ class SitToStand:
             assistance = NurseAssistance()
         self.assistance = assistance
         self.settings = settings or SitToStandSettings()
+        if weights is None and self.settings.problem is ProblemVariant.THESIS:
+            self.weights = dataclasses.replace(self.weights, duration=0.0)  # (6.2a) as written
         self.sitting_pose = sitting_pose_on(self.functions, self.chair)
         self.body_weight_n = model.tree.total_mass_kg * GRAVITY
         self.problem = self._build()
@@ -681,17 +725,12 @@ class SitToStandResult:
 
     def interval_errors(self) -> dict[str, np.ndarray]:
         """Per phase, the largest joint-angle error [rad] at the end of each interval when the
-        interval is re-simulated from its first node by an accurate integrator (DOP853,
-        relative tolerance 1e-9) under the solution's torques, support forces and chair
+        interval is re-integrated from its first node (:mod:`humoc.ocp.interval_errors`: RK4,
+        40 steps per interval) under the solution's torques, support forces and chair
         forces, interpolated like the controls. Small values show that the grid resolves the
         dynamics and the optimiser has not exploited the discretisation."""
-        f = self.study.functions
-        errors = {}
-        for phase_solution, phase in zip(
-            self.solution.phases, self.study.problem.phases, strict=True
-        ):
-            errors[phase.name] = _resimulate(f, phase, phase_solution)
-        return errors
+        errors = problem_interval_errors(self.study.problem, self.solution)
+        return {name: e.joint_angle_rad_per_interval() for name, e in errors.items()}
 
     def summary(self) -> dict:
         """The ``results.json`` entry of this case."""
@@ -718,6 +757,8 @@ class SitToStandResult:
             "weights": dataclasses.asdict(self.study.weights),
             "intervals": list(self.study.settings.intervals),
             "formulation": str(self.study.settings.formulation),
+            "problem": str(self.study.settings.problem),
+            "duration_bounds_s": list(self.study.settings.duration_bounds_s),
         }
 
 
@@ -758,51 +799,15 @@ def solve_series(
     return results
 
 
-def _resimulate(functions: ModelFunctions, phase: Phase, solution) -> np.ndarray:
-    nq = functions.nq
-    actuated = list(functions.actuated)
-    time_grid = solution.time - solution.time[0]
-    controls = np.asarray(solution.tau)
-    external = np.asarray(solution.external_forces)
-    contact = np.asarray(solution.contact_forces)
-    external_rows = functions.axis_rows(phase.external_axes) if phase.external_axes else None
-    contact_rows = functions.axis_rows(phase.contact_axes) if phase.contact_axes else None
-    forward = functions.forward_dynamics
-
-    def at(values, t):
-        if not values.size:
-            return np.zeros(values.shape[0])
-        grid = time_grid if values.shape[1] == time_grid.size else time_grid[: values.shape[1]]
-        return np.array([np.interp(t, grid, row) for row in values])
-
-    def rhs(t, x):
-        q, qdot = x[:nq], x[nq:]
-        generalized = np.zeros(nq)
-        generalized[actuated] = at(controls, t)
-        for rows, values in ((external_rows, external), (contact_rows, contact)):
-            if rows is not None:
-                jacobian = np.asarray(rows(q, qdot)[1])
-                generalized += jacobian.T @ at(values, t)
-        qddot = np.asarray(forward(q, qdot, generalized)).ravel()
-        return np.r_[qdot, qddot]
-
-    errors = np.zeros(time_grid.size - 1)
-    q_nodes, qdot_nodes = np.asarray(solution.q), np.asarray(solution.qdot)
-    for k in range(time_grid.size - 1):
-        start = np.r_[q_nodes[:, k], qdot_nodes[:, k]]
-        run = solve_ivp(
-            rhs, (time_grid[k], time_grid[k + 1]), start, method="DOP853", rtol=1e-9, atol=1e-9
-        )
-        errors[k] = np.max(np.abs(run.y[:nq, -1] - q_nodes[:, k + 1]))
-    return errors
-
-
 __all__ = [
     "CHAIR_FRICTION",
     "POWER_SMOOTHING_W",
     "TABLE_6_1",
     "Chair",
     "CostWeights",
+    "ProblemVariant",
+    "THESIS_DURATION_BOUNDS_S",
+    "THESIS_INTERVALS",
     "HandleAssistance",
     "MobilityLevel",
     "NurseAssistance",

@@ -332,3 +332,16 @@ def test_thesis_settings_keep_given_changes_and_reject_unknown_problems():
     assert SitToStandSettings.for_problem("default") == SitToStandSettings()
     with pytest.raises(ValueError, match="nonsense"):
         SitToStandSettings.for_problem("nonsense")
+
+
+def test_cli_solves_the_thesis_problem_on_request(tmp_path):
+    out = tmp_path / "thesis"
+    code = main(
+        ["sts", "--level", "severely-impaired", "--problem", "thesis", "--intervals", "20", "30"]
+        + ["--out", str(out)]
+    )
+    assert code == EXIT_OK
+    case = json.loads((out / "results.json").read_text())["cases"][0]
+    assert case["problem"] == "thesis" and case["intervals"] == [20, 30]
+    assert case["duration_bounds_s"] == list(THESIS_DURATION_BOUNDS_S)
+    assert case["weights"]["duration"] == 0.0 and "duration" not in case["objective_terms"]

@@ -580,6 +580,7 @@ def reconstruct_sections(folder: ResultFolder) -> list[Section]:
     figures a ``humoc reconstruct`` folder holds."""
     r = folder.results
     durations = r.get("phase_durations_s") or {}
+    drift = r.get("interval_errors") or {}
     summary = html.table(
         ["reconstruction", "value"],
         [
@@ -590,6 +591,9 @@ def reconstruct_sections(folder: ResultFolder) -> list[Section]:
             ("peak memory [MB]", r.get("peak_rss_mb")),
             ("joint-angle RMS vs IK [deg]", r.get("joint_rms_deg")),
             ("largest constraint violation", r.get("max_defect")),
+            ("largest interval drift, joint angle [rad]", drift.get("max_joint_angle_rad")),
+            ("largest interval drift, pelvis [m]", drift.get("max_translation_m")),
+            ("largest interval drift, contact point [m]", drift.get("max_contact_point_m")),
             ("stages", len(r.get("stages") or [])),
             ("stride [s]", r.get("stride_s")),
         ],

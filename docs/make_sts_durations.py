@@ -5,9 +5,12 @@ then runs that change one element of the default problem at a time (duration cos
 cap, acceleration bound, chair friction, power smoothing, power weight), the objective of
 (6.2a) along fixed transfer durations (20 ms intervals), the thesis's own phase durations
 imposed, and the percentile series of Tables 6.4 (severely impaired) and 7.2 (moderately
-impaired) under both problems. Writes one JSON line per run to stdout.
+impaired) under both problems, and the moderately impaired 50th-percentile male with its
+phase cap lifted and with Table 7.2's preparation imposed. One JSON line per run on stdout.
 
-    PYTHONPATH=src .venv/bin/python docs/make_sts_durations.py [levels|elements|landscape|series]
+    PYTHONPATH=src .venv/bin/python docs/make_sts_durations.py [STEP ...]
+
+STEP: levels, elements, landscape, series, moderate (default: all).
 """
 
 from __future__ import annotations
@@ -147,7 +150,38 @@ def series() -> None:
                 _line(str(problem), str(level), result, subject=name)
 
 
+#: Table 7.2, male 50th percentile (preparation, transfer) [s].
+TABLE_7_2_MALE_50 = (1.35, 1.05)
+
+
+def moderate() -> None:
+    """The moderately impaired 50th-percentile male (Table 7.2): the phase cap lifted, and
+    the thesis's preparation imposed beside a free one at the thesis's transfer."""
+    model = _model()
+    level = MobilityLevel.MODERATELY_IMPAIRED
+    settings = dataclasses.replace(SitToStandSettings(), duration_bounds_s=(0.1, 3.0))
+    _line("phase cap 3 s", str(level), SitToStand(model, level, settings=settings).solve())
+    preparation, transfer = TABLE_7_2_MALE_50
+    intervals = (round(preparation / GRID_S), round(transfer / GRID_S))
+    settings = SitToStandSettings.for_problem(
+        "thesis", intervals=intervals, initial_durations_s=(preparation, transfer)
+    )
+    study = SitToStand(model, level, settings=settings)
+    _fix(study, 1, transfer)
+    _line("thesis transfer, preparation free", str(level), study.solve())
+    study = SitToStand(model, level, settings=settings)
+    _fix(study, 0, preparation)
+    _fix(study, 1, transfer)
+    _line("thesis preparation and transfer", str(level), study.solve())
+
+
 if __name__ == "__main__":
-    steps = {"levels": levels, "elements": elements, "landscape": landscape, "series": series}
+    steps = {
+        "levels": levels,
+        "elements": elements,
+        "landscape": landscape,
+        "series": series,
+        "moderate": moderate,
+    }
     for step in sys.argv[1:] or steps:
         steps[step]()

@@ -4,13 +4,24 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from humoc.errors import InputError
-from humoc.ocp import Contact, ControlInterpolation, Phase, PhaseSolution
-from humoc.ocp.interval_errors import errors_summary, interval_errors
+from humoc.ocp import (
+    Contact,
+    ControlInterpolation,
+    Ipopt,
+    Lagrange,
+    NodeConstraint,
+    OptimalControlProblem,
+    Phase,
+    PhaseSolution,
+    guess,
+)
+from humoc.ocp.interval_errors import errors_summary, interval_errors, problem_interval_errors
 
 from ocp_models import pendulum, point_mass_1d, point_mass_2d
 
@@ -113,3 +124,29 @@ def test_a_solution_of_another_phase_is_refused():
     t = np.linspace(0.0, 1.0, 6)
     with pytest.raises(InputError, match="does not match"):
         interval_errors(phase, _solution("swing", t, np.zeros(6), np.zeros(6), np.zeros(6)))
+
+
+def _swing_up(intervals: int, formulation: str = "implicit"):
+    problem = OptimalControlProblem()
+    problem.add_phase(Phase("swing", pendulum(torque_limit=30.0), intervals, 2.0))
+    problem.add_objective("effort", Lagrange(lambda n: ca.sumsqr(n.tau)))
+    problem.add_constraint(
+        "start", NodeConstraint(lambda n: ca.vertcat(n.q, n.qdot), "swing", "start")
+    )
+    problem.add_constraint(
+        "upright", NodeConstraint(lambda n: ca.vertcat(n.q - np.pi, n.qdot), "swing", "end")
+    )
+    problem.set_initial_guess("swing", "q", guess.linear([0.0], [np.pi]))
+    solution = problem.solve(Ipopt(), formulation=formulation)
+    assert solution.success
+    return problem_interval_errors(problem, solution)["swing"].max_joint_angle_rad()
+
+
+def test_solved_swing_up_drifts_less_on_finer_grids_and_with_midpoint_dynamics():
+    """The node-only formulation takes the acceleration linear between the nodes, off the
+    true one by O(h^2); integrated twice over the interval h, the drift is O(h^4): halving
+    the interval divides it by about sixteen (15.6 measured; more than 8, so not of third
+    order). Dynamics at the midpoints too leave far less."""
+    coarse, fine = _swing_up(10), _swing_up(20)
+    assert 8.0 < coarse / fine < 24.0
+    assert _swing_up(10, "implicit_simpson") < 0.1 * coarse

@@ -123,6 +123,7 @@ from humoc.ocp import (
     contact_start,
     guess,
 )
+from humoc.ocp.interval_errors import IntervalErrors, errors_summary, problem_interval_errors
 from humoc.stability.analysis import analyze_motion, motion_from_model
 from humoc.stability.contact import assign_plates, foot_loads
 
@@ -1401,7 +1402,13 @@ class ReconstructionResult:
                 "force_rate_regularisation_per_bw2_s": study.settings.force_rate_regularisation,
             },
             "nodes": int(sum(s.intervals + 1 for s in study.stages)),
+            "interval_errors": errors_summary(self.interval_errors()),
         }
+
+    def interval_errors(self) -> dict[str, IntervalErrors]:
+        """Every shooting interval re-integrated from its first node under the solution's
+        torques and contact forces (:mod:`humoc.ocp.interval_errors`), by phase."""
+        return problem_interval_errors(self.study.problem, self.solution)
 
     def sampled(self, rate_hz: float = 200.0) -> tuple[np.ndarray, np.ndarray]:
         """The reconstructed q on a uniform clock (linear between nodes), (n,), (n, nq)."""

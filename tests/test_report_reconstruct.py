@@ -34,3 +34,17 @@ def test_reconstruction_section_says_why_validation_is_missing(tmp_path):
     }
     body = reconstruct_sections(ResultFolder(tmp_path, results))[0][2]
     assert "the trial has no force plates" in body
+
+
+def test_reconstruction_section_shows_the_interval_drift(tmp_path):
+    results = {
+        "command": "reconstruct",
+        "interval_errors": {
+            "max_joint_angle_rad": 0.3093,
+            "max_translation_m": 0.000298,
+            "max_contact_point_m": 0.0188,
+        },
+    }
+    body = reconstruct_sections(ResultFolder(tmp_path, results))[0][2]
+    assert "interval drift, joint angle [rad]" in body and "0.3093" in body
+    assert "interval drift, contact point [m]" in body and "0.0188" in body

@@ -349,7 +349,7 @@ def test_thesis_settings_keep_given_changes_and_reject_unknown_problems():
     assert settings.intervals == (10, 20)
     assert settings.duration_bounds_s == THESIS_DURATION_BOUNDS_S
     assert SitToStandSettings.for_problem("default") == SitToStandSettings()
-    with pytest.raises(ValueError, match="nonsense"):
+    with pytest.raises(InputError, match="problem.*nonsense"):
         SitToStandSettings.for_problem("nonsense")
 
 

@@ -56,7 +56,7 @@ class SitToStandSettings:
     docstring for the choice). The solver is given to :meth:`SitToStand.solve`.
 
     Raises:
-        InputError: an unknown ``formulation``.
+        InputError: an unknown ``formulation`` or ``problem``.
     """
 
     intervals: tuple[int, int] = (30, 40)

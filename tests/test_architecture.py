@@ -79,7 +79,7 @@ def _in_guard(tree: ast.Module, node: ast.AST) -> bool:
 def _sources():
     for path in sorted(SOURCE.rglob("*.py")):
         module = _module_name(path)
-        tree = ast.parse(path.read_text(), filename=str(path))
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
         yield path, module, tree
 
 

@@ -7,13 +7,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from humoc.dynamics import ModelFunctions
-from humoc.ocp import (
-    Phase,
-    Solution,
-)
+from humoc.ocp import Solution
+from humoc.ocp.interval_errors import problem_interval_errors
 from humoc.studies.result import StudyResult
 from humoc.studies.sit_to_stand.cases import PREPARATION, SUPPORT_POINTS
 
@@ -85,17 +81,12 @@ class SitToStandResult(StudyResult):
 
     def interval_errors(self) -> dict[str, np.ndarray]:
         """Per phase, the largest joint-angle error [rad] at the end of each interval when the
-        interval is re-simulated from its first node by an accurate integrator (DOP853,
-        relative tolerance 1e-9) under the solution's torques, support forces and chair
+        interval is re-integrated from its first node (:mod:`humoc.ocp.interval_errors`: RK4,
+        40 steps per interval) under the solution's torques, support forces and chair
         forces, interpolated like the controls. Small values show that the grid resolves the
         dynamics and the optimiser has not exploited the discretisation."""
-        f = self.study.functions
-        errors = {}
-        for phase_solution, phase in zip(
-            self.solution.phases, self.study.problem.phases, strict=True
-        ):
-            errors[phase.name] = _resimulate(f, phase, phase_solution)
-        return errors
+        errors = problem_interval_errors(self.study.problem, self.solution)
+        return {name: e.joint_angle_rad_per_interval() for name, e in errors.items()}
 
     def summary(self) -> dict:
         """The ``results.json`` entry of this case."""
@@ -122,43 +113,6 @@ class SitToStandResult(StudyResult):
             "weights": dataclasses.asdict(self.study.weights),
             "intervals": list(self.study.settings.intervals),
             "formulation": str(self.study.settings.formulation),
+            "problem": str(self.study.settings.problem),
+            "duration_bounds_s": list(self.study.settings.duration_bounds_s),
         }
-
-
-def _resimulate(functions: ModelFunctions, phase: Phase, solution) -> np.ndarray:
-    nq = functions.nq
-    actuated = list(functions.actuated)
-    time_grid = solution.time - solution.time[0]
-    controls = np.asarray(solution.tau)
-    external = np.asarray(solution.external_forces)
-    contact = np.asarray(solution.contact_forces)
-    external_rows = functions.axis_rows(phase.external_axes) if phase.external_axes else None
-    contact_rows = functions.axis_rows(phase.contact_axes) if phase.contact_axes else None
-    forward = functions.forward_dynamics
-
-    def at(values, t):
-        if not values.size:
-            return np.zeros(values.shape[0])
-        grid = time_grid if values.shape[1] == time_grid.size else time_grid[: values.shape[1]]
-        return np.array([np.interp(t, grid, row) for row in values])
-
-    def rhs(t, x):
-        q, qdot = x[:nq], x[nq:]
-        generalized = np.zeros(nq)
-        generalized[actuated] = at(controls, t)
-        for rows, values in ((external_rows, external), (contact_rows, contact)):
-            if rows is not None:
-                jacobian = np.asarray(rows(q, qdot)[1])
-                generalized += jacobian.T @ at(values, t)
-        qddot = np.asarray(forward(q, qdot, generalized)).ravel()
-        return np.r_[qdot, qddot]
-
-    errors = np.zeros(time_grid.size - 1)
-    q_nodes, qdot_nodes = np.asarray(solution.q), np.asarray(solution.qdot)
-    for k in range(time_grid.size - 1):
-        start = np.r_[q_nodes[:, k], qdot_nodes[:, k]]
-        run = solve_ivp(
-            rhs, (time_grid[k], time_grid[k + 1]), start, method="DOP853", rtol=1e-9, atol=1e-9
-        )
-        errors[k] = np.max(np.abs(run.y[:nq, -1] - q_nodes[:, k + 1]))
-    return errors

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from humoc.cli.common import EXIT_OK, add_common
 from humoc.errors import InputError
+from humoc.mocap.loading import marker_choice
 from humoc.workflows import WORKFLOWS, ik
 from humoc.workflows.output import Reporter, prepare_output_folder
 
@@ -24,11 +25,25 @@ def add_parser(commands) -> argparse.ArgumentParser:
     )
     parser.add_argument("trial", type=Path, help="the motion: .c3d or .trc")
     parser.add_argument("--static", type=Path, help="static trial for scaling (.c3d or .trc)")
-    parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: the file's)")
-    parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
-    parser.add_argument("--sex", default="female", help="female (default) or male: de Leva table")
+    parser.add_argument(
+        "--forces", type=Path, help="ground-reaction .mot/.sto of a TRC trial (weighs the subject)"
+    )
+    parser.add_argument(
+        "--mass", type=float, metavar="KG", help="body mass (default: the file's, else the plates')"
+    )
+    parser.add_argument(
+        "--height", type=float, metavar="M", help="body height (default: the file's, else markers')"
+    )
+    parser.add_argument(
+        "--sex", choices=("female", "male"), help="de Leva table (default: the file's)"
+    )
     parser.add_argument(
         "--marker-map", metavar="FILE", help="JSON/CSV renaming of labels, or a bundled map name"
+    )
+    parser.add_argument(
+        "--marker-set",
+        metavar="NAME|FILE",
+        help="marker-set definition (default: recognised from the labels; docs/mocap.md)",
     )
     parser.add_argument(
         "--range",
@@ -57,7 +72,7 @@ def settings_from(args) -> ik.IKSettings:
         mass_kg=args.mass,
         height_m=args.height,
         sex=args.sex,
-        marker_map=args.marker_map,
+        marker_map=marker_choice(args.marker_map, args.marker_set),
         joint_range=args.joint_range,
         body=args.body,
         cutoff_hz=args.cutoff,
@@ -70,7 +85,9 @@ def run(args, reporter: Reporter) -> int:
     existed = args.out.exists()
     out = prepare_output_folder(args.out, args.force)
     try:
-        WORKFLOWS[NAME].run(args.trial, out, settings, static=args.static, reporter=reporter)
+        WORKFLOWS[NAME].run(
+            args.trial, out, settings, static=args.static, forces=args.forces, reporter=reporter
+        )
     except InputError:
         if not existed and not any(out.iterdir()):
             out.rmdir()  # bad input leaves no folder behind

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
+from humoc.mocap.loading import marker_choice
 from humoc.ocp import Ipopt
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
@@ -47,8 +48,9 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument("--ik", type=Path, metavar="DIR", help="use this humoc ik folder")
     parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: file's)")
     parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
-    parser.add_argument("--sex", default="female", help="female (default) or male")
+    parser.add_argument("--sex", choices=("female", "male"), help="default: the file's")
     parser.add_argument("--marker-map", metavar="FILE", help="label renaming (see humoc ik)")
+    parser.add_argument("--marker-set", metavar="NAME|FILE", help="marker set (see humoc ik)")
     parser.add_argument(
         "--strides",
         type=int,
@@ -139,7 +141,7 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
         strides=args.strides,
         start_s=args.start,
         one_by_one=args.one_by_one,
-        marker_map=args.marker_map,
+        marker_map=marker_choice(args.marker_map, args.marker_set),
         prosthesis=args.prosthesis,
         prosthesis_side=args.prosthesis_side,
         elbows_free=args.elbows_free,
@@ -149,7 +151,10 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
 def run(args, reporter: Reporter) -> int:
     settings = settings_from(args)
     ik_settings = IKSettings(
-        mass_kg=args.mass, height_m=args.height, sex=args.sex, marker_map=args.marker_map
+        mass_kg=args.mass,
+        height_m=args.height,
+        sex=args.sex,
+        marker_map=marker_choice(args.marker_map, args.marker_set),
     )
     out = prepare_output_folder(args.out, args.force)
     results = WORKFLOWS[NAME].run(

@@ -9,7 +9,7 @@ from humoc.anthropometry import preset
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common, add_subject, subject_from
 from humoc.errors import InputError
 from humoc.ocp import Formulation
-from humoc.studies.sit_to_stand import SitToStandSettings
+from humoc.studies.sit_to_stand import THESIS_INTERVALS, ProblemVariant, SitToStandSettings
 from humoc.workflows import WORKFLOWS, sit_to_stand
 from humoc.workflows.output import Reporter, prepare_output_folder
 
@@ -60,8 +60,16 @@ def add_parser(commands) -> None:
         type=int,
         nargs=2,
         metavar=("PREPARATION", "TRANSFER"),
-        default=list(SitToStandSettings().intervals),
-        help="shooting intervals of the two phases (default %(default)s)",
+        default=None,
+        help=f"shooting intervals of the two phases (default {list(SitToStandSettings().intervals)}"
+        f", with --problem thesis {list(THESIS_INTERVALS)})",
+    )
+    parser.add_argument(
+        "--problem",
+        choices=[str(p) for p in ProblemVariant],
+        default=str(ProblemVariant.DEFAULT),
+        help="default: (6.2a) plus a cost per second and phases of at most 1.2 s; thesis: "
+        "(6.2a) and §6.2 as written, phases within 0.1-3 s (see docs/sit-to-stand.md)",
     )
     parser.add_argument(
         "--formulation",
@@ -82,9 +90,10 @@ def _subject(args):
 
 
 def settings_from(args) -> sit_to_stand.SitToStandStepSettings:
-    problem = SitToStandSettings(
-        intervals=tuple(args.intervals), formulation=Formulation(args.formulation)
-    )
+    changes = {"formulation": Formulation(args.formulation)}
+    if args.intervals is not None:
+        changes["intervals"] = tuple(args.intervals)
+    problem = SitToStandSettings.for_problem(ProblemVariant(args.problem), **changes)
     # the subject options count only for a prediction of one subject
     one_subject = not args.percentiles and args.compare is None
     subject = _subject(args) if one_subject else preset(sit_to_stand.DEFAULT_SUBJECT)

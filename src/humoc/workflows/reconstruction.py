@@ -12,6 +12,7 @@ reconstructed motion; figures; ``results.json``.
 
 from __future__ import annotations
 
+import json
 import resource
 import time
 from dataclasses import dataclass, field
@@ -21,6 +22,7 @@ from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.errors import InputError
 from humoc.figures import save_figure
 from humoc.mocap import load_ik_result, load_trial
+from humoc.mocap.body_size import check_walking
 from humoc.model import (
     PROSTHETIC_RIGID_JOINTS,
     joints_without_observed_dofs,
@@ -293,6 +295,11 @@ def reconstruction_folder(
     if len(entries) > 1:
         results["strides"] = entries
         results["converged"] = converged
+    ik_results = Path(ik_path) / "results.json"
+    if ik_results.is_file():  # where the mass and height came from, the marker set used
+        ik_summary = json.loads(ik_results.read_text())
+        results["body"] = ik_summary.get("body")
+        results["marker_set"] = ik_summary.get("marker_set")
     path = write_results(out, NAME, results)
     reporter.progress(f"wrote {path}")
     return results
@@ -322,11 +329,11 @@ def reconstruct_trial(
         InputError: as :func:`reconstruction_folder` and :func:`humoc.workflows.ik.ik_folder`.
     """
     settings = settings or ReconstructionStepSettings()
-    load_trial(trial_path, settings.marker_map, forces)  # refused before the IK runs
+    check_walking(load_trial(trial_path, settings.marker_map, forces))  # refused before the IK
     if ik_path is None:
         ik_settings = ik_settings or IKSettings(marker_map=settings.marker_map)
         ik_path = out / "ik"
-        ik_folder(trial_path, ik_path, ik_settings, static=static, reporter=reporter)
+        ik_folder(trial_path, ik_path, ik_settings, static=static, forces=forces, reporter=reporter)
     return reconstruction_folder(
         trial_path,
         ik_path,

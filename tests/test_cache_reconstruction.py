@@ -57,7 +57,7 @@ def _libraries(study, monkeypatch) -> set[str]:
 def recorded():
     static = load_trial(STATIC)
     trial = load_trial(MOTION)
-    first = scale_model(static, mass_kg=47.5, height_m=1.505).model
+    first = scale_model(static, mass_kg=47.5, height_m=1.505, sex="female").model
     second = scale_model(static, mass_kg=61.3, height_m=1.62, sex="male").model
     ik = inverse_kinematics(first, low_pass(fill_gaps(trial.markers)))
     return trial, first, second, ik

@@ -56,6 +56,27 @@ SUPPORT_POINTS = ("support_mid_trunk", "support_knee", "support_forearm")
 PREPARATION, TRANSFER = "preparation", "transfer"
 
 
+class ProblemVariant(StrEnum):
+    """Which sit-to-stand problem to solve (docs/sit-to-stand.md compares both).
+
+    ``DEFAULT``: (6.2a) plus ``DURATION_COST`` per second, each phase at most 1.2 s, on 30 + 40
+    intervals. ``THESIS``: (6.2a) and §6.2 as written, without a duration term; the phase
+    durations are bounded only by ``THESIS_DURATION_BOUNDS_S`` (the thesis states no bounds; a
+    finite NLP needs some), on ``THESIS_INTERVALS`` so that a transfer at its upper bound is
+    still resolved (25 ms intervals). Both keep the chair friction, the acceleration bound and
+    the assisted arm posture of the package docstring."""
+
+    DEFAULT = "default"
+    THESIS = "thesis"
+
+
+#: Phase-duration bounds [s] of :attr:`ProblemVariant.THESIS`.
+THESIS_DURATION_BOUNDS_S = (0.1, 3.0)
+
+#: Shooting intervals (preparation, transfer) of :attr:`ProblemVariant.THESIS`.
+THESIS_INTERVALS = (30, 120)
+
+
 class MobilityLevel(StrEnum):
     HIGH_DYNAMIC = "high-dynamic"
     UNIMPAIRED = "unimpaired"

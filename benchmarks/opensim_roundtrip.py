@@ -13,7 +13,7 @@ a process with humoc's) and compares with humoc (``tests/opensim_compare.py``):
   low-pass, written as a TRC), joints clamped to humoc's IK bounds, pelvis free, against
   ``ik/ik.mot`` over the reconstructed stride (RMS per rotational DoF, deg).
 
-    humoc reconstruct WALK.c3d --static STATIC.c3d --out RECON_DIR
+    humoc reconstruct WALK.c3d --static STATIC.c3d --sex female --out RECON_DIR
     PYTHONPATH=src .venv/bin/python benchmarks/opensim_roundtrip.py RECON_DIR WALK.c3d
 """
 

@@ -32,6 +32,7 @@ from humoc.model.osim import TRANSLATION_SUFFIX, osim_text, write_osim
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.studies.gait_reconstruction import ReconstructionResult
 from humoc.studies.gait_reconstruction.opensim import foot_loads, write_opensim_files
+from humoc.workflows.ik import IKSettings
 from humoc.workflows.reconstruction import reconstruct_trial
 from opensim_compare import (
     inverse_dynamics_at_nodes,
@@ -330,7 +331,8 @@ def pig_reconstruction(tmp_path_factory):
         pytest.skip(f"recording not found: {WALK}")
     out = tmp_path_factory.mktemp("opensim_pig") / "recon"
     out.mkdir()
-    results = reconstruct_trial(WALK, out, static=STATIC)  # humoc reconstruct's defaults
+    # humoc reconstruct's defaults, the subject taken as female (as in docs/opensim.md)
+    results = reconstruct_trial(WALK, out, static=STATIC, ik_settings=IKSettings(sex="female"))
     assert results["converged"]
     return out
 

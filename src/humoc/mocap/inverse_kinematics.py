@@ -17,13 +17,17 @@ ASIS/PSIS midpoints, then the six pelvis DoFs alone), then all DoFs with more it
 DoFs that no present marker depends on (the arms when a lower-body marker set has no arm
 markers) are held at their neutral value, 0 clipped into the bounds, and listed in
 ``InverseKinematicsResult.locked_dofs``.
+
+With ``robust`` settings (:mod:`humoc.mocap.ik_robust`) the marker weights follow a robust
+loss of each marker's residual (iteratively reweighted), and markers that stay far from the
+model over most of the trial are dropped and the trial solved again; the result names them.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -31,6 +35,19 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
+from humoc.mocap.ik_robust import (
+    BOUND_WARNING_FRACTION,
+    DEFAULT_ROBUST,
+    MarkerVerdict,
+    RobustReport,
+    RobustSettings,
+    bound_warnings,
+    down_weighted,
+    droppable,
+    fraction_at_bound,
+    persistent_outliers,
+    robust_weights,
+)
 from humoc.mocap.trial import MarkerTrajectories, Trial
 from humoc.model import DofKind, HumanModel
 
@@ -226,7 +243,14 @@ class InverseKinematicsResult:
         residuals_m: (n, m) distance between model and measured marker [m]; NaN where missing.
         iterations: (n,) Levenberg-Marquardt iterations per frame.
         locked_dofs: DoFs held at their neutral value (no marker depends on them).
-        solve_s: wall time of the frame loop [s] (the first frame's start included).
+        solve_s: wall time of the frame loop [s] (the first frame's start included; all
+            passes).
+        excluded_markers: markers left out of the fit (dropped as persistent outliers);
+            their residuals to the fitted pose stay in ``residuals_m`` but not in
+            :attr:`rms_m` and :attr:`mean_residual_m`.
+        robust: what the robust handling did (None: plain least squares).
+        fraction_at_bound: per DoF (held ones left out), the fraction of the frames at a
+            bound (only DoFs that touch one).
     """
 
     time_s: np.ndarray
@@ -237,24 +261,40 @@ class InverseKinematicsResult:
     iterations: np.ndarray
     locked_dofs: tuple[str, ...] = ()
     solve_s: float = float("nan")
+    excluded_markers: tuple[str, ...] = ()
+    robust: RobustReport | None = None
+    fraction_at_bound: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def n_frames(self) -> int:
         return self.q.shape[0]
 
     @property
+    def fitted_residuals_m(self) -> np.ndarray:
+        """(n, m) ``residuals_m`` with the excluded markers' columns NaN."""
+        if not self.excluded_markers:
+            return self.residuals_m
+        keep = np.array([name not in self.excluded_markers for name in self.marker_names])
+        return np.where(keep[None, :], self.residuals_m, np.nan)
+
+    def bound_warnings(self, threshold: float = BOUND_WARNING_FRACTION) -> dict[str, float]:
+        """DoFs at a bound in more than ``threshold`` of the frames, with that fraction."""
+        return bound_warnings(self.fraction_at_bound, threshold)
+
+    @property
     def rms_m(self) -> np.ndarray:
-        """(n,) root mean square of the present markers' residuals per frame [m]."""
-        present = np.isfinite(self.residuals_m)
-        total = np.where(present, self.residuals_m, 0.0) ** 2
+        """(n,) root mean square of the fitted present markers' residuals per frame [m]."""
+        residuals = self.fitted_residuals_m
+        present = np.isfinite(residuals)
+        total = np.where(present, residuals, 0.0) ** 2
         count = present.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(count > 0, np.sqrt(total.sum(axis=1) / count), np.nan)
 
     @property
     def mean_residual_m(self) -> float:
-        """Mean over frames and present markers of the residual distance [m]."""
-        return float(np.nanmean(self.residuals_m))
+        """Mean over frames and fitted present markers of the residual distance [m]."""
+        return float(np.nanmean(self.fitted_residuals_m))
 
     @property
     def frames_per_second(self) -> float:
@@ -493,6 +533,7 @@ class InverseKinematics:
         smoothing_m_per_rad: float = 0.03,
         neutral_weight_m_per_rad: float = 0.02,
         static_weight_m_per_rad: float = 0.0,
+        robust: RobustSettings | None = None,
     ) -> InverseKinematicsResult:
         """Fit every frame of ``markers`` (positions in the internal frame [m]).
 
@@ -521,16 +562,103 @@ class InverseKinematics:
                 mean residual by 0.1 mm.
             static_weight_m_per_rad: the same on the first frame, at least as strong; for a
                 static trial, in which the subject stands in the neutral pose.
+            robust: a robust loss and the dropping of persistent outliers
+                (:class:`~humoc.mocap.ik_robust.RobustSettings`); None: plain least squares.
         """
         positions = markers.positions_m[:, self.label_columns, :]
-        n_frames, n_markers = positions.shape[:2]
         present = np.isfinite(positions).all(axis=2)
-        weights3 = np.repeat(np.sqrt(self.weights), 3)
+        options = dict(
+            initial_q=initial_q,
+            max_iterations=max_iterations,
+            first_frame_iterations=first_frame_iterations,
+            tolerance=tolerance,
+            step_tolerance=step_tolerance,
+            smoothing_m_per_rad=smoothing_m_per_rad,
+            neutral_weight_m_per_rad=neutral_weight_m_per_rad,
+            static_weight_m_per_rad=static_weight_m_per_rad,
+        )
+        active = self.weights > 0
+        started = time.perf_counter()
+        run = self._run(positions, present, active, robust, options)
+        q_out, residuals, iterations, locked = run
+        report = None
+        if robust is not None:
+            active, verdicts, passes = active.copy(), [], 1
+            segments = [self.model.tree.marker(name).segment for name in self.marker_names]
+            required = [
+                s.name
+                for s in self.model.tree.segments
+                if s.name.split("_")[0] in ("thigh", "shank", "foot") and s.name in segments
+            ]
+            named: set[str] = set()
+            for _ in range(robust.max_rounds):
+                dropped_now = False
+                for j, median, beyond in persistent_outliers(residuals, active, robust):
+                    name = self.marker_names[j]
+                    reason = (
+                        f"beyond {100 * robust.drop_threshold_m:.0f} cm in {100 * beyond:.0f} %"
+                        " of its frames"
+                    )
+                    why_not = droppable(j, segments, active, _ROOT, required)
+                    if why_not is None:
+                        active[j] = False
+                        dropped_now = True
+                        verdicts.append(MarkerVerdict(name, "dropped", median, beyond, reason))
+                        named.add(name)
+                    elif name not in named:
+                        verdicts.append(
+                            MarkerVerdict(
+                                name, "down-weighted", median, beyond, f"{reason}; kept: {why_not}"
+                            )
+                        )
+                        named.add(name)
+                if not dropped_now:
+                    break
+                q_out, residuals, iterations, locked = self._run(
+                    positions, present, active, robust, options
+                )
+                passes += 1
+            verdicts += down_weighted(residuals, active, robust, self.marker_names, skip=named)
+            report = RobustReport(robust, tuple(verdicts), passes)
+        solve_s = time.perf_counter() - started
+        locked_names = tuple(str(n) for n in np.array(self.model.dof_names)[locked])
+        return InverseKinematicsResult(
+            time_s=markers.time_s,
+            q=q_out,
+            dof_names=self.model.dof_names,
+            marker_names=self.marker_names,
+            residuals_m=residuals,
+            iterations=iterations,
+            locked_dofs=locked_names,
+            solve_s=solve_s,
+            excluded_markers=tuple(
+                name for name, on in zip(self.marker_names, active, strict=True) if not on
+            ),
+            robust=report,
+            fraction_at_bound=fraction_at_bound(
+                q_out, self.bounds, self.model.dof_names, skip=locked_names
+            ),
+        )
+
+    def _run(self, positions, present_all, active, robust, options):
+        """One pass over the frames with the markers ``active`` (m,) fitted; returns
+        ``(q, residuals, iterations, locked)`` (residuals of every present marker)."""
+        initial_q = options["initial_q"]
+        max_iterations = options["max_iterations"]
+        tolerance, step_tolerance = options["tolerance"], options["step_tolerance"]
+        smoothing_m_per_rad = options["smoothing_m_per_rad"]
+        neutral_weight_m_per_rad = options["neutral_weight_m_per_rad"]
+        static_weight_m_per_rad = options["static_weight_m_per_rad"]
+        n_frames, n_markers = positions.shape[:2]
+        present = present_all & active[None, :]
+        base_weights = np.where(active, self.weights, 0.0)
+        weights3 = np.repeat(np.sqrt(base_weights), 3)
+        robust_w = np.ones(n_markers)
         q_out = np.full((n_frames, self.nq), np.nan)
         residuals = np.full((n_frames, n_markers), np.nan)
         iterations = np.zeros(n_frames, dtype=int)
-        free_mask = ~self.locked
-        started = time.perf_counter()
+        locked = ~self.kinematics.sparsity[np.repeat(active, 3)].any(axis=0)
+        free_mask = ~locked
         q = None if initial_q is None else np.clip(initial_q, self.bounds[:, 0], self.bounds[:, 1])
         first = True
         previous, previous_solved = None, -2
@@ -553,13 +681,18 @@ class InverseKinematics:
                     q_out[k] = q
                 continue
             target = np.where(mask3, positions[k].ravel(), 0.0)
-            sqrt_w = np.where(mask3, weights3, 0.0)
+            if robust is None:
+                sqrt_w = np.where(mask3, weights3, 0.0)
+            else:
+                sqrt_w = np.where(mask3, weights3 * np.repeat(np.sqrt(robust_w), 3), 0.0)
             budget = max_iterations
             if q is None:
-                q = self._initial_pose(target, sqrt_w, present[k])
+                q = self._initial_pose(target, np.where(mask3, weights3, 0.0), present[k])
+            rounds, change = 0, 0.3
             if first:
-                budget = first_frame_iterations
+                budget = options["first_frame_iterations"]
                 prior = (self.neutral, first_weights) if first_weights.any() else None
+                rounds, change = 10, 0.02
             else:
                 reference = q.copy()
                 reference[observed_later] = (smoothing * q + neutral_weights * self.neutral)[
@@ -570,15 +703,46 @@ class InverseKinematics:
             if k > 0 and previous_solved == k - 1 and previous is not None:
                 # constant-velocity prediction from the last two frames
                 start = np.minimum(np.maximum(2.0 * q - previous, self._lo), self._hi)
-            first = False
             previous, previous_solved = q, k
             q, raw, iterations[k], damping = self._lm(
                 start, target, sqrt_w, free_mask, budget, damping, tolerance, prior, step_tolerance
             )
-            q_out[k] = q
             distance = np.linalg.norm(raw.reshape(-1, 3), axis=1)
-            residuals[k] = np.where(present[k], distance, np.nan)
-        solve_s = time.perf_counter() - started
+            if robust is not None:
+                # Iteratively reweighted: the weights of this frame's residuals; solve again
+                # where they differ much from the ones used (and until they settle, first).
+                updated = np.where(present_all[k], robust_weights(distance, robust), robust_w)
+                for _ in range(1 + rounds):
+                    if not np.any(np.abs(updated - robust_w)[present[k]] > change):
+                        break
+                    robust_w = updated
+                    sqrt_w = np.where(mask3, weights3 * np.repeat(np.sqrt(robust_w), 3), 0.0)
+                    q, raw, extra, damping = self._lm(
+                        q,
+                        target,
+                        sqrt_w,
+                        free_mask,
+                        budget,
+                        damping,
+                        tolerance,
+                        prior,
+                        step_tolerance,
+                    )
+                    iterations[k] += extra
+                    distance = np.linalg.norm(raw.reshape(-1, 3), axis=1)
+                    updated = np.where(present_all[k], robust_weights(distance, robust), robust_w)
+                robust_w = updated
+            first = False
+            q_out[k] = q
+            if not active.all():  # the left-out markers' distance to the fitted pose
+                left_out = present_all[k] & ~active
+                if left_out.any():
+                    model_points = self.kinematics.positions(q)
+                    measured = positions[k]
+                    distance = np.where(
+                        left_out, np.linalg.norm(model_points - measured, axis=1), distance
+                    )
+            residuals[k] = np.where(present_all[k], distance, np.nan)
         if q is None:
             raise InputError(
                 "markers",
@@ -587,18 +751,9 @@ class InverseKinematics:
                 self.source,
             )
         # Frames before the first solvable one take its pose.
-        first = int(np.argmax(np.isfinite(q_out[:, 0])))
-        q_out[:first] = q_out[first]
-        return InverseKinematicsResult(
-            time_s=markers.time_s,
-            q=q_out,
-            dof_names=self.model.dof_names,
-            marker_names=self.marker_names,
-            residuals_m=residuals,
-            iterations=iterations,
-            locked_dofs=tuple(str(n) for n in np.array(self.model.dof_names)[self.locked]),
-            solve_s=solve_s,
-        )
+        first_solved = int(np.argmax(np.isfinite(q_out[:, 0])))
+        q_out[:first_solved] = q_out[first_solved]
+        return q_out, residuals, iterations, locked
 
 
 def inverse_kinematics(
@@ -609,12 +764,14 @@ def inverse_kinematics(
     joint_range: str = "gait",
     frames: slice | None = None,
     compile: bool = False,
+    robust: RobustSettings | None = DEFAULT_ROBUST,
     **options,
 ) -> InverseKinematicsResult:
     """Joint angles of ``model`` fitted to every frame of ``trial``; see :class:`InverseKinematics`.
 
-    ``frames`` selects a window (e.g. ``slice(0, 50)``); ``options`` go to
-    :meth:`InverseKinematics.solve`.
+    ``frames`` selects a window (e.g. ``slice(0, 50)``); ``robust`` (default the robust loss
+    and outlier dropping of :class:`~humoc.mocap.ik_robust.RobustSettings`; None for plain
+    least squares) and ``options`` go to :meth:`InverseKinematics.solve`.
     """
     markers = trial.markers if isinstance(trial, Trial) else trial
     source = trial.source if isinstance(trial, Trial) else None
@@ -628,7 +785,7 @@ def inverse_kinematics(
         source=source,
         compile=compile,
     )
-    return solver.solve(markers, **options)
+    return solver.solve(markers, robust=robust, **options)
 
 
 def window(markers: MarkerTrajectories, frames: slice) -> MarkerTrajectories:

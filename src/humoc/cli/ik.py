@@ -27,11 +27,12 @@ from humoc.mocap import (
     low_pass,
 )
 from humoc.mocap.ik_files import write_ik_folder
+from humoc.mocap.ik_robust import DEFAULT_ROBUST
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
     absent_marker_weights,
-    ik_position_bounds,
     lower_body_weights,
+    tight_gait_bounds,
     window,
 )
 from humoc.mocap.scaling import scale_model, subject_of
@@ -63,9 +64,11 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--range",
         dest="joint_range",
-        choices=("gait", "anatomical"),
-        default="gait",
-        help="joint bounds: Table B.1 (gait, default) or wider anatomical ranges (sit-to-stand)",
+        choices=("auto", "gait", "anatomical"),
+        default="auto",
+        help="joint bounds: Table B.1 (gait), wider anatomical ranges (sit-to-stand), or auto "
+        "(default): gait, then anatomical when a hip, knee, ankle or trunk flexion sits at its "
+        "gait bound in more than 20 %% of the frames",
     )
     parser.add_argument(
         "--body",
@@ -101,7 +104,7 @@ def ik_folder(
     height_m: float | None = None,
     sex: str = "female",
     marker_map: str | None = None,
-    joint_range: str = "gait",
+    joint_range: str = "auto",
     body: str = "auto",
     cutoff_hz: float = 6.0,
     frames: slice | None = None,
@@ -153,6 +156,9 @@ def ik_folder(
         markers = low_pass(markers, cutoff_hz)
     if frames is not None:
         markers = window(markers, frames)
+    if joint_range not in ("auto", "gait", "anatomical"):
+        raise InputError("joint_range", f"unknown range {joint_range!r}", "auto, gait, anatomical")
+    requested, joint_range = joint_range, "gait" if joint_range == "auto" else joint_range
     solver = InverseKinematics(
         model,
         markers.labels,
@@ -164,7 +170,28 @@ def ik_folder(
     reporter.progress(
         f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
     )
-    result = solver.solve(markers)
+    result = solver.solve(markers, robust=DEFAULT_ROBUST)
+    widened = tight_gait_bounds(result) if requested == "auto" else {}
+    if widened:
+        reporter.result(
+            "joint range: anatomical, the gait bounds hold "
+            + ", ".join(f"{n} in {100 * f:.0f} %" for n, f in widened.items())
+            + " of the frames; solving again"
+        )
+        joint_range = "anatomical"
+        solver = InverseKinematics(
+            model,
+            markers.labels,
+            weights=weights,
+            joint_range=joint_range,
+            source=trial.source,
+            compile=markers.n_frames >= COMPILE_FROM_FRAMES,
+        )
+        result = solver.solve(markers, robust=DEFAULT_ROBUST)
+    for verdict in result.robust.markers if result.robust else ():
+        reporter.result(f"warning: marker {verdict.describe()}")
+    for name, fraction in result.bound_warnings().items():
+        reporter.result(f"warning: {name} at a bound in {100 * fraction:.0f} % of the frames")
     write_ik_folder(out, result, model)
 
     detected = detect_gait_events(trial)
@@ -188,6 +215,9 @@ def ik_folder(
         )
 
     summary = _summary(result, model, solver, joint_range, trial, scaling, events, lower)
+    summary["joint_range_requested"] = requested
+    if widened:
+        summary["joint_range_widened_for"] = widened
     path = write_results(out, NAME, summary)
     reporter.result(
         f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "
@@ -225,10 +255,8 @@ def run(args, reporter: Reporter) -> int:
 
 
 def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:
-    bounds = ik_position_bounds(model, joint_range)
     finite = np.isfinite(result.q).all(axis=1)
     q = result.q[finite]
-    at_bound = np.isclose(q, bounds[:, 0]) | np.isclose(q, bounds[:, 1])
     steps = np.abs(np.diff(q, axis=0))
     rotations = [k for k, d in enumerate(model.tree.dofs) if d.kind is DofKind.ROTATION]
     largest = steps[:, rotations].max(axis=0) if len(steps) else np.zeros(len(rotations))
@@ -245,11 +273,11 @@ def _summary(result, model, solver, joint_range, trial, scaling, events, lower) 
         "joint_range": joint_range,
         "lower_body_only": lower,
         "locked_dofs": list(result.locked_dofs),
-        "fraction_at_bound": {
-            name: float(f)
-            for name, f in zip(model.dof_names, at_bound.mean(axis=0), strict=True)
-            if f > 0 and name not in result.locked_dofs
-        },
+        "fraction_at_bound": dict(result.fraction_at_bound),
+        "bound_warnings": result.bound_warnings(),
+        "robust": None if result.robust is None else result.robust.to_dict(),
+        "markers_dropped": list(result.excluded_markers),
+        "markers_down_weighted": [] if result.robust is None else list(result.robust.down_weighted),
         "largest_frame_step_rad": {
             model.dof_names[k]: float(v) for k, v in zip(rotations, largest, strict=True)
         },

@@ -8,7 +8,8 @@ Files (all SI unless stated):
 * ``ik_marker_residuals.sto``: per frame, the distance of each model marker from its measured
   marker [m] (``inDegrees=no``); NaN where the marker was missing.
 * ``ik_residuals.csv``: per marker ``marker,mean_m,sd_m,max_m,present`` over the frames it was
-  present (like the thesis's Tables 5.1/5.2), then a row ``all`` over every marker and frame.
+  present (like the thesis's Tables 5.1/5.2), then a row ``all`` over every fitted marker and
+  frame (markers the robust IK dropped have their own row, not in ``all``).
 * ``model.bioMod``: the scaled model for biorbd; ``model.json``: the same model as data
   (segments, DoFs with bounds, markers, contact points, subject, proportions), which
   :func:`load_ik_result` turns back into a :class:`humoc.model.HumanModel`.
@@ -91,7 +92,8 @@ def write_ik_folder(folder: str | Path, result: InverseKinematicsResult, model: 
             writer.writerow(
                 [name, *(f"{stats[k]:.6g}" for k in ("mean_m", "sd_m", "max_m", "present"))]
             )
-        values = result.residuals_m[np.isfinite(result.residuals_m)]
+        fitted = result.fitted_residuals_m
+        values = fitted[np.isfinite(fitted)]
         writer.writerow(
             ["all", f"{values.mean():.6g}", f"{values.std():.6g}", f"{values.max():.6g}", ""]
         )
@@ -102,8 +104,8 @@ def write_ik_folder(folder: str | Path, result: InverseKinematicsResult, model: 
 
 def load_ik_result(folder: str | Path) -> InverseKinematicsOutput:
     """Read an IK output folder (``humoc ik --out DIR``) back: joint angles in radians and
-    metres, per-frame residuals, the model, and the DoFs the IK held (``locked_dofs`` of the
-    folder's results.json, where there is one).
+    metres, per-frame residuals, the model, and from the folder's results.json, where there is
+    one, the DoFs the IK held, the markers it dropped and the DoFs' fractions at a bound.
 
     Raises:
         InputError: naming the missing or inconsistent file.
@@ -140,9 +142,17 @@ def load_ik_result(folder: str | Path) -> InverseKinematicsOutput:
         marker_names = tuple(stored.columns)
         residuals = np.column_stack([stored.columns[n] for n in marker_names])
     locked: tuple[str, ...] = ()
-    if (folder / "results.json").is_file():  # humoc ik's summary names the held DoFs
+    dropped: tuple[str, ...] = ()
+    fractions: dict[str, float] = {}
+    if (folder / "results.json").is_file():  # humoc ik's summary: held DoFs, dropped markers
         summary = json.loads((folder / "results.json").read_text(encoding="utf-8"))
         locked = tuple(d for d in summary.get("locked_dofs", ()) if d in model.dof_names)
+        dropped = tuple(m for m in summary.get("markers_dropped", ()) if m in marker_names)
+        fractions = {
+            d: float(f)
+            for d, f in (summary.get("fraction_at_bound") or {}).items()
+            if d in model.dof_names
+        }
     result = InverseKinematicsResult(
         time_s=np.asarray(motion.time_s, dtype=float),
         q=q,
@@ -151,6 +161,8 @@ def load_ik_result(folder: str | Path) -> InverseKinematicsOutput:
         residuals_m=residuals,
         iterations=np.zeros(len(motion.time_s), dtype=int),
         locked_dofs=locked,
+        excluded_markers=dropped,
+        fraction_at_bound=fractions,
     )
     return InverseKinematicsOutput(result=result, model=model, folder=folder)
 

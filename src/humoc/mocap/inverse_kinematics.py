@@ -88,6 +88,19 @@ def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:
     return {label: 0.0 for label, seen in zip(markers.labels, recorded, strict=True) if not seen}
 
 
+def tight_gait_bounds(
+    result: InverseKinematicsResult, threshold: float = BOUND_WARNING_FRACTION
+) -> dict[str, float]:
+    """DoFs of a ``joint_range="gait"`` fit that sit at a Table B.1 bound in more than
+    ``threshold`` of the frames and that :data:`ANATOMICAL_RANGES_RAD` widens (the hips and
+    knees of a sit-to-stand): the motion needs ``joint_range="anatomical"``."""
+    return {
+        name: fraction
+        for name, fraction in result.bound_warnings(threshold).items()
+        if name in ANATOMICAL_RANGES_RAD
+    }
+
+
 def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
     """Bounds (nq, 2) for inverse kinematics.
 

@@ -7,10 +7,14 @@ frame loop after a warm-up run (model functions built, first frame solved); buil
 compiling are reported apart (``setup_s``); the best of 3 (real walk: 5) runs counts.
 
 Cases: humoc's bounded Levenberg-Marquardt with the SX virtual machine, the same with the
-normal equations compiled to C, and two baselines on the same frames: SciPy's
-``least_squares`` (trust-region reflective, bounds, finite-difference Jacobian, warm-started
-from the previous frame), and the same Levenberg-Marquardt loop with CasADi MX functions
-(biorbd's expression graph, not expanded to SX).
+normal equations compiled to C, each in plain least squares and with the robust handling of
+``humoc ik`` (``_robust``: the Cauchy loss reweighted frame by frame, and the outlier check;
+``synthetic_displaced_robust``: one marker 35 cm off over the whole trial, so the check drops
+it and solves the trial a second time: its frames/s count both passes), and two baselines
+on the same frames: SciPy's ``least_squares`` (trust-region reflective, bounds,
+finite-difference Jacobian, warm-started from the previous frame), and the same
+Levenberg-Marquardt loop with CasADi MX functions (biorbd's expression graph, not expanded to
+SX).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/ik_speed.py [case ...]
 """
@@ -30,6 +34,7 @@ import numpy as np  # noqa: E402
 from humoc.anthropometry import Subject  # noqa: E402
 from humoc.dynamics import ModelFunctions  # noqa: E402
 from humoc.mocap import MarkerTrajectories, fill_gaps, load_trial, low_pass  # noqa: E402
+from humoc.mocap.ik_robust import DEFAULT_ROBUST  # noqa: E402
 from humoc.mocap.inverse_kinematics import (  # noqa: E402
     InverseKinematics,
     MarkerKinematics,
@@ -53,6 +58,7 @@ COLUMNS = [
     "setup_s",
     "marker_rms_mm",
     "angle_rms_deg",
+    "dropped",
     "wall_s",
     "peak_rss_mb",
 ]
@@ -76,13 +82,13 @@ def synthetic():
     return model, markers, q
 
 
-def _timed(solver, markers, truth=None, repeats=3):
+def _timed(solver, markers, truth=None, repeats=3, robust=None):
     """Best of ``repeats`` runs (the machine is shared: the best is the least disturbed)."""
-    solver.solve(window(markers, slice(0, 20)))  # warm-up
+    solver.solve(window(markers, slice(0, 20)), robust=robust)  # warm-up
     loop = np.inf
     for _ in range(repeats):
         started = time.perf_counter()
-        result = solver.solve(markers)
+        result = solver.solve(markers, robust=robust)
         loop = min(loop, time.perf_counter() - started)
     row = {
         "status": "ok",
@@ -94,7 +100,45 @@ def _timed(solver, markers, truth=None, repeats=3):
     if truth is not None:
         error = np.degrees(result.q[:, 3:] - truth[: result.n_frames, 3:])
         row["angle_rms_deg"] = float(np.sqrt(np.mean(error**2)))
+    if result.robust is not None:
+        row["dropped"] = ",".join(result.robust.dropped) or "-"
     return row
+
+
+def _solver(model, labels, compile=False):
+    started = time.perf_counter()
+    solver = InverseKinematics(model, labels, compile=compile)
+    return solver, time.perf_counter() - started
+
+
+def synthetic_robust():
+    model, markers, truth = synthetic()
+    solver, setup = _solver(model, markers.labels)
+    return {**_timed(solver, markers, truth, robust=DEFAULT_ROBUST), "setup_s": setup}
+
+
+def synthetic_robust_compiled():
+    model, markers, truth = synthetic()
+    solver, setup = _solver(model, markers.labels, compile=True)
+    if not solver.kinematics.compiled:
+        return {"status": "no C compiler", "iterations": -1}
+    return {**_timed(solver, markers, truth, robust=DEFAULT_ROBUST), "setup_s": setup}
+
+
+def synthetic_displaced_robust():
+    """One marker (RTIB) 35 cm off in every frame: dropped, the trial solved again."""
+    model, markers, truth = synthetic()
+    positions = markers.positions_m.copy()
+    positions[:, markers.labels.index("RTIB")] += (0.2, 0.2, -0.2)
+    markers = MarkerTrajectories(markers.labels, positions, markers.rate_hz, 0.0)
+    solver, setup = _solver(model, markers.labels)
+    return {**_timed(solver, markers, truth, robust=DEFAULT_ROBUST), "setup_s": setup}
+
+
+def pig_walk_robust():
+    model, markers = _plug_in_gait()
+    solver, setup = _solver(model, markers.labels)
+    return {**_timed(solver, markers, repeats=5, robust=DEFAULT_ROBUST), "setup_s": setup}
 
 
 def synthetic_sx():
@@ -205,8 +249,12 @@ def baseline_casadi_mx():
 
 CASES = [
     "synthetic_sx",
+    "synthetic_robust",
+    "synthetic_displaced_robust",
     "synthetic_compiled",
+    "synthetic_robust_compiled",
     "pig_walk_sx",
+    "pig_walk_robust",
     "pig_walk_compiled",
     "baseline_scipy_finite_differences",
     "baseline_casadi_mx",

@@ -627,8 +627,9 @@ class InverseKinematics:
                         named.add(name)
                 if not dropped_now:
                     break
+                # the pass before is close (the outlier hardly weighed): start each frame there
                 q_out, residuals, iterations, locked = self._run(
-                    positions, present, active, robust, options
+                    positions, present, active, robust, options, warm_q=q_out
                 )
                 passes += 1
             verdicts += down_weighted(residuals, active, robust, self.marker_names, skip=named)
@@ -653,9 +654,10 @@ class InverseKinematics:
             ),
         )
 
-    def _run(self, positions, present_all, active, robust, options):
-        """One pass over the frames with the markers ``active`` (m,) fitted; returns
-        ``(q, residuals, iterations, locked)`` (residuals of every present marker)."""
+    def _run(self, positions, present_all, active, robust, options, warm_q=None):
+        """One pass over the frames with the markers ``active`` (m,) fitted, each frame
+        started from ``warm_q`` (n, nq) where given; returns ``(q, residuals, iterations,
+        locked)`` (residuals of every present marker)."""
         initial_q = options["initial_q"]
         max_iterations = options["max_iterations"]
         tolerance, step_tolerance = options["tolerance"], options["step_tolerance"]
@@ -699,8 +701,15 @@ class InverseKinematics:
             else:
                 sqrt_w = np.where(mask3, weights3 * np.repeat(np.sqrt(robust_w), 3), 0.0)
             budget = max_iterations
+            warm = None
+            if warm_q is not None and np.isfinite(warm_q[k]).all():
+                warm = np.where(locked, self.neutral, warm_q[k])
             if q is None:
-                q = self._initial_pose(target, np.where(mask3, weights3, 0.0), present[k])
+                q = (
+                    warm
+                    if warm is not None
+                    else self._initial_pose(target, np.where(mask3, weights3, 0.0), present[k])
+                )
             rounds, change = 0, 0.3
             if first:
                 budget = options["first_frame_iterations"]
@@ -713,7 +722,9 @@ class InverseKinematics:
                 ] / later_weights[observed_later]
                 prior = (reference, later_weights) if later_weights.any() else None
             start = q
-            if k > 0 and previous_solved == k - 1 and previous is not None:
+            if warm is not None:
+                start = warm
+            elif k > 0 and previous_solved == k - 1 and previous is not None:
                 # constant-velocity prediction from the last two frames
                 start = np.minimum(np.maximum(2.0 * q - previous, self._lo), self._hi)
             previous, previous_solved = q, k

@@ -1,0 +1,316 @@
+"""Benchmark: every walking recording under ../shared/data/mocap/ through ``humoc reconstruct``.
+
+Each recording is run as a user would run it: the command line in a subprocess, with only
+what the file lacks: its static trial where one exists, ``--forces`` for a TRC's ground
+reactions, and ``--mass``/``--height`` only when the run is refused for want of them (the
+run is then repeated with the value below, and the table says it was given). The sit-to-stand
+recording is not a walk: it goes through ``humoc ik`` only (its IK marker RMS is a target
+too). A recording that cannot be reconstructed appears with the reason humoc gives.
+
+Writes ``benchmarks/results/lab_corpus.json`` (every row, the commit and the date) and
+``benchmarks/results/lab_corpus.md`` (the table of ``benchmarks/RESULTS.md``).
+
+    OPENBLAS_NUM_THREADS=1 PYTHONPATH=src .venv/bin/python benchmarks/lab_corpus.py [name ...]
+
+``name`` picks recordings by a part of their file name; ``--out DIR`` keeps the result
+folders there (default a temporary folder).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data" / "mocap"
+RESULTS = Path(__file__).parent / "results"
+TIMEOUT_S = 1500
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One recording: its file, its static trial and ground reactions where they exist, the
+    vendor, and the values to give when humoc asks for a mass or height (the subject's where
+    the source publishes them, else 70 kg / 1.70 m)."""
+
+    path: str
+    vendor: str
+    static: str | None = None
+    forces: str | None = None
+    mass_kg: float = 70.0
+    height_m: float = 1.70
+    command: str = "reconstruct"
+
+
+RECORDINGS = (
+    Recording(
+        "gait_fullbody/btk_PiG_Motion-FlatFoot-Full.c3d",
+        "Vicon Nexus (Plug-in-Gait full body)",
+        "gait_fullbody/btk_PiG_Calibration-FlatFoot-Full.c3d",
+        mass_kg=47.5,
+        height_m=1.505,
+    ),
+    Recording(
+        "gait_multistride/c3dparser_RCH.08.c3d",
+        "Vicon (lower body + trunk)",
+        "gait_multistride/c3dparser_RCH.01_static.c3d",
+        mass_kg=48.8,
+    ),
+    Recording(
+        "gait_multistride/btk_FunctionalWalk.c3d",
+        "Vicon (Plug-in-Gait, BTK sample)",
+        "gait_multistride/btk_FunctionalStatic.c3d",
+        mass_kg=60.0,
+    ),
+    Recording(
+        "gait_trc_mot/osm_rajagopal_motion_capture_walk.trc",
+        "OpenSim TRC/MOT (Rajagopal)",
+        "gait_trc_mot/osm_rajagopal_static_walk_1.trc",
+        forces="gait_trc_mot/osm_rajagopal_grf_walk.mot",
+    ),
+    Recording("labs/ezc3d_BTS_walk.c3d", "BTS (Davis)"),
+    Recording("labs/c3dorg_codamotion_gaitwands.c3d", "Codamotion (wands)"),
+    Recording(
+        "labs/c3dorg_ist_gait.c3d",
+        "Innovative Sports Training (anatomical landmarks)",
+        "labs/c3dorg_ist_static.c3d",
+    ),
+    Recording("labs/c3dorg_vicon_cgm24_walk.c3d", "Vicon pyCGM2 (CGM 2.4)"),
+    Recording("labs/c3dorg_gait_pig_prefixed.c3d", "Vicon (Plug-in-Gait, prefixed labels)"),
+    Recording("labs/c3dorg_newwalk_duplicates.c3d", "Motion Analysis (Helen Hayes)"),
+    Recording("labs/c3dorg_nexgen_noplates.c3d", "NexGen Ergonomics"),
+    Recording(
+        "sit_to_stand/nimble_Subject4_STS1.trc",
+        "OpenSim TRC (nimblephysics, sit-to-stand)",
+        "sit_to_stand/nimble_Subject4_static1.trc",
+        mass_kg=62.6,
+        height_m=1.68,
+        command="ik",
+    ),
+)
+
+_ASKS = {"mass": re.compile(r"--mass"), "height": re.compile(r"--height")}
+
+
+def _run(arguments: list[str]) -> tuple[int, str, float]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "OPENBLAS_NUM_THREADS": "1"}
+    started = time.perf_counter()
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "humoc.cli.main", *arguments],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=TIMEOUT_S,
+            cwd=ROOT,
+        )
+        output, code = done.stdout + done.stderr, done.returncode
+    except subprocess.TimeoutExpired as error:
+        output, code = f"{error.stdout or ''}\ntimeout after {TIMEOUT_S} s", -1
+    return code, output, time.perf_counter() - started
+
+
+def _error_line(output: str) -> str:
+    lines = [line for line in output.splitlines() if "error" in line.lower()]
+    text = lines[-1] if lines else (output.strip().splitlines() or ["no output"])[-1]
+    return text.replace("humoc: error: ", "").strip()
+
+
+def _json(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _marker_set(ik: dict, output: str) -> str:
+    for key in ("marker_set", "marker_map"):
+        value = ik.get(key)
+        if isinstance(value, dict):
+            value = value.get("name") or value.get("chosen")
+        if value:
+            return str(value)
+    match = re.search(r"marker set[: ]+([\w.+/-]+)", output, re.IGNORECASE)
+    return match.group(1) if match else ""
+
+
+def run_recording(recording: Recording, out: Path) -> dict:
+    """One row of the table: run, re-run with a mass/height when asked, read the folders."""
+    trial = DATA / recording.path
+    arguments = [recording.command, str(trial)]
+    if recording.static:
+        arguments += ["--static", str(DATA / recording.static)]
+    if recording.forces:
+        arguments += ["--forces", str(DATA / recording.forces)]
+    arguments += ["--out", str(out), "--force"]
+    given: list[str] = []
+    wall = 0.0
+    while True:
+        code, output, seconds = _run(arguments + given)
+        wall += seconds
+        asked = [
+            name
+            for name, pattern in _ASKS.items()
+            if code != 0 and pattern.search(_error_line(output)) and f"--{name}" not in given
+        ]
+        if not asked:
+            break
+        for name in asked:
+            value = recording.mass_kg if name == "mass" else recording.height_m
+            given += [f"--{name}", f"{value:g}"]
+    ik_folder = out if recording.command == "ik" else out / "ik"
+    ik = _json(ik_folder / "results.json")
+    row = {
+        "file": recording.path,
+        "vendor": recording.vendor,
+        "command": recording.command,
+        "given": " ".join(_file_options(recording) + given),
+        "exit_code": code,
+        "wall_s": wall,
+        "marker_set": _marker_set(ik, output),
+    }
+    if ik:
+        row.update(
+            {
+                "markers_used": len(ik.get("markers", [])) - len(ik.get("markers_dropped", [])),
+                "markers_dropped": ik.get("markers_dropped", []),
+                "markers_down_weighted": ik.get("markers_down_weighted", []),
+                "ik_marker_rms_m": ik.get("marker_rms_m"),
+                "joint_range": ik.get("joint_range"),
+                "bound_warnings": ik.get("bound_warnings", {}),
+                "events": _events(ik.get("events", [])),
+                "mass_kg": (ik.get("model") or {}).get("subject", {}).get("mass_kg"),
+                "height_m": (ik.get("model") or {}).get("subject", {}).get("height_m"),
+            }
+        )
+    if recording.command == "ik":
+        row["status"] = "ik only (not a walk)" if code == 0 else _error_line(output)
+        return row
+    recon = _json(out / "results.json")
+    if not recon:
+        row["status"] = _error_line(output)
+        return row
+    validation = recon.get("grf_validation", {})
+    row.update(
+        {
+            "status": "converged" if recon.get("converged") else "not converged",
+            "converged": bool(recon.get("converged")),
+            "iterations": recon.get("iterations"),
+            "solve_s": recon.get("solve_s"),
+            "joint_rms_deg": recon.get("joint_rms_deg"),
+            "vertical_r": validation.get("vertical_r", {}),
+            "vertical_rmse_bw": validation.get("vertical_rmse_bw", {}),
+            "grf_reason": None if validation.get("available") else validation.get("reason"),
+        }
+    )
+    return row
+
+
+def _file_options(recording: Recording) -> list[str]:
+    return (["--static"] if recording.static else []) + (["--forces"] if recording.forces else [])
+
+
+def _events(events: list[dict]) -> str:
+    counts: dict[str, int] = {}
+    for event in events:
+        counts[event["kind"]] = counts.get(event["kind"], 0) + 1
+    return ", ".join(f"{n} {kind}" for kind, n in sorted(counts.items()))
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT
+        ).stdout.strip()
+    except OSError:
+        return "unknown"
+
+
+def _cm(value) -> str:
+    return "" if value is None else f"{100 * value:.2f}"
+
+
+def table(rows: list[dict]) -> str:
+    """The markdown table of the rows."""
+    head = (
+        "| file | vendor | given | marker set | markers used / dropped | IK RMS cm | events |"
+        " result | iterations | wall s | joint RMS vs IK deg | vertical r | vertical RMSE % BW |"
+    )
+    lines = [head, "|" + "---|" * 13]
+    for row in rows:
+        dropped = ", ".join(row.get("markers_dropped", [])) or "none"
+        used = f"{row['markers_used']} / {dropped}" if "markers_used" in row else ""
+        feet = sorted(row.get("vertical_r", {}))
+        r = ", ".join(f"{f[0].upper()} {row['vertical_r'][f]:.3f}" for f in feet)
+        rmse = ", ".join(f"{f[0].upper()} {100 * row['vertical_rmse_bw'][f]:.1f}" for f in feet)
+        joint = row.get("joint_rms_deg")
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    Path(row["file"]).name,
+                    row["vendor"],
+                    row["given"] or "-",
+                    row.get("marker_set", ""),
+                    used,
+                    _cm(row.get("ik_marker_rms_m")),
+                    row.get("events", ""),
+                    row["status"].replace("|", "/"),
+                    "" if row.get("iterations") is None else str(row["iterations"]),
+                    f"{row['wall_s']:.0f}",
+                    "" if joint is None else f"{joint:.2f}",
+                    r,
+                    rmse,
+                ]
+            )
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", help="parts of file names to run (default all)")
+    parser.add_argument("--out", type=Path, help="keep the result folders here")
+    args = parser.parse_args()
+    chosen = [r for r in RECORDINGS if not args.names or any(n in r.path for n in args.names)]
+    folder = args.out or Path(tempfile.mkdtemp(prefix="humoc_corpus_"))
+    rows = []
+    load = os.getloadavg()[0]
+    for recording in chosen:
+        name = Path(recording.path).stem
+        print(f"{name} ...", flush=True)
+        row = run_recording(recording, folder / name)
+        print(f"  {row['status']} ({row['wall_s']:.0f} s)", flush=True)
+        rows.append(row)
+    RESULTS.mkdir(exist_ok=True)
+    payload = {
+        "benchmark": "lab_corpus",
+        "commit": _commit(),
+        "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "load_average_at_start": load,
+            "load_average_at_end": os.getloadavg()[0],
+        },
+        "rows": rows,
+    }
+    (RESULTS / "lab_corpus.json").write_text(json.dumps(payload, indent=2) + "\n")
+    markdown = table(rows)
+    (RESULTS / "lab_corpus.md").write_text(markdown)
+    print()
+    print(markdown)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -155,7 +155,9 @@ def test_bound_warning_fires_when_the_motion_exceeds_the_gait_range(walk):
     result = solver.solve(markers, robust=RobustSettings())
     warnings = result.bound_warnings()
     assert warnings["knee_right_rotY"] == pytest.approx(flexed.mean(), abs=0.05)
-    assert tight_gait_bounds(result) == warnings
+    assert tight_gait_bounds(result, model) == pytest.approx(
+        {"knee_right_rotY": warnings["knee_right_rotY"]}
+    )
     assert ik_position_bounds(model)[knee, 1] == pytest.approx(1.2)
     wide = InverseKinematics(model, walk.marker_labels, joint_range="anatomical")
     refit = wide.solve(markers, robust=RobustSettings())
@@ -163,7 +165,6 @@ def test_bound_warning_fires_when_the_motion_exceeds_the_gait_range(walk):
     assert np.abs(refit.q[flexed, knee] - 1.5).max() < 0.02  # the weak neutral pull
 
 
-@pytest.mark.slow
 def test_ik_step_names_the_dropped_marker(walk, tmp_path, capsys):
     """The ik step of a C3D with a displaced marker: console and results.json name it."""
     from humoc.cli.ik import ik_folder

@@ -34,6 +34,7 @@ from humoc.mocap.inverse_kinematics import (
     lower_body_weights,
     tight_gait_bounds,
     window,
+    with_sacrum,
 )
 from humoc.mocap.scaling import scale_model, subject_of
 from humoc.model import DofKind, build_gait_model
@@ -149,6 +150,8 @@ def ik_folder(
         model = scaling.model
     else:
         model = build_gait_model(subject_of(trial, mass_kg, height_m, sex))
+        if "SACR" in recorded:
+            model = with_sacrum(model)
     weights = {**absent, **(lower_body_weights(model) if lower else {})}
 
     markers = fill_gaps(trial.markers)
@@ -171,7 +174,7 @@ def ik_folder(
         f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
     )
     result = solver.solve(markers, robust=DEFAULT_ROBUST)
-    widened = tight_gait_bounds(result) if requested == "auto" else {}
+    widened = tight_gait_bounds(result, model) if requested == "auto" else {}
     if widened:
         reporter.result(
             "joint range: anatomical, the gait bounds hold "

@@ -25,6 +25,7 @@ model over most of the trial are dropped and the trial solved again; the result 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -49,7 +50,7 @@ from humoc.mocap.ik_robust import (
     robust_weights,
 )
 from humoc.mocap.trial import MarkerTrajectories, Trial
-from humoc.model import DofKind, HumanModel
+from humoc.model import DofKind, HumanModel, Marker
 
 #: Normal active ranges of motion [rad] used by ``joint_range="anatomical"`` (American Academy
 #: of Orthopaedic Surgeons normal values: hip flexion 120 deg, extension 30 deg; knee flexion
@@ -81,6 +82,22 @@ def lower_body_weights(model: HumanModel) -> dict[str, float]:
     }
 
 
+def with_sacrum(model: HumanModel) -> HumanModel:
+    """``model`` plus a ``SACR`` marker on the pelvis midway between its ``LPSI`` and ``RPSI``
+    (Plug-in-Gait's single sacral marker in place of the two PSIS markers), for a model not
+    scaled from a static trial; unchanged when it has a SACR or lacks either PSIS."""
+    tree = model.tree
+    names = {m.name: m for m in tree.markers}
+    if "SACR" in names or "LPSI" not in names or "RPSI" not in names:
+        return model
+    left, right = np.asarray(names["LPSI"].position), np.asarray(names["RPSI"].position)
+    middle = tuple(float(v) for v in 0.5 * (left + right))
+    sacrum = Marker("SACR", names["LPSI"].segment, middle, names["LPSI"].group)
+    return dataclasses.replace(
+        model, tree=dataclasses.replace(tree, markers=tree.markers + (sacrum,))
+    )
+
+
 def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:
     """Weight 0 for every label that has no recorded frame (a file may list markers it never
     recorded): their segments' DoFs then lock instead of idling at the neutral pose."""
@@ -88,17 +105,39 @@ def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:
     return {label: 0.0 for label, seen in zip(markers.labels, recorded, strict=True) if not seen}
 
 
+#: DoFs whose flexion beyond Table B.1 marks a motion other than walking (sitting, rising).
+_WIDENING_DOFS = (
+    "hip_right_rotY",
+    "hip_left_rotY",
+    "knee_right_rotY",
+    "knee_left_rotY",
+    "middle_trunk_rotY",
+)
+
+
 def tight_gait_bounds(
-    result: InverseKinematicsResult, threshold: float = BOUND_WARNING_FRACTION
+    result: InverseKinematicsResult,
+    model: HumanModel,
+    threshold: float = BOUND_WARNING_FRACTION,
+    margin_rad: float = 0.1,
 ) -> dict[str, float]:
-    """DoFs of a ``joint_range="gait"`` fit that sit at a Table B.1 bound in more than
-    ``threshold`` of the frames and that :data:`ANATOMICAL_RANGES_RAD` widens (the hips and
-    knees of a sit-to-stand): the motion needs ``joint_range="anatomical"``."""
-    return {
-        name: fraction
-        for name, fraction in result.bound_warnings(threshold).items()
-        if name in ANATOMICAL_RANGES_RAD
-    }
+    """Hip and knee flexions and trunk tilt of a ``joint_range="gait"`` fit held at a Table
+    B.1 bound that :data:`ANATOMICAL_RANGES_RAD` widens by more than ``margin_rad``, in more
+    than ``threshold`` of the frames (a sit-to-stand's hips and knees): the motion needs
+    ``joint_range="anatomical"``. Their fraction of the frames, by DoF."""
+    gait = ik_position_bounds(model, "gait")
+    wide = ik_position_bounds(model, "anatomical")
+    q = result.q[np.isfinite(result.q).all(axis=1)]
+    found = {}
+    for k, name in enumerate(model.dof_names):
+        if name not in _WIDENING_DOFS or name in result.locked_dofs or not len(q):
+            continue
+        low = (q[:, k] <= gait[k, 0] + 1e-6) & (wide[k, 0] < gait[k, 0] - margin_rad)
+        high = (q[:, k] >= gait[k, 1] - 1e-6) & (wide[k, 1] > gait[k, 1] + margin_rad)
+        fraction = float(np.mean(low | high))
+        if fraction > threshold:
+            found[name] = fraction
+    return found
 
 
 def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:

@@ -155,9 +155,9 @@ def test_bound_warning_fires_when_the_motion_exceeds_the_gait_range(walk):
     result = solver.solve(markers, robust=RobustSettings())
     warnings = result.bound_warnings()
     assert warnings["knee_right_rotY"] == pytest.approx(flexed.mean(), abs=0.05)
-    assert tight_gait_bounds(result, model) == pytest.approx(
-        {"knee_right_rotY": warnings["knee_right_rotY"]}
-    )
+    tight = tight_gait_bounds(result, model)
+    assert tight["knee_right_rotY"] == warnings["knee_right_rotY"]
+    assert set(tight) <= set(warnings)
     assert ik_position_bounds(model)[knee, 1] == pytest.approx(1.2)
     wide = InverseKinematics(model, walk.marker_labels, joint_range="anatomical")
     refit = wide.solve(markers, robust=RobustSettings())

@@ -22,6 +22,7 @@ from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
     ik_position_bounds,
     tight_gait_bounds,
+    with_sacrum,
 )
 from humoc.mocap.synthetic import noisy_markers, synthetic_walk, write_walk_c3d
 from humoc.model import DofKind
@@ -184,3 +185,12 @@ def test_ik_step_names_the_dropped_marker(walk, tmp_path, capsys):
     assert entry["marker"] == "LTIB" and 0.3 < entry["median_residual_m"] < 0.4
     assert stored["marker_rms_m"] < 0.01
     assert stored["bound_warnings"] == {}
+
+
+def test_sacrum_marker_lies_midway_between_the_psis(walk):
+    model = with_sacrum(walk.model)
+    markers = {m.name: m for m in model.tree.markers}
+    middle = 0.5 * (np.array(markers["LPSI"].position) + np.array(markers["RPSI"].position))
+    np.testing.assert_allclose(markers["SACR"].position, middle)
+    assert markers["SACR"].segment == "pelvis"
+    assert with_sacrum(model) is model  # already there: unchanged

@@ -22,9 +22,13 @@ from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
     ik_position_bounds,
     tight_gait_bounds,
-    with_sacrum,
 )
-from humoc.mocap.synthetic import noisy_markers, synthetic_walk, write_walk_c3d
+from humoc.mocap.synthetic import (
+    noisy_markers,
+    synthetic_walk,
+    write_static_c3d,
+    write_walk_c3d,
+)
 from humoc.model import DofKind
 
 #: A constant displacement of 35 cm (a marker stuck on the wrong place, or two swapped).
@@ -167,16 +171,18 @@ def test_bound_warning_fires_when_the_motion_exceeds_the_gait_range(walk):
 
 
 def test_ik_step_names_the_dropped_marker(walk, tmp_path, capsys):
-    """The ik step of a C3D with a displaced marker: console and results.json name it."""
+    """The ik step of a C3D whose LTIB moved 35 cm after the static trial (scaled from the
+    static trial, where it sat right): console and results.json name it."""
     from humoc.cli.ik import ik_folder
     from humoc.cli.output import Reporter
 
     positions = noisy_markers(walk, 0.001, gaps=False)
     positions[:, walk.marker_labels.index("LTIB")] += DISPLACEMENT_M
     path = write_walk_c3d(walk, tmp_path / "walk.c3d", positions_m=positions)
+    static = write_static_c3d(walk.model, tmp_path / "static.c3d")
     out = tmp_path / "ik"
     out.mkdir()
-    summary = ik_folder(path, out, sex="male", reporter=Reporter())
+    summary = ik_folder(path, out, static=static, sex="male", reporter=Reporter())
     printed = capsys.readouterr().out
     assert "LTIB dropped: median residual 3" in printed
     stored = json.loads((out / "results.json").read_text())
@@ -185,12 +191,3 @@ def test_ik_step_names_the_dropped_marker(walk, tmp_path, capsys):
     assert entry["marker"] == "LTIB" and 0.3 < entry["median_residual_m"] < 0.4
     assert stored["marker_rms_m"] < 0.01
     assert stored["bound_warnings"] == {}
-
-
-def test_sacrum_marker_lies_midway_between_the_psis(walk):
-    model = with_sacrum(walk.model)
-    markers = {m.name: m for m in model.tree.markers}
-    middle = 0.5 * (np.array(markers["LPSI"].position) + np.array(markers["RPSI"].position))
-    np.testing.assert_allclose(markers["SACR"].position, middle)
-    assert markers["SACR"].segment == "pelvis"
-    assert with_sacrum(model) is model  # already there: unchanged

@@ -25,7 +25,6 @@ model over most of the trial are dropped and the trial solved again; the result 
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -50,7 +49,7 @@ from humoc.mocap.ik_robust import (
     robust_weights,
 )
 from humoc.mocap.trial import MarkerTrajectories, Trial
-from humoc.model import DofKind, HumanModel, Marker
+from humoc.model import DofKind, HumanModel
 
 #: Normal active ranges of motion [rad] used by ``joint_range="anatomical"`` (American Academy
 #: of Orthopaedic Surgeons normal values: hip flexion 120 deg, extension 30 deg; knee flexion
@@ -80,22 +79,6 @@ def lower_body_weights(model: HumanModel) -> dict[str, float]:
         for m in model.tree.markers
         if any(m.segment.startswith(s) for s in UPPER_LIMB_AND_HEAD)
     }
-
-
-def with_sacrum(model: HumanModel) -> HumanModel:
-    """``model`` plus a ``SACR`` marker on the pelvis midway between its ``LPSI`` and ``RPSI``
-    (Plug-in-Gait's single sacral marker in place of the two PSIS markers), for a model not
-    scaled from a static trial; unchanged when it has a SACR or lacks either PSIS."""
-    tree = model.tree
-    names = {m.name: m for m in tree.markers}
-    if "SACR" in names or "LPSI" not in names or "RPSI" not in names:
-        return model
-    left, right = np.asarray(names["LPSI"].position), np.asarray(names["RPSI"].position)
-    middle = tuple(float(v) for v in 0.5 * (left + right))
-    sacrum = Marker("SACR", names["LPSI"].segment, middle, names["LPSI"].group)
-    return dataclasses.replace(
-        model, tree=dataclasses.replace(tree, markers=tree.markers + (sacrum,))
-    )
 
 
 def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:

@@ -40,8 +40,8 @@ TIMEOUT_S = 1500
 @dataclass(frozen=True)
 class Recording:
     """One recording: its file, its static trial and ground reactions where they exist, the
-    vendor, and the values to give when humoc asks for a mass or height (the subject's where
-    the source publishes them, else 70 kg / 1.70 m)."""
+    vendor, and the values to give when humoc asks for a mass, height or sex (the subject's
+    where the source publishes them, else 70 kg, 1.70 m, female)."""
 
     path: str
     vendor: str
@@ -49,6 +49,7 @@ class Recording:
     forces: str | None = None
     mass_kg: float = 70.0
     height_m: float = 1.70
+    sex: str = "female"
     command: str = "reconstruct"
 
 
@@ -99,7 +100,7 @@ RECORDINGS = (
     ),
 )
 
-_ASKS = {"mass": re.compile(r"--mass"), "height": re.compile(r"--height")}
+_ASKS = {name: re.compile(f"--{name}") for name in ("mass", "height", "sex")}
 
 
 def _run(arguments: list[str]) -> tuple[int, str, float]:
@@ -131,12 +132,9 @@ def _json(path: Path) -> dict:
 
 
 def _marker_set(ik: dict, output: str) -> str:
-    for key in ("marker_set", "marker_map"):
-        value = ik.get(key)
-        if isinstance(value, dict):
-            value = value.get("name") or value.get("chosen")
-        if value:
-            return str(value)
+    value = ik.get("marker_set")
+    if isinstance(value, dict) and value.get("name"):
+        return str(value["name"])
     match = re.search(r"marker set[: ]+([\w.+/-]+)", output, re.IGNORECASE)
     return match.group(1) if match else ""
 
@@ -163,8 +161,8 @@ def run_recording(recording: Recording, out: Path) -> dict:
         if not asked:
             break
         for name in asked:
-            value = recording.mass_kg if name == "mass" else recording.height_m
-            given += [f"--{name}", f"{value:g}"]
+            value = {"mass": recording.mass_kg, "height": recording.height_m}.get(name)
+            given += [f"--{name}", recording.sex if value is None else f"{value:g}"]
     ik_folder = out if recording.command == "ik" else out / "ik"
     ik = _json(ik_folder / "results.json")
     row = {
@@ -188,6 +186,8 @@ def run_recording(recording: Recording, out: Path) -> dict:
                 "events": _events(ik.get("events", [])),
                 "mass_kg": (ik.get("model") or {}).get("subject", {}).get("mass_kg"),
                 "height_m": (ik.get("model") or {}).get("subject", {}).get("height_m"),
+                "mass_source": (ik.get("body") or {}).get("mass_source"),
+                "height_source": (ik.get("body") or {}).get("height_source"),
             }
         )
     if recording.command == "ik":
@@ -233,6 +233,12 @@ def _commit() -> str:
         return "unknown"
 
 
+def _mass(row: dict) -> str:
+    if row.get("mass_kg") is None:
+        return ""
+    return f"{row['mass_kg']:.1f} ({row.get('mass_source') or '?'})"
+
+
 def _cm(value) -> str:
     return "" if value is None else f"{100 * value:.2f}"
 
@@ -240,10 +246,11 @@ def _cm(value) -> str:
 def table(rows: list[dict]) -> str:
     """The markdown table of the rows."""
     head = (
-        "| file | vendor | given | marker set | markers used / dropped | IK RMS cm | events |"
-        " result | iterations | wall s | joint RMS vs IK deg | vertical r | vertical RMSE % BW |"
+        "| file | vendor | given | mass kg (source) | marker set | markers used / dropped |"
+        " IK RMS cm | events | result | iterations | wall s | joint RMS vs IK deg | vertical r |"
+        " vertical RMSE % BW |"
     )
-    lines = [head, "|" + "---|" * 13]
+    lines = [head, "|" + "---|" * 14]
     for row in rows:
         dropped = ", ".join(row.get("markers_dropped", [])) or "none"
         used = f"{row['markers_used']} / {dropped}" if "markers_used" in row else ""
@@ -258,6 +265,7 @@ def table(rows: list[dict]) -> str:
                     Path(row["file"]).name,
                     row["vendor"],
                     row["given"] or "-",
+                    _mass(row),
                     row.get("marker_set", ""),
                     used,
                     _cm(row.get("ik_marker_rms_m")),

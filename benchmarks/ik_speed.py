@@ -160,7 +160,8 @@ def synthetic_compiled():
 
 
 def _plug_in_gait():
-    model = scale_model(load_trial(DATA / "btk_PiG_Calibration-FlatFoot-Full.c3d")).model
+    static = load_trial(DATA / "btk_PiG_Calibration-FlatFoot-Full.c3d")
+    model = scale_model(static, sex="female").model
     trial = load_trial(DATA / "btk_PiG_Motion-FlatFoot-Full.c3d")
     return model, low_pass(fill_gaps(trial.markers))
 

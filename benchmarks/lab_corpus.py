@@ -208,9 +208,35 @@ def run_recording(recording: Recording, out: Path) -> dict:
             "vertical_r": validation.get("vertical_r", {}),
             "vertical_rmse_bw": validation.get("vertical_rmse_bw", {}),
             "grf_reason": None if validation.get("available") else validation.get("reason"),
+            "joint_rms_largest_deg": dict(
+                sorted((recon.get("joint_rms_by_dof_deg") or {}).items(), key=lambda kv: -kv[1])[:3]
+            ),
+            "feet": _feet(validation),
+            "stride_s": recon.get("stride_s"),
         }
     )
     return row
+
+
+def _feet(validation: dict) -> dict:
+    """Per covered foot: the vertical peaks (model / plate), their times, the covered span."""
+    feet = {}
+    for foot, entry in (validation.get("feet") or {}).items():
+        if not entry.get("available"):
+            feet[foot] = {"reason": entry.get("reason")}
+            continue
+        z = entry.get("z", {})
+        feet[foot] = {
+            "plates": entry.get("plates"),
+            "covered_s": entry.get("covered_s"),
+            "nodes": entry.get("nodes"),
+            "peak_model_n": z.get("peak_model_n"),
+            "peak_measured_n": z.get("peak_measured_n"),
+            "peak_model_s": z.get("peak_model_s"),
+            "peak_measured_s": z.get("peak_measured_s"),
+            "cop_rmse_m": entry.get("cop_rmse_m"),
+        }
+    return feet
 
 
 def _file_options(recording: Recording) -> list[str]:

@@ -309,11 +309,52 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Issue targets: IK marker RMS [m], joint RMS vs IK [deg], vertical r and RMSE [BW] per foot.
+TARGETS = {"ik_rms_m": 0.02, "joint_rms_deg": 2.0, "vertical_r": 0.9, "vertical_rmse_bw": 0.10}
+
+
+def acceptance(rows: list[dict]) -> dict:
+    """The targets over the rows: recordings reconstructed and converged, IK RMS and joint RMS
+    within their targets, and the covered feet with r and RMSE both within theirs."""
+    walks = [r for r in rows if r["command"] == "reconstruct" and "converged" in r]
+    feet = [(r, f) for r in walks for f in r.get("vertical_r", {})]
+    good = [
+        f"{Path(r['file']).stem}:{f}"
+        for r, f in feet
+        if r["vertical_r"][f] >= TARGETS["vertical_r"]
+        and r["vertical_rmse_bw"][f] <= TARGETS["vertical_rmse_bw"]
+    ]
+    ik_rows = [r for r in rows if r.get("ik_marker_rms_m") is not None]
+    return {
+        "reconstructed": len(walks),
+        "converged": sum(r["converged"] for r in walks),
+        "ik_rms_within": sum(r["ik_marker_rms_m"] <= TARGETS["ik_rms_m"] for r in ik_rows),
+        "ik_rms_rows": len(ik_rows),
+        "joint_rms_within": sum(r["joint_rms_deg"] <= TARGETS["joint_rms_deg"] for r in walks),
+        "feet": len(feet),
+        "feet_within": len(good),
+        "feet_within_list": good,
+        "refused": {
+            Path(r["file"]).name: r["status"] for r in rows if r["exit_code"] not in (0, 1)
+        },
+    }
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", help="parts of file names to run (default all)")
     parser.add_argument("--out", type=Path, help="keep the result folders here")
+    parser.add_argument(
+        "--summarise", action="store_true", help="only rewrite the table of the last run's JSON"
+    )
     args = parser.parse_args()
+    if args.summarise:
+        payload = json.loads((RESULTS / "lab_corpus.json").read_text())
+        payload["acceptance"] = acceptance(payload["rows"])
+        (RESULTS / "lab_corpus.json").write_text(json.dumps(payload, indent=2) + "\n")
+        (RESULTS / "lab_corpus.md").write_text(table(payload["rows"]))
+        print(table(payload["rows"]), json.dumps(payload["acceptance"], indent=1))
+        return 0
     chosen = [r for r in RECORDINGS if not args.names or any(n in r.path for n in args.names)]
     folder = args.out or Path(tempfile.mkdtemp(prefix="humoc_corpus_"))
     rows = []
@@ -337,12 +378,14 @@ def main() -> int:
             "load_average_at_end": os.getloadavg()[0],
         },
         "rows": rows,
+        "acceptance": acceptance(rows),
     }
     (RESULTS / "lab_corpus.json").write_text(json.dumps(payload, indent=2) + "\n")
     markdown = table(rows)
     (RESULTS / "lab_corpus.md").write_text(markdown)
     print()
     print(markdown)
+    print(json.dumps(payload["acceptance"], indent=1))
     return 0
 
 

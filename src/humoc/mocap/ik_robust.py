@@ -28,7 +28,7 @@ for the motion).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -239,6 +239,51 @@ def down_weighted(
                 )
             )
     return verdicts
+
+
+def drop_persistent_outliers(
+    run: tuple,
+    active: np.ndarray,
+    names: Sequence[str],
+    segments: Sequence[str],
+    root: str,
+    required: Sequence[str],
+    settings: RobustSettings,
+    solve_again: Callable[[np.ndarray, tuple], tuple],
+) -> tuple[np.ndarray, tuple, RobustReport]:
+    """The second pass of the module doc: from a first ``run`` (``(q, residuals (n, m),
+    iterations, locked)``) with the markers ``active`` (m,), drop the persistent outliers that
+    :func:`droppable` allows and call ``solve_again(active, run)`` for a new run, for at most
+    ``max_rounds`` rounds; then name the down-weighted markers. Returns the final active
+    markers, the final run and the report. ``names`` and ``segments`` (m,) are the markers'
+    names and segments."""
+    active, verdicts, passes = active.copy(), [], 1
+    named: set[str] = set()
+    for _ in range(settings.max_rounds):
+        dropped_now = False
+        for j, median, beyond in persistent_outliers(run[1], active, settings):
+            reason = (
+                f"beyond {100 * settings.drop_threshold_m:.0f} cm in {100 * beyond:.0f} %"
+                " of its frames"
+            )
+            why_not = droppable(j, segments, active, root, required)
+            if why_not is None:
+                active[j] = False
+                dropped_now = True
+                verdicts.append(MarkerVerdict(names[j], "dropped", median, beyond, reason))
+            elif names[j] not in named:
+                verdicts.append(
+                    MarkerVerdict(
+                        names[j], "down-weighted", median, beyond, f"{reason}; kept: {why_not}"
+                    )
+                )
+            named.add(names[j])
+        if not dropped_now:
+            break
+        run = solve_again(active, run)
+        passes += 1
+    verdicts += down_weighted(run[1], active, settings, names, skip=named)
+    return active, run, RobustReport(settings, tuple(verdicts), passes)
 
 
 #: A DoF at a bound in more than this fraction of the frames is reported.

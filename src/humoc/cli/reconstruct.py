@@ -384,6 +384,8 @@ def reconstruction_folder(
         if prosthesis is None
         else {"name": prosthesis, "side": prosthesis_side, "elbows_free": elbows_free},
         "rigid_unobserved_joints": list(unobserved),
+        "ik_markers_dropped": list(ik.result.excluded_markers),
+        "ik_bound_warnings": ik.result.bound_warnings(),
         **entries[0],
     }
     if len(entries) > 1:

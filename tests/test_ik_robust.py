@@ -30,6 +30,8 @@ from humoc.mocap.synthetic import (
     write_walk_c3d,
 )
 from humoc.model import DofKind
+from humoc.workflows.ik import IKSettings, ik_folder
+from humoc.workflows.output import Reporter
 
 #: A constant displacement of 35 cm (a marker stuck on the wrong place, or two swapped).
 DISPLACEMENT_M = 0.35 * np.array([0.15, 0.2, -0.25]) / np.linalg.norm([0.15, 0.2, -0.25])
@@ -173,16 +175,13 @@ def test_bound_warning_fires_when_the_motion_exceeds_the_gait_range(walk):
 def test_ik_step_names_the_dropped_marker(walk, tmp_path, capsys):
     """The ik step of a C3D whose LTIB moved 35 cm after the static trial (scaled from the
     static trial, where it sat right): console and results.json name it."""
-    from humoc.cli.ik import ik_folder
-    from humoc.cli.output import Reporter
-
     positions = noisy_markers(walk, 0.001, gaps=False)
     positions[:, walk.marker_labels.index("LTIB")] += DISPLACEMENT_M
     path = write_walk_c3d(walk, tmp_path / "walk.c3d", positions_m=positions)
     static = write_static_c3d(walk.model, tmp_path / "static.c3d")
     out = tmp_path / "ik"
     out.mkdir()
-    summary = ik_folder(path, out, static=static, sex="male", reporter=Reporter())
+    summary = ik_folder(path, out, IKSettings(sex="male"), static=static, reporter=Reporter())
     printed = capsys.readouterr().out
     assert "LTIB dropped: median residual 3" in printed
     stored = json.loads((out / "results.json").read_text())

@@ -1,56 +1,23 @@
-"""``humoc ik``: scale the gait model to a subject and fit its joint angles to a recording.
-
-Steps: read the trial (and the static trial) with its marker set; find the body mass and
-height (given, in the file, from the plates or the static markers); scale the 34-DoF model
-from the static trial (or from a frame of the walk when there is none); fill short gaps and
-low-pass the markers; inverse kinematics of every frame; gait events from the force plates and
-the kinematics, compared with the file's; write the IK folder (:mod:`humoc.mocap.ik_files`),
-``events.csv`` and ``results.json``.
-"""
+"""``humoc ik``: the inverse-kinematics step (:mod:`humoc.workflows.ik`) on the command line."""
 
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
-import numpy as np
-
 from humoc.cli.common import EXIT_OK, add_common
-from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
-from humoc.mocap import (
-    PLUG_IN_GAIT,
-    compare_with_file_events,
-    detect_gait_events,
-    fill_gaps,
-    load_trial,
-    low_pass,
-)
-from humoc.mocap.body_size import body_size
-from humoc.mocap.ik_files import write_ik_folder
-from humoc.mocap.ik_robust import DEFAULT_ROBUST
-from humoc.mocap.inverse_kinematics import (
-    InverseKinematics,
-    absent_marker_weights,
-    lower_body_weights,
-    tight_gait_bounds,
-    window,
-)
-from humoc.mocap.loading import loading_notes, marker_choice
-from humoc.mocap.scaling import scale_model, scale_model_from_walk, subject_of
-from humoc.model import DofKind, build_gait_model
+from humoc.mocap.loading import marker_choice
+from humoc.workflows import WORKFLOWS, ik
+from humoc.workflows.output import Reporter, prepare_output_folder
 
-NAME = "ik"
-EVENTS_FILE = "events.csv"
-#: Frames from which compiling the normal equations to C pays off (about 6 s of compilation).
-COMPILE_FROM_FRAMES = 5000
+NAME = ik.NAME
 
 
 def add_parser(commands) -> argparse.ArgumentParser:
     parser = commands.add_parser(
         NAME,
-        help="scale the gait model and fit joint angles to markers (inverse kinematics)",
+        help=WORKFLOWS[NAME].summary,
         description="Inverse kinematics of a C3D or TRC recording with the 34-DoF gait model, "
         "scaled to the subject from a static trial. Writes DIR/ik.mot (joint angles, degrees), "
         "ik_residuals.csv, ik_marker_residuals.sto, events.csv, model.bioMod, model.json and "
@@ -81,15 +48,15 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--range",
         dest="joint_range",
-        choices=("auto", "gait", "anatomical"),
+        choices=ik.JOINT_RANGES,
         default="auto",
         help="joint bounds: Table B.1 (gait), wider anatomical ranges (sit-to-stand), or auto "
-        "(default): gait, then anatomical when a hip, knee, ankle or trunk flexion sits at its "
-        "gait bound in more than 20 %% of the frames",
+        "(default): gait, then anatomical when a hip or knee flexion or the trunk tilt sits at "
+        "its gait bound in more than 20 %% of the frames",
     )
     parser.add_argument(
         "--body",
-        choices=("auto", "full", "lower"),
+        choices=ik.BODY_CHOICES,
         default="auto",
         help="lower: arm and head markers weighted out, those joints held (auto: lower when "
         "the trial lacks Plug-in-Gait's upper-body markers)",
@@ -102,218 +69,29 @@ def add_parser(commands) -> argparse.ArgumentParser:
     return parser
 
 
-def _frames(text: str | None) -> slice | None:
-    if not text:
-        return None
-    try:
-        start, stop = (int(v) if v else None for v in text.split(":"))
-    except ValueError:
-        raise InputError("--frames", f"{text!r} is not START:STOP", "e.g. --frames 0:100") from None
-    return slice(start, stop)
-
-
-def ik_folder(
-    trial_path: Path,
-    out: Path,
-    *,
-    static: Path | None = None,
-    mass_kg: float | None = None,
-    height_m: float | None = None,
-    sex: str | None = None,
-    marker_map: str | None = None,
-    joint_range: str = "auto",
-    body: str = "auto",
-    cutoff_hz: float = 6.0,
-    frames: slice | None = None,
-    reporter: Reporter | None = None,
-    forces: Path | None = None,
-) -> dict:
-    """Scale, fit and write the IK folder of one trial into ``out`` (an existing folder).
-
-    The steps of the module doc; ``results.json`` is written last, so a folder without it is
-    incomplete. Returns the results (without the header keys of ``results.json``).
-
-    Raises:
-        InputError: an unreadable trial, a missing subject mass or height, missing markers.
-    """
-    reporter = reporter or Reporter(echo=False)
-    trial = load_trial(trial_path, marker_map, forces)
-    static_trial = None if static is None else load_trial(static, marker_map)
-    size = body_size(trial, static_trial, mass_kg, height_m)
-    for line in [*loading_notes(trial), *loading_notes(static_trial), size.describe()]:
-        reporter.progress(line)
-    mass_kg, height_m = size.mass_kg, size.height_m
-    absent = absent_marker_weights(trial.markers)
-    recorded = [label for label in trial.markers.labels if label not in absent]
-    lower = body == "lower" or (
-        body == "auto"
-        and any(
-            entry not in PLUG_IN_GAIT.lower_body_required
-            for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
-        )
+def settings_from(args) -> ik.IKSettings:
+    return ik.IKSettings(
+        mass_kg=args.mass,
+        height_m=args.height,
+        sex=args.sex,
+        marker_map=marker_choice(args.marker_map, args.marker_set),
+        joint_range=args.joint_range,
+        body=args.body,
+        cutoff_hz=args.cutoff,
+        frames=ik.parse_frames(args.frames),
     )
-    subject = subject_of(static_trial or trial, mass_kg, height_m, sex or trial.sex)
-    weights = lower_body_weights(build_gait_model(subject)) if lower else None
-    reporter.progress(f"scaling from {static or 'the walk (no static trial)'} ...")
-    scale = scale_model if static_trial is not None else scale_model_from_walk
-    scaling = scale(
-        static_trial or trial,
-        mass_kg=subject.mass_kg,
-        height_m=subject.height_m,
-        sex=subject.sex,
-        weights=weights,
-    )
-    model = scaling.model
-    set_weights = {} if trial.marker_set is None else dict(trial.marker_set.weights)
-    weights = {**set_weights, **absent, **(lower_body_weights(model) if lower else {})}
-
-    markers = fill_gaps(trial.markers)
-    if cutoff_hz > 0:
-        markers = low_pass(markers, cutoff_hz)
-    if frames is not None:
-        markers = window(markers, frames)
-    if joint_range not in ("auto", "gait", "anatomical"):
-        raise InputError("joint_range", f"unknown range {joint_range!r}", "auto, gait, anatomical")
-    requested, joint_range = joint_range, "gait" if joint_range == "auto" else joint_range
-    solver = InverseKinematics(
-        model,
-        markers.labels,
-        weights=weights,
-        joint_range=joint_range,
-        source=trial.source,
-        compile=markers.n_frames >= COMPILE_FROM_FRAMES,
-    )
-    reporter.progress(
-        f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
-    )
-    result = solver.solve(markers, robust=DEFAULT_ROBUST)
-    widened = tight_gait_bounds(result, model) if requested == "auto" else {}
-    if widened:
-        reporter.result(
-            "joint range: anatomical, the gait bounds hold "
-            + ", ".join(f"{n} in {100 * f:.0f} %" for n, f in widened.items())
-            + " of the frames; solving again"
-        )
-        joint_range = "anatomical"
-        solver = InverseKinematics(
-            model,
-            markers.labels,
-            weights=weights,
-            joint_range=joint_range,
-            source=trial.source,
-            compile=markers.n_frames >= COMPILE_FROM_FRAMES,
-        )
-        result = solver.solve(markers, robust=DEFAULT_ROBUST)
-    for verdict in result.robust.markers if result.robust else ():
-        reporter.result(f"warning: marker {verdict.describe()}")
-    for name, fraction in result.bound_warnings().items():
-        reporter.result(f"warning: {name} at a bound in {100 * fraction:.0f} % of the frames")
-    write_ik_folder(out, result, model)
-
-    detected = detect_gait_events(trial)
-    comparisons = compare_with_file_events(detected, trial.events)
-    events = [
-        {
-            "kind": str(c.detected.kind),
-            "side": str(c.detected.side),
-            "time_s": c.detected.time_s,
-            "source": c.detected.source,
-            "file_time_s": c.file_time_s,
-            "difference_s": c.difference_s,
-        }
-        for c in comparisons
-    ]
-    with open(out / EVENTS_FILE, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(events[0]) if events else ["kind"])
-        writer.writeheader()
-        writer.writerows(
-            {k: ("" if v is None else v) for k, v in event.items()} for event in events
-        )
-
-    from_static = scaling if static_trial is not None else None
-    summary = _summary(result, model, solver, joint_range, trial, from_static, events, lower)
-    summary["walk_scaling"] = None if from_static is not None else scaling.to_dict()
-    summary["joint_range_requested"] = requested
-    if widened:
-        summary["joint_range_widened_for"] = widened
-    summary["body"] = size.to_dict()
-    summary["marker_set"] = None if trial.marker_set is None else trial.marker_set.to_dict()
-    summary["loading_notes"] = loading_notes(trial) + loading_notes(static_trial)
-    path = write_results(out, NAME, summary)
-    reporter.result(
-        f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "
-        f"mean {summary['marker_mean_residual_m'] * 100:.2f} cm, RMS "
-        f"{summary['marker_rms_m'] * 100:.2f} cm; {len(events)} events"
-    )
-    reporter.progress(f"wrote {path}")
-    return summary
 
 
 def run(args, reporter: Reporter) -> int:
-    frames = _frames(args.frames)
+    settings = settings_from(args)
     existed = args.out.exists()
     out = prepare_output_folder(args.out, args.force)
     try:
-        ik_folder(
-            args.trial,
-            out,
-            static=args.static,
-            mass_kg=args.mass,
-            height_m=args.height,
-            sex=args.sex,
-            marker_map=marker_choice(args.marker_map, getattr(args, "marker_set", None)),
-            joint_range=args.joint_range,
-            body=args.body,
-            cutoff_hz=args.cutoff,
-            frames=frames,
-            reporter=reporter,
-            forces=getattr(args, "forces", None),
+        WORKFLOWS[NAME].run(
+            args.trial, out, settings, static=args.static, forces=args.forces, reporter=reporter
         )
     except InputError:
         if not existed and not any(out.iterdir()):
             out.rmdir()  # bad input leaves no folder behind
         raise
     return EXIT_OK
-
-
-def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:
-    finite = np.isfinite(result.q).all(axis=1)
-    q = result.q[finite]
-    steps = np.abs(np.diff(q, axis=0))
-    rotations = [k for k, d in enumerate(model.tree.dofs) if d.kind is DofKind.ROTATION]
-    largest = steps[:, rotations].max(axis=0) if len(steps) else np.zeros(len(rotations))
-    return {
-        "trial": trial.source,
-        "frames": result.n_frames,
-        "time_s": [float(result.time_s[0]), float(result.time_s[-1])],
-        "frames_per_second": result.frames_per_second,
-        "compiled": solver.kinematics.compiled,
-        "marker_rms_m": float(np.nanmean(result.rms_m)),
-        "marker_mean_residual_m": result.mean_residual_m,
-        "markers": list(result.marker_names),
-        "marker_residuals_m": result.marker_statistics(),
-        "joint_range": joint_range,
-        "lower_body_only": lower,
-        "locked_dofs": list(result.locked_dofs),
-        "fraction_at_bound": dict(result.fraction_at_bound),
-        "bound_warnings": result.bound_warnings(),
-        "robust": None if result.robust is None else result.robust.to_dict(),
-        "markers_dropped": list(result.excluded_markers),
-        "markers_down_weighted": [] if result.robust is None else list(result.robust.down_weighted),
-        "largest_frame_step_rad": {
-            model.dof_names[k]: float(v) for k, v in zip(rotations, largest, strict=True)
-        },
-        "events": events,
-        "frame_conversion": None if trial.frame is None else trial.frame.to_dict(),
-        "model": {
-            "kind": str(model.kind),
-            "subject": model.subject.to_dict(),
-            "n_dof": model.nq,
-            "dof_names": list(model.dof_names),
-            "n_markers": len(model.tree.markers),
-            "total_mass_kg": model.tree.total_mass_kg,
-            "biomod": "model.bioMod",
-            "notes": list(model.notes),
-        },
-        "scaling": None if scaling is None else scaling.to_dict(),
-    }

@@ -9,6 +9,7 @@ import numpy as np
 
 from humoc.mocap import GaitEvent, Side
 from humoc.ocp import Solution
+from humoc.ocp.interval_errors import IntervalErrors, errors_summary, problem_interval_errors
 from humoc.studies.gait_reconstruction.stages import _axis
 from humoc.studies.result import StudyResult
 
@@ -190,7 +191,13 @@ class ReconstructionResult(StudyResult):
                 "force_rate_regularisation_per_bw2_s": study.settings.force_rate_regularisation,
             },
             "nodes": int(sum(s.intervals + 1 for s in study.stages)),
+            "interval_errors": errors_summary(self.interval_errors()),
         }
+
+    def interval_errors(self) -> dict[str, IntervalErrors]:
+        """Every shooting interval re-integrated from its first node under the solution's
+        torques and contact forces (:mod:`humoc.ocp.interval_errors`), by phase."""
+        return problem_interval_errors(self.study.problem, self.solution)
 
     def sampled(self, rate_hz: float = 200.0) -> tuple[np.ndarray, np.ndarray]:
         """The reconstructed q on a uniform clock (linear between nodes), (n,), (n, nq)."""

@@ -15,7 +15,7 @@ import traceback
 
 from humoc.anthropometry import PROSTHETIC_SHANKS, segment_table
 from humoc.batch import demo as demo_step
-from humoc.cli import analyze, batch, design, ik, reconstruct, report, sts, synthetic
+from humoc.cli import analyze, batch, design, ik, prepare, reconstruct, report, sts, synthetic
 from humoc.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -31,7 +31,7 @@ from humoc.workflows.models import anthropometry_json, format_segment_table
 from humoc.workflows.output import Reporter, prepare_output_folder
 
 # Subcommands kept in their own modules (see humoc.cli.common).
-COMMAND_MODULES: tuple = (synthetic, ik, analyze, reconstruct, sts, design, report, batch)
+COMMAND_MODULES: tuple = (synthetic, ik, analyze, reconstruct, sts, design, report, batch, prepare)
 
 EXAMPLES = """examples:
   humoc anthropometry --sex male --height 1.705 --mass 75.3 --age-group elderly

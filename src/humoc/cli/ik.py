@@ -49,8 +49,10 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "--range",
         dest="joint_range",
         choices=ik.JOINT_RANGES,
-        default="gait",
-        help="joint bounds: Table B.1 (gait, default) or wider anatomical ranges (sit-to-stand)",
+        default="auto",
+        help="joint bounds: Table B.1 (gait), wider anatomical ranges (sit-to-stand), or auto "
+        "(default): gait, then anatomical when a hip or knee flexion or the trunk tilt sits at "
+        "its gait bound in more than 20 %% of the frames",
     )
     parser.add_argument(
         "--body",

@@ -155,6 +155,7 @@ def run(args, reporter: Reporter) -> int:
         height_m=args.height,
         sex=args.sex,
         marker_map=marker_choice(args.marker_map, args.marker_set),
+        joint_range="gait",  # the bounds of the reconstruction's problem
     )
     out = prepare_output_folder(args.out, args.force)
     results = WORKFLOWS[NAME].run(

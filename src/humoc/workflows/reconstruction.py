@@ -292,6 +292,8 @@ def reconstruction_folder(
         if prosthesis is None
         else {"name": prosthesis, "side": prosthesis_side, "elbows_free": elbows_free},
         "rigid_unobserved_joints": list(unobserved),
+        "ik_markers_dropped": list(ik.result.excluded_markers),
+        "ik_bound_warnings": ik.result.bound_warnings(),
         **entries[0],
     }
     if len(entries) > 1:
@@ -333,7 +335,7 @@ def reconstruct_trial(
     settings = settings or ReconstructionStepSettings()
     check_walking(load_trial(trial_path, settings.marker_map, forces))  # refused before the IK
     if ik_path is None:
-        ik_settings = ik_settings or IKSettings(marker_map=settings.marker_map)
+        ik_settings = ik_settings or IKSettings(marker_map=settings.marker_map, joint_range="gait")
         ik_path = out / "ik"
         ik_folder(trial_path, ik_path, ik_settings, static=static, forces=forces, reporter=reporter)
     return reconstruction_folder(

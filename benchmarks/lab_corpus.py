@@ -104,7 +104,8 @@ _ASKS = {name: re.compile(f"--{name}") for name in ("mass", "height", "sex")}
 
 
 def _run(arguments: list[str]) -> tuple[int, str, float]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "OPENBLAS_NUM_THREADS": "1"}
+    path = os.pathsep.join(p for p in (str(ROOT / "src"), os.environ.get("PYTHONPATH")) if p)
+    env = {**os.environ, "PYTHONPATH": path, "OPENBLAS_NUM_THREADS": "1"}
     started = time.perf_counter()
     try:
         done = subprocess.run(

@@ -15,7 +15,7 @@ SOURCE = Path(__file__).resolve().parents[1] / "src" / "humoc"
 
 #: Packages from the bottom up; a package may import its own layer and the ones below.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "figures"),  # shared helpers: no humoc imports but each other
+    ("errors", "figures", "options"),  # shared helpers: no humoc imports but each other
     ("anthropometry",),
     ("model",),
     ("dynamics",),

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
-from humoc.studies.device_design import DEVICES
+from humoc.studies.device_design import DEVICES, Device
 from humoc.workflows import WORKFLOWS, design
 from humoc.workflows.output import Reporter, prepare_output_folder
 
@@ -24,7 +24,7 @@ def add_parser(commands) -> None:
         epilog="examples:\n  humoc sts --percentiles --out out/sts\n"
         "  humoc design nurse --requirements out/sts/requirements --out out/nurse",
     )
-    parser.add_argument("device", choices=sorted(DEVICES), help="which device")
+    parser.add_argument("device", choices=[str(d) for d in Device], help="which device")
     parser.add_argument(
         "--requirements",
         type=Path,

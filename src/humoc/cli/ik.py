@@ -7,6 +7,7 @@ from pathlib import Path
 
 from humoc.cli.common import EXIT_OK, add_common
 from humoc.errors import InputError
+from humoc.mocap.inverse_kinematics import JointRange
 from humoc.workflows import WORKFLOWS, ik
 from humoc.workflows.output import Reporter, prepare_output_folder
 
@@ -33,14 +34,14 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--range",
         dest="joint_range",
-        choices=ik.JOINT_RANGES,
-        default="gait",
+        choices=[str(r) for r in JointRange],
+        default=str(JointRange.GAIT),
         help="joint bounds: Table B.1 (gait, default) or wider anatomical ranges (sit-to-stand)",
     )
     parser.add_argument(
         "--body",
-        choices=ik.BODY_CHOICES,
-        default="auto",
+        choices=[str(b) for b in ik.IKBody],
+        default=str(ik.IKBody.AUTO),
         help="lower: arm and head markers weighted out, those joints held (auto: lower when "
         "the trial lacks Plug-in-Gait's upper-body markers)",
     )

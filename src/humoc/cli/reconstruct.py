@@ -8,6 +8,7 @@ from pathlib import Path
 
 from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
+from humoc.model import Side
 from humoc.ocp import Ipopt
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
@@ -106,8 +107,8 @@ def add_parser(commands) -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--prosthesis-side",
-        choices=reconstruction.PROSTHESIS_SIDES,
-        default="left",
+        choices=[str(s) for s in Side],
+        default=str(Side.LEFT),
         help="the prosthetic side (default left, the thesis's)",
     )
     parser.add_argument(

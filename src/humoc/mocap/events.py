@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 from scipy.signal import find_peaks
@@ -38,6 +39,7 @@ from humoc.mocap.frames import MIN_PROGRESSION_M
 from humoc.mocap.gaps import fill_gaps, low_pass
 from humoc.mocap.marker_sets import PELVIS_MARKERS
 from humoc.mocap.trial import EventKind, ForcePlateRecord, GaitEvent, Side, Trial
+from humoc.options import choice
 
 #: Vertical force [N] above which a foot is on a plate.
 DEFAULT_THRESHOLD_N = 20.0
@@ -221,8 +223,18 @@ def _refine(time: np.ndarray, signal: np.ndarray, peak: int) -> float:
     return float(time[peak] + np.clip(shift, -0.5, 0.5) * step)
 
 
+class EventMethod(StrEnum):
+    """Where :func:`detect_gait_events` takes the events from (module doc)."""
+
+    AUTO = "auto"
+    FORCE_PLATE = "force_plate"
+    KINEMATICS = "kinematics"
+
+
 def detect_gait_events(
-    trial: Trial, method: str = "auto", threshold_n: float = DEFAULT_THRESHOLD_N
+    trial: Trial,
+    method: EventMethod | str = EventMethod.AUTO,
+    threshold_n: float = DEFAULT_THRESHOLD_N,
 ) -> tuple[GaitEvent, ...]:
     """Heel strikes and toe offs of a trial, sorted by time (module doc).
 
@@ -231,12 +243,11 @@ def detect_gait_events(
             one, kinematics otherwise).
         threshold_n: vertical force [N] of a plate contact.
     """
-    if method == "force_plate":
+    method = choice(EventMethod, method, "method")
+    if method is EventMethod.FORCE_PLATE:
         return force_plate_events(trial, threshold_n)
-    if method == "kinematics":
+    if method is EventMethod.KINEMATICS:
         return kinematic_events(trial)
-    if method != "auto":
-        raise InputError("method", f"unknown {method!r}", "use auto, force_plate or kinematics")
     plate = list(force_plate_events(trial, threshold_n))
     merged = list(plate)
     for event in kinematic_events(trial):

@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import casadi as ca
 import numpy as np
@@ -33,6 +34,16 @@ from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap.trial import MarkerTrajectories, Trial
 from humoc.model import DofKind, HumanModel
+from humoc.options import choice
+
+
+class JointRange(StrEnum):
+    """The joint bounds of the inverse kinematics: Table B.1 (``GAIT``) or the wider normal
+    active ranges of :data:`ANATOMICAL_RANGES_RAD` (``ANATOMICAL``, e.g. for sit-to-stand)."""
+
+    GAIT = "gait"
+    ANATOMICAL = "anatomical"
+
 
 #: Normal active ranges of motion [rad] used by ``joint_range="anatomical"`` (American Academy
 #: of Orthopaedic Surgeons normal values: hip flexion 120 deg, extension 30 deg; knee flexion
@@ -71,7 +82,9 @@ def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:
     return {label: 0.0 for label, seen in zip(markers.labels, recorded, strict=True) if not seen}
 
 
-def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
+def ik_position_bounds(
+    model: HumanModel, joint_range: JointRange | str = JointRange.GAIT
+) -> np.ndarray:
     """Bounds (nq, 2) for inverse kinematics.
 
     The pelvis (root) pose is free: its translations unbounded (the laboratory's origin is
@@ -79,8 +92,7 @@ def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarr
     widen to :data:`ANATOMICAL_RANGES_RAD` (``"anatomical"``, e.g. for sit-to-stand, where the
     hips flex beyond Table B.1's 0.8 rad).
     """
-    if joint_range not in ("gait", "anatomical"):
-        raise InputError("joint_range", f"unknown range {joint_range!r}", "use gait or anatomical")
+    joint_range = choice(JointRange, joint_range, "joint_range")
     bounds = []
     for segment in model.tree.segments:
         for dof in segment.dofs:
@@ -89,7 +101,7 @@ def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarr
                     bounds.append((-np.inf, np.inf))
                 else:
                     bounds.append((-np.pi, np.pi))
-            elif joint_range == "anatomical" and dof.name in ANATOMICAL_RANGES_RAD:
+            elif joint_range is JointRange.ANATOMICAL and dof.name in ANATOMICAL_RANGES_RAD:
                 bounds.append(ANATOMICAL_RANGES_RAD[dof.name])
             else:
                 bounds.append(dof.position_bounds)
@@ -309,7 +321,7 @@ class InverseKinematics:
         labels: Sequence[str],
         *,
         weights: Mapping[str, float] | None = None,
-        joint_range: str = "gait",
+        joint_range: JointRange | str = JointRange.GAIT,
         source: str | None = None,
         compile: bool = False,
         check_markers: bool = True,
@@ -606,7 +618,7 @@ def inverse_kinematics(
     trial: Trial | MarkerTrajectories,
     *,
     weights: Mapping[str, float] | None = None,
-    joint_range: str = "gait",
+    joint_range: JointRange | str = JointRange.GAIT,
     frames: slice | None = None,
     compile: bool = False,
     **options,

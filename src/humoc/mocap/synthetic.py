@@ -49,7 +49,7 @@ from humoc.model import DofKind, HumanModel, build_gait_model
 FOOT_FLAT_PHASE, HEEL_OFF_PHASE, TOE_OFF_PHASE = 0.08, 0.40, 0.60
 #: Force-plate size along x and y [m] (a common 500 mm x 400 mm plate).
 PLATE_SIZE_M = (0.5, 0.4)
-_SIDES = ("right", "left")
+_SIDES = (Side.RIGHT, Side.LEFT)
 _LAG = {"right": 0.0, "left": 0.5}
 _SIGN = {"right": -1.0, "left": 1.0}
 #: Foot pitch knots over the cycle (phase, pitch [rad]; positive toe down).
@@ -205,7 +205,7 @@ class _Kinematics:
         f = self.functions.marker_positions.map(q.shape[0])
         return np.asarray(f(q.T)).reshape(3, -1, q.shape[0], order="F").transpose(2, 1, 0)
 
-    def hallux_jacobian(self, side: str):
+    def hallux_jacobian(self, side: Side):
         q = ca.SX.sym("q", len(self.names))
         point = self.functions.marker_positions(q)[:, self.functions.point_index(f"hallux_{side}")]
         return ca.Function("hallux", [q], [point, ca.jacobian(point, q)])
@@ -441,8 +441,8 @@ def _foot_slip(kin, q, anchors) -> float:
     return largest
 
 
-def _other(side: str) -> str:
-    return "left" if side == "right" else "right"
+def _other(side: Side) -> Side:
+    return Side.LEFT if side == Side.RIGHT else Side.RIGHT
 
 
 def _plates(kin, t, phase, points, com, total_force, anchors):

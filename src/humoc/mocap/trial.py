@@ -20,10 +20,7 @@ from enum import StrEnum
 
 import numpy as np
 
-
-class Side(StrEnum):
-    LEFT = "left"
-    RIGHT = "right"
+from humoc.model.tree import Side
 
 
 class EventKind(StrEnum):

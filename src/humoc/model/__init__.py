@@ -22,6 +22,7 @@ from humoc.model.tree import (
     Marker,
     Segment,
     SegmentTree,
+    Side,
 )
 
 __all__ = [
@@ -39,6 +40,7 @@ __all__ = [
     "ModelKind",
     "Segment",
     "SegmentTree",
+    "Side",
     "biomod_text",
     "build_gait_model",
     "build_prosthetic_model",

@@ -36,10 +36,13 @@ from humoc.model.tree import (
     Marker,
     Segment,
     SegmentTree,
+    Side,
 )
+from humoc.options import choice
 
-SIDES = ("right", "left")
-_SIDE_SIGN = {"right": -1.0, "left": 1.0}  # y of the left side is positive
+#: The sides in declaration (and DoF) order.
+SIDES = (Side.RIGHT, Side.LEFT)
+_SIDE_SIGN = {Side.RIGHT: -1.0, Side.LEFT: 1.0}  # y of the left side is positive
 
 #: Table B.1 position bounds, in Appendix B's order: (joint, dof, min, max, description).
 TABLE_B1: tuple[tuple[str, str, float, float, str], ...] = (
@@ -158,7 +161,7 @@ def _foot_body(params: SegmentParameters, foot_height: float, factor: float = 1.
 
 
 def foot_contact_points(
-    side: str, segment: str, length: float, foot_height: float, proportions: BodyProportions
+    side: Side, segment: str, length: float, foot_height: float, proportions: BodyProportions
 ) -> tuple[ContactPoint, ...]:
     """Heel, Hallux and Meta5 of one foot in its segment frame (origin at the ankle) [m]."""
     lateral = _SIDE_SIGN[side]  # +y is lateral for the left foot, medial for the right
@@ -187,7 +190,7 @@ def _build_tree(
     shoulder_half = 0.5 * proportions.shoulder_width * height
     foot_height = table.foot_height_m
 
-    def params(name: str, side: str | None = None) -> SegmentParameters:
+    def params(name: str, side: Side | None = None) -> SegmentParameters:
         if side is not None and (side, name) in side_overrides:
             return side_overrides[(side, name)]
         return table[name]
@@ -209,7 +212,7 @@ def _build_tree(
             )
         )
 
-    def below(name: str, parent: str, side: str, body) -> Segment:
+    def below(name: str, parent: str, side: Side, body) -> Segment:
         """A segment hanging from the distal end of its parent ``parent`` on ``side``."""
         return seg(
             f"{name}_{side}", f"{parent}_{side}", (0.0, 0.0, -params(parent, side).length_m), body
@@ -294,14 +297,13 @@ def build_gait_model(
 
 
 def _prosthesis_arguments(
-    side: str, prosthetic_shank, rigid_joints: Iterable[str]
-) -> tuple[SegmentParameters, frozenset[str]]:
+    side: Side | str, prosthetic_shank, rigid_joints: Iterable[str]
+) -> tuple[Side, SegmentParameters, frozenset[str]]:
     """The checked side, shank parameters and rigid joints of a prosthetic variant."""
-    if side not in SIDES:
-        raise InputError("side", f"unknown side {side!r}", "use 'left' or 'right'")
+    side = choice(Side, side, "side")
     if not isinstance(prosthetic_shank, SegmentParameters):
         prosthetic_shank = SegmentParameters.from_mapping(prosthetic_shank, "prosthetic shank")
-    return prosthetic_shank, _checked_rigid_joints(rigid_joints)
+    return side, prosthetic_shank, _checked_rigid_joints(rigid_joints)
 
 
 def _checked_rigid_joints(rigid_joints: Iterable[str]) -> frozenset[str]:
@@ -358,7 +360,7 @@ def build_prosthetic_model(
     subject: Subject,
     prosthetic_shank: SegmentParameters,
     *,
-    side: str = "left",
+    side: Side | str = Side.LEFT,
     rigid_joints: Iterable[str] = PROSTHETIC_RIGID_JOINTS,
     table: SegmentTable | None = None,
     proportions: BodyProportions | None = None,
@@ -375,11 +377,12 @@ def build_prosthetic_model(
 
     Args:
         prosthetic_shank: measured shank parameters, e.g. ``PROSTHETIC_SHANKS["transfem-gen1"]``.
-        side: ``"left"`` (the thesis's amputated side) or ``"right"``.
+        side: the prosthetic side, a :class:`Side` or its value: ``"left"`` (the thesis's
+            amputated side) or ``"right"``.
         rigid_joints: joint kinds (``head``, ``shoulder``, ``elbow``, ``hip``, ...) or joint names
             (``elbow_left``) to make rigid.
     """
-    prosthetic_shank, rigid = _prosthesis_arguments(side, prosthetic_shank, rigid_joints)
+    side, prosthetic_shank, rigid = _prosthesis_arguments(side, prosthetic_shank, rigid_joints)
     _check_positive("torque_limit_nm", torque_limit_nm)
     table = table or segment_table(subject)
     proportions = proportions or BodyProportions()
@@ -402,7 +405,7 @@ def prosthetic_variant(
     model: HumanModel,
     prosthetic_shank: SegmentParameters,
     *,
-    side: str = "left",
+    side: Side | str = Side.LEFT,
     rigid_joints: Iterable[str] = PROSTHETIC_RIGID_JOINTS,
 ) -> HumanModel:
     """The §5.1 prosthetic variant of an already built (e.g. scaled) 34-DoF gait model.
@@ -413,7 +416,7 @@ def prosthetic_variant(
     positions, markers and contact points stay those of ``model``: the knee-ankle distance is
     the subject's (the prosthesis is fitted to the leg's length), not the table's 0.41 m.
     """
-    prosthetic_shank, rigid = _prosthesis_arguments(side, prosthetic_shank, rigid_joints)
+    side, prosthetic_shank, rigid = _prosthesis_arguments(side, prosthetic_shank, rigid_joints)
     shank = f"shank_{side}"
     mass, com, inertia = _along_z(prosthetic_shank, -1)
     segments = tuple(

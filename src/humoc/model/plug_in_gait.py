@@ -13,7 +13,7 @@ from collections.abc import Mapping
 
 from humoc.anthropometry import SegmentParameters, SegmentTable
 from humoc.model.human import BodyProportions
-from humoc.model.tree import Marker
+from humoc.model.tree import Marker, Side
 
 #: Marker names of the full-body set, in Plug-in-Gait's usual order.
 PLUG_IN_GAIT_FULL_BODY: tuple[str, ...] = (
@@ -71,7 +71,7 @@ def plug_in_gait_markers(
     height = table.subject.height_m
     k = height / _REFERENCE_HEIGHT_M
 
-    def length(name: str, side: str | None = None) -> float:
+    def length(name: str, side: Side | None = None) -> float:
         if side is not None and (side, name) in side_overrides:
             return side_overrides[(side, name)].length_m
         return table[name].length_m
@@ -93,7 +93,7 @@ def plug_in_gait_markers(
         Marker("STRN", "upper_trunk", (0.10 * k, 0.0, 0.15 * upper), "plug-in-gait"),
         Marker("RBAK", "upper_trunk", (-0.10 * k, -0.08 * k, 0.55 * upper), "plug-in-gait"),
     ]
-    for side, prefix, sign in (("left", "L", 1.0), ("right", "R", -1.0)):
+    for side, prefix, sign in ((Side.LEFT, "L", 1.0), (Side.RIGHT, "R", -1.0)):
         thigh = length("thigh", side)
         shank = length("shank", side)
         foot = length("foot", side)

@@ -39,6 +39,14 @@ class DofKind(StrEnum):
     ROTATION = "rotation"
 
 
+class Side(StrEnum):
+    """A side of the body (of a limb, a foot, a gait event); segment, marker and contact point
+    names of a limb end in it (``thigh_left``, ``heel_right``)."""
+
+    LEFT = "left"
+    RIGHT = "right"
+
+
 @dataclass(frozen=True)
 class DegreeOfFreedom:
     """One generalized coordinate.

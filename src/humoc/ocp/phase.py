@@ -14,7 +14,7 @@ from enum import StrEnum
 
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
-from humoc.ocp.options import choice
+from humoc.options import choice
 
 _AXES = ("x", "y", "z")
 

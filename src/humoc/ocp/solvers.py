@@ -25,9 +25,9 @@ import numpy as np
 from humoc.errors import InputError
 from humoc.ocp.codegen import compile_derivatives
 from humoc.ocp.hessian import constraint_jacobian, derivative_requests, lagrangian_hessian
-from humoc.ocp.options import choice
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.ocp.staging import stage_order
+from humoc.options import choice
 
 
 class Hessian(StrEnum):

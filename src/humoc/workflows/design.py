@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from humoc.errors import InputError
+from humoc.options import choice
 from humoc.studies import device_design_files as files
-from humoc.studies.device_design import DEVICES, scenario_from_requirements
+from humoc.studies.device_design import DEVICES, Device, scenario_from_requirements
 from humoc.studies.sit_to_stand_files import read_requirements
 from humoc.workflows.output import Reporter, write_results
 
@@ -27,21 +28,18 @@ class DesignSettings:
     """Which device to design.
 
     Attributes:
-        device: a key of :data:`humoc.studies.device_design.DEVICES`: ``nurse`` (severely
-            impaired subjects: trunk, forearm and knee supports) or ``rollator`` (moderately
-            impaired subjects: a handle).
+        device: a :class:`~humoc.studies.device_design.Device` or its value: ``nurse``
+            (severely impaired subjects: trunk, forearm and knee supports) or ``rollator``
+            (moderately impaired subjects: a handle).
 
     Raises:
         InputError: an unknown device.
     """
 
-    device: str = "nurse"
+    device: Device = Device.NURSE
 
     def __post_init__(self):
-        if self.device not in DEVICES:
-            raise InputError(
-                "device", f"unknown device {self.device!r}", "use one of " + ", ".join(DEVICES)
-            )
+        object.__setattr__(self, "device", choice(Device, self.device, "device"))
 
 
 def load_scenarios(folder: Path, level: str):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,7 @@ from humoc.mocap import (
 from humoc.mocap.ik_files import write_ik_folder
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
+    JointRange,
     absent_marker_weights,
     ik_position_bounds,
     lower_body_weights,
@@ -36,6 +38,7 @@ from humoc.mocap.inverse_kinematics import (
 )
 from humoc.mocap.scaling import scale_model, subject_of
 from humoc.model import DofKind, build_gait_model
+from humoc.options import choice
 from humoc.workflows.output import Reporter, write_results
 
 NAME = "ik"
@@ -43,8 +46,16 @@ EVENTS_FILE = "events.csv"
 #: Frames from which the normal equations are compiled to C (the compilation costs seconds,
 #: so it pays off on long trials only).
 COMPILE_FROM_FRAMES = 5000
-JOINT_RANGES = ("gait", "anatomical")
-BODY_CHOICES = ("auto", "full", "lower")
+
+
+class IKBody(StrEnum):
+    """Which markers the inverse kinematics fits: ``LOWER``: arm and head markers weighted out
+    and those joints held; ``FULL``: all; ``AUTO``: lower when the trial lacks Plug-in-Gait's
+    upper-body markers."""
+
+    AUTO = "auto"
+    FULL = "full"
+    LOWER = "lower"
 
 
 def parse_frames(text: str | None) -> slice | None:
@@ -71,9 +82,9 @@ class IKSettings:
         height_m: body height [m] (default: the trial file's).
         sex: ``"female"`` or ``"male"``: which de Leva table scales the segment masses.
         marker_map: a JSON/CSV file renaming the trial's labels, or a bundled map's name.
-        joint_range: ``"gait"`` (Table B.1 bounds) or ``"anatomical"`` (wider, sit-to-stand).
-        body: ``"lower"``: arm and head markers weighted out and those joints held;
-            ``"full"``; ``"auto"``: lower when the trial lacks Plug-in-Gait's upper-body markers.
+        joint_range: a :class:`JointRange` or its value: ``"gait"`` (Table B.1 bounds) or
+            ``"anatomical"`` (wider, sit-to-stand).
+        body: an :class:`IKBody` or its value (``"auto"``, ``"full"``, ``"lower"``).
         cutoff_hz: marker low-pass cut-off [Hz] (0: no filtering).
         frames: a window of frames only (None: all).
 
@@ -85,18 +96,14 @@ class IKSettings:
     height_m: float | None = None
     sex: str = "female"
     marker_map: str | None = None
-    joint_range: str = "gait"
-    body: str = "auto"
+    joint_range: JointRange = JointRange.GAIT
+    body: IKBody = IKBody.AUTO
     cutoff_hz: float = 6.0
     frames: slice | None = None
 
     def __post_init__(self):
-        if self.joint_range not in JOINT_RANGES:
-            raise InputError(
-                "--range", f"unknown joint range {self.joint_range!r}", "use gait or anatomical"
-            )
-        if self.body not in BODY_CHOICES:
-            raise InputError("--body", f"unknown body {self.body!r}", "use auto, full or lower")
+        object.__setattr__(self, "joint_range", choice(JointRange, self.joint_range, "--range"))
+        object.__setattr__(self, "body", choice(IKBody, self.body, "--body"))
         if not self.cutoff_hz >= 0:
             raise InputError("--cutoff", f"must be 0 or positive, got {self.cutoff_hz}")
 
@@ -126,8 +133,8 @@ def ik_folder(
     trial = load_trial(trial_path, marker_map)
     absent = absent_marker_weights(trial.markers)
     recorded = [label for label in trial.markers.labels if label not in absent]
-    lower = body == "lower" or (
-        body == "auto"
+    lower = body is IKBody.LOWER or (
+        body is IKBody.AUTO
         and any(
             entry not in PLUG_IN_GAIT.lower_body_required
             for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)

@@ -23,10 +23,12 @@ from humoc.figures import save_figure
 from humoc.mocap import load_ik_result, load_trial
 from humoc.model import (
     PROSTHETIC_RIGID_JOINTS,
+    Side,
     joints_without_observed_dofs,
     prosthetic_variant,
     with_rigid_joints,
 )
+from humoc.options import choice
 from humoc.studies.gait_reconstruction import (
     GaitReconstruction,
     ReconstructionResult,
@@ -43,7 +45,6 @@ from humoc.workflows.ik import IKSettings, ik_folder
 from humoc.workflows.output import Reporter, write_results
 
 NAME = "reconstruct"
-PROSTHESIS_SIDES = ("left", "right")
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,8 @@ class ReconstructionStepSettings:
         marker_map: the trial's label renaming (as in :class:`IKSettings`).
         prosthesis: a key of ``PROSTHETIC_SHANKS``: reconstruct with the prosthetic variant of
             the scaled model on ``prosthesis_side`` (23 DoFs; 25 with ``elbows_free``).
+        prosthesis_side: a :class:`~humoc.model.Side` or its value (``"left"``, the
+            thesis's, or ``"right"``).
 
     Raises:
         InputError: fewer than one stride, an unknown prosthesis or side.
@@ -71,7 +74,7 @@ class ReconstructionStepSettings:
     one_by_one: bool = False
     marker_map: str | None = None
     prosthesis: str | None = None
-    prosthesis_side: str = "left"
+    prosthesis_side: Side = Side.LEFT
     elbows_free: bool = False
 
     def __post_init__(self):
@@ -79,10 +82,8 @@ class ReconstructionStepSettings:
             raise InputError("--strides", f"must be at least 1, got {self.strides}")
         if self.prosthesis is not None:
             check_prosthesis(self.prosthesis)
-        if self.prosthesis_side not in PROSTHESIS_SIDES:
-            raise InputError(
-                "--prosthesis-side", f"unknown side {self.prosthesis_side!r}", "use left or right"
-            )
+        side = choice(Side, self.prosthesis_side, "--prosthesis-side")
+        object.__setattr__(self, "prosthesis_side", side)
 
 
 def stride_starts(
@@ -124,7 +125,9 @@ def check_prosthesis(name: str) -> None:
         )
 
 
-def prosthetic_model_and_q(model, q, name: str, side: str = "left", elbows_free: bool = False):
+def prosthetic_model_and_q(
+    model, q, name: str, side: Side | str = Side.LEFT, elbows_free: bool = False
+):
     """The prosthetic variant (:func:`humoc.model.prosthetic_variant`) of a scaled gait model
     with the shank ``PROSTHETIC_SHANKS[name]`` on ``side``, and the columns of the IK ``q``
     (n, model.nq) of its remaining DoFs, taken by name.

@@ -11,15 +11,16 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
 from humoc.anthropometry import PERCENTILE_SUBJECTS, Subject, preset
 from humoc.dynamics import ModelFunctions
-from humoc.errors import InputError
 from humoc.figures import save_figure
 from humoc.mocap import load_ik_result
 from humoc.model import build_sts_model
+from humoc.options import choice
 from humoc.studies import sit_to_stand_files as files
 from humoc.studies.sit_to_stand import (
     THESIS_TABLE_6_2,
@@ -50,7 +51,8 @@ class SitToStandStepSettings:
     """Which rises to predict.
 
     Attributes:
-        level: a :class:`MobilityLevel` value, or ``"all"`` for the three side by side.
+        level: a :class:`MobilityLevel` or its value, or ``"all"`` (:data:`ALL_LEVELS`) for
+            every level side by side.
         percentiles: the assisted rising of the six subjects of Table 6.3 instead: severely
             impaired, or moderately impaired (a handle, §7.3) with that ``level``.
         subject: who rises (default the 50th-percentile elderly male; ignored with
@@ -64,7 +66,7 @@ class SitToStandStepSettings:
         InputError: an unknown level.
     """
 
-    level: str = str(MobilityLevel.UNIMPAIRED)
+    level: MobilityLevel | Literal["all"] = MobilityLevel.UNIMPAIRED
     percentiles: bool = False
     subject: Subject = field(default_factory=lambda: preset(DEFAULT_SUBJECT))
     seat_height_m: float | None = None
@@ -72,10 +74,8 @@ class SitToStandStepSettings:
     problem: SitToStandSettings = field(default_factory=SitToStandSettings)
 
     def __post_init__(self):
-        if self.level not in (*LEVELS, ALL_LEVELS):
-            raise InputError(
-                "--level", f"unknown level {self.level!r}", "use one of " + ", ".join(LEVELS)
-            )
+        level = choice(MobilityLevel, self.level, "--level", also=(ALL_LEVELS,))
+        object.__setattr__(self, "level", level)
 
 
 def _study(model, level, step: SitToStandStepSettings, knee_flexion=None) -> SitToStand:
@@ -215,7 +215,7 @@ def _run_percentiles(step: SitToStandStepSettings, reporter: Reporter):
 
     level = (
         MobilityLevel.MODERATELY_IMPAIRED
-        if step.level == str(MobilityLevel.MODERATELY_IMPAIRED)
+        if step.level is MobilityLevel.MODERATELY_IMPAIRED
         else MobilityLevel.SEVERELY_IMPAIRED
     )
     reporter.progress(f"solving the assisted ({level}) rising of the six percentile subjects ...")

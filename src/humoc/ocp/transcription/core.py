@@ -22,7 +22,6 @@ import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
-from humoc.ocp.options import choice
 from humoc.ocp.phase import ControlInterpolation, Phase, bind_parameters
 from humoc.ocp.solvers import Ipopt, solve_transcription
 from humoc.ocp.terms import LeastSquares, select_nodes
@@ -41,6 +40,7 @@ from humoc.ocp.transcription.variables import (
     VariableBlock,
 )
 from humoc.ocp.transitions import Continuous, FreeJump, Impact
+from humoc.options import choice
 
 if TYPE_CHECKING:
     from humoc.ocp.problem import OptimalControlProblem

@@ -29,6 +29,8 @@ two-lever chain is fixed (the middle joint on the upper side of the line from th
 to the support point).
 """
 
+from enum import StrEnum
+
 from humoc.model.devices import (
     ACTUATOR_FORCE_MAX_N,
     ACTUATOR_HOUSING_M,
@@ -67,14 +69,27 @@ from humoc.studies.device_design.scenarios import (
     two_lever_angles,
 )
 
-#: The device design problems by command name.
-DEVICES: dict[str, type[DeviceDesign]] = {"nurse": NurseDesign, "rollator": RollatorDesign}
+
+class Device(StrEnum):
+    """The assistance devices of chapter 7: ``NURSE`` for severely impaired subjects (trunk,
+    forearm and knee supports), ``ROLLATOR`` for moderately impaired ones (a handle)."""
+
+    NURSE = "nurse"
+    ROLLATOR = "rollator"
+
+
+#: The device design problems by device.
+DEVICES: dict[Device, type[DeviceDesign]] = {
+    Device.NURSE: NurseDesign,
+    Device.ROLLATOR: RollatorDesign,
+}
 
 
 __all__ = [
     "CLEARANCE_M",
     "DEFAULT_SOLVER",
     "DEVICES",
+    "Device",
     "KNEE_PAD_HALF_HEIGHT_M",
     "LEVER_ARM_MIN_M",
     "NURSE_SUPPORTS",

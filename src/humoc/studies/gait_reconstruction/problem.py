@@ -31,7 +31,7 @@ from humoc.ocp import (
     contact_start,
     guess,
 )
-from humoc.ocp.options import choice
+from humoc.options import choice
 from humoc.stability.contact import foot_loads
 from humoc.studies.gait_reconstruction.events import (
     EVENT_TOLERANCE_S,

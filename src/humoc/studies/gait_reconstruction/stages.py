@@ -9,7 +9,7 @@ from enum import StrEnum
 from humoc.errors import InputError
 from humoc.mocap import GaitEvent, Side
 from humoc.ocp import Contact
-from humoc.ocp.options import choice
+from humoc.options import choice
 from humoc.studies.gait_reconstruction.events import MIN_PHASE_S, _other
 
 #: How a foot touches the ground: contact point -> constrained axes (non-redundant sets).

@@ -25,7 +25,7 @@ from humoc.ocp import (
     Phase,
     guess,
 )
-from humoc.ocp.options import choice
+from humoc.options import choice
 from humoc.studies.sit_to_stand.cases import (
     BODY_JOINTS,
     CHAIR_FRICTION,

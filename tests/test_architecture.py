@@ -1,12 +1,16 @@
 """The layer order of docs/architecture.md, checked on the source: every import of a humoc
 module names a module of the same or a lower layer, nothing outside humoc.cli imports
-humoc.cli, no import inside a function crosses layers, and the module-level imports form no
-cycle between packages."""
+humoc.cli, no import inside a function crosses layers, the module-level imports form no
+cycle between packages, and every module imports on its own in a fresh interpreter."""
 
 from __future__ import annotations
 
 import ast
+import json
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -28,11 +32,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 )
 LAYER_OF = {package: rank for rank, packages in enumerate(LAYERS) for package in packages}
 
-#: Imports inside functions that cross layers, each with its reason; keep this short.
-FUNCTION_LEVEL_EXCEPTIONS = {
-    # the numbers of a plot of the gait reconstruction's files only
-    ("studies", "humoc.stability.contact"),
-}
+#: Imports inside functions that cross layers, each with its reason; keep this empty.
+FUNCTION_LEVEL_EXCEPTIONS: set[tuple[str, str]] = set()
 
 
 def _module_name(path: Path) -> str:
@@ -192,3 +193,57 @@ def test_the_check_finds_a_cycle(tmp_path, monkeypatch):
     )
     monkeypatch.setattr(f"{__name__}.SOURCE", copy)
     assert ["anthropometry", "model"] in package_cycles()
+
+
+#: Imports every module named on the command line as a fresh interpreter would, in one
+#: process: importing ``humoc.a.b`` always runs the facade ``humoc/__init__.py`` first, so
+#: after the facade is imported once, each module is imported with sys.modules (and the
+#: facade's modules' attributes) reset to the state the facade left. Prints the failures.
+_IMPORT_EACH = """
+import importlib, json, sys, traceback
+import humoc
+ours = lambda name: name == "humoc" or name.startswith("humoc.")
+snapshot = {name: module for name, module in sys.modules.items() if ours(name)}
+attributes = {name: set(vars(module)) for name, module in snapshot.items()}
+failures = {}
+for name in sys.argv[1:]:
+    for key in [key for key in sys.modules if ours(key) and key not in snapshot]:
+        del sys.modules[key]
+    for key, module in snapshot.items():
+        for attribute in set(vars(module)) - attributes[key]:
+            delattr(module, attribute)
+    try:
+        importlib.import_module(name)
+    except Exception as error:
+        failures[name] = "".join(traceback.format_exception_only(error)).strip()
+print(json.dumps(failures))
+"""
+
+
+def import_failures(source: Path, modules) -> dict[str, str]:
+    """The modules of ``modules`` that fail to import on their own (fresh interpreter, the
+    package at ``source``), with the error each raises."""
+    done = subprocess.run(
+        [sys.executable, "-c", _IMPORT_EACH, *modules],
+        cwd=source.parent,
+        env={**os.environ, "PYTHONPATH": str(source.parent), "MPLBACKEND": "Agg"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def test_every_module_imports_on_its_own():
+    assert import_failures(SOURCE, sorted(_known_modules())) == {}
+
+
+def test_the_import_check_finds_a_cycle_between_modules(tmp_path):
+    copy = tmp_path / "humoc"
+    shutil.copytree(SOURCE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    (copy / "workflows" / "added_a.py").write_text("from humoc.workflows.added_b import B\nA = 1\n")
+    (copy / "workflows" / "added_b.py").write_text("from humoc.workflows.added_a import A\nB = 2\n")
+    failures = import_failures(copy, ["humoc.workflows.added_a", "humoc.workflows.output"])
+    assert list(failures) == ["humoc.workflows.added_a"]
+    assert "partially initialized" in failures["humoc.workflows.added_a"]

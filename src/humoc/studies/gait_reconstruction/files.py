@@ -30,6 +30,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from humoc.mocap import Side, write_storage
+from humoc.stability.contact import foot_loads
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 
 _LETTER = {Side.RIGHT: "r", Side.LEFT: "l"}
@@ -183,8 +184,6 @@ def joint_figure(result: ReconstructionResult) -> Figure:
 
 def ground_force_figure(result: ReconstructionResult, plates, assignment: dict) -> Figure:
     """Each foot's ground force (x, y, z) against its plates' (when any)."""
-    from humoc.stability.contact import foot_loads  # numbers for the plot only
-
     figure = Figure(figsize=(12, 6))
     t = result.time_s
     forces = result.foot_forces_n()

@@ -12,6 +12,7 @@ from humoc.errors import InputError
 from humoc.mocap import MarkerTrajectories
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
+    JointRange,
     MarkerKinematics,
     absent_marker_weights,
     ik_position_bounds,
@@ -236,3 +237,17 @@ def test_first_frame_starts_from_the_pelvis_whatever_the_heading(subject_model):
     assert np.allclose(result.q[:4], result.q[4])  # frames before the first solvable one
     assert abs(result.q[10, 5] - q[10, 5]) < np.radians(1.0)
     assert np.nanmean(result.rms_m[4:]) < 0.002
+
+
+def test_joint_range_is_a_member_or_its_string(subject_model):
+    """``"anatomical"`` widens the hips beyond Table B.1 as ``JointRange.ANATOMICAL`` does;
+    an unknown range names the option and the ranges allowed."""
+    gait = ik_position_bounds(subject_model, "gait")
+    wide = ik_position_bounds(subject_model, "anatomical")
+    assert np.array_equal(wide, ik_position_bounds(subject_model, JointRange.ANATOMICAL))
+    hip = subject_model.dof_names.index("hip_right_rotY")
+    assert wide[hip, 0] < gait[hip, 0]
+    with pytest.raises(InputError) as error:
+        ik_position_bounds(subject_model, "elastic")
+    assert error.value.field == "joint_range"
+    assert "'gait'" in error.value.fix and "'anatomical'" in error.value.fix

@@ -12,6 +12,7 @@ import pytest
 from humoc.errors import InputError
 from humoc.mocap import EventKind, MarkerTrajectories, Side, load_trial
 from humoc.mocap.events import (
+    EventMethod,
     compare_with_file_events,
     detect_gait_events,
     plate_contacts,
@@ -555,3 +556,7 @@ def test_sit_to_stand_plates_belong_to_the_feet_of_the_manifest():
     for contact in contacts:
         assert contact.foot is (Side.RIGHT if contact.plate == "ground_1" else Side.LEFT)
     assert detect_gait_events(trial(STS), method="kinematics") == ()  # no walking
+    assert detect_gait_events(trial(STS), method=EventMethod.KINEMATICS) == ()
+    with pytest.raises(InputError) as error:
+        detect_gait_events(trial(STS), method="plates")
+    assert error.value.field == "method" and "'force_plate'" in error.value.fix

@@ -13,6 +13,7 @@ from humoc.model import (
     PLUG_IN_GAIT_FULL_BODY,
     TABLE_B1,
     DofKind,
+    Side,
     biomod_text,
     build_gait_model,
     build_prosthetic_model,
@@ -145,6 +146,22 @@ def test_prosthetic_variant_of_a_built_model_is_the_builders_tree():
         prosthetic_variant(plain, shank, rigid_joints=("pelvis",))
     with pytest.raises(InputError, match="side"):
         prosthetic_variant(plain, shank, side="middle")
+
+
+def test_the_prosthetic_side_is_a_side_or_its_string():
+    """``side="right"`` builds the tree of ``Side.RIGHT``, with the right shank replaced; any
+    other word is refused naming the option and both sides."""
+    subject = preset("adult-female-prosthetic")
+    shank = PROSTHETIC_SHANKS["transfem-gen1"]
+    by_word = build_prosthetic_model(subject, shank, side="right")
+    by_member = build_prosthetic_model(subject, shank, side=Side.RIGHT)
+    assert by_word.tree == by_member.tree
+    assert by_word.tree.segment("shank_right").mass_kg == pytest.approx(shank.mass_kg)
+    assert by_word.tree.segment("shank_left").mass_kg != pytest.approx(shank.mass_kg)
+    with pytest.raises(InputError) as error:
+        build_prosthetic_model(subject, shank, side="Left ")
+    assert error.value.field == "side"
+    assert "'left'" in error.value.fix and "'right'" in error.value.fix
 
 
 def test_sts_model_structure(sts_model):

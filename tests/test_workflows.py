@@ -15,6 +15,10 @@ from humoc.cli.main import EXIT_OK, build_parser, main
 from humoc.dynamics import load_biorbd_model
 from humoc.errors import InputError
 from humoc.mocap import read_storage
+from humoc.mocap.inverse_kinematics import JointRange
+from humoc.model import Side
+from humoc.studies.device_design import Device
+from humoc.studies.sit_to_stand import MobilityLevel
 from humoc.workflows import (
     WORKFLOWS,
     AnalysisSettings,
@@ -29,6 +33,7 @@ from humoc.workflows import (
     synthetic_folder,
 )
 from humoc.workflows.design import DesignSettings
+from humoc.workflows.ik import IKBody
 from humoc.workflows.sit_to_stand import SitToStandStepSettings
 
 SPEED_M_S = 1.2
@@ -57,6 +62,45 @@ def test_settings_refuse_bad_values_naming_the_option(make, flag):
     with pytest.raises(InputError) as error:
         make()
     assert str(error.value).startswith(flag)
+
+
+@pytest.mark.parametrize(
+    ("make", "flag", "allowed"),
+    [
+        (lambda: IKSettings(joint_range="elastic"), "--range", JointRange),
+        (lambda: IKSettings(body="upper"), "--body", IKBody),
+        (lambda: ReconstructionStepSettings(prosthesis_side="middle"), "--prosthesis-side", Side),
+        (lambda: SitToStandStepSettings(level="sprinting"), "--level", [*MobilityLevel, "all"]),
+        (lambda: DesignSettings(device="crane"), "device", Device),
+    ],
+)
+def test_an_unknown_option_value_names_the_values_allowed(make, flag, allowed):
+    with pytest.raises(InputError) as error:
+        make()
+    assert error.value.field == flag
+    for value in allowed:
+        assert repr(str(value)) in error.value.fix
+
+
+@pytest.mark.parametrize(
+    ("settings", "name", "member"),
+    [
+        (IKSettings(joint_range="anatomical"), "joint_range", JointRange.ANATOMICAL),
+        (IKSettings(body="lower"), "body", IKBody.LOWER),
+        (ReconstructionStepSettings(prosthesis_side="right"), "prosthesis_side", Side.RIGHT),
+        (SitToStandStepSettings(level="high-dynamic"), "level", MobilityLevel.HIGH_DYNAMIC),
+        (DesignSettings(device="rollator"), "device", Device.ROLLATOR),
+    ],
+)
+def test_an_option_given_as_its_string_becomes_the_member(settings, name, member):
+    """The string a user (or an older script) gives is the member, and writes as before."""
+    value = getattr(settings, name)
+    assert value is member
+    assert value == str(member) and json.dumps({name: value}) == json.dumps({name: str(member)})
+
+
+def test_all_levels_stays_the_word_all():
+    assert SitToStandStepSettings(level="all").level == "all"
 
 
 def test_every_registered_step_is_a_command_with_default_settings():

@@ -115,9 +115,9 @@ class MarkerKinematics:
     ``evaluate(q)`` returns ``(positions (m, 3), jacobian (3m, nq))``; rows of the Jacobian are
     ordered marker by marker, x, y, z. Functions are called through preallocated CasADi
     buffers (no argument conversion). With ``compile=True`` the normal equations are compiled
-    to C by CasADi's just-in-time compiler (a C compiler on the path; about 6 s once per
-    model and marker set, then about 12 us per call instead of about 80 us in CasADi's
-    SX virtual machine).
+    to C by CasADi's just-in-time compiler (a C compiler on the path; seconds once per model
+    and marker set, then several times faster per call than CasADi's SX virtual machine:
+    docs/mocap.md, ``ik_speed`` in benchmarks/RESULTS.md).
 
     Args:
         model: the human model.
@@ -528,9 +528,8 @@ class InverseKinematics:
                 the bounds. The default is weak (a 0.1 rad angle costs like a marker 2 mm off;
                 a joint seen by markers 0.2-0.4 m from it is pulled by under 0.5 % of its
                 angle): it keeps directions the markers hardly see (the foot's roll with
-                Plug-in-Gait) from drifting to a bound. On the Plug-in-Gait walk it takes the
-                left foot's roll off its bound in 84 % -> 23 % of the frames and changes the
-                mean residual by 0.1 mm.
+                Plug-in-Gait) from drifting to a bound (its effect on a recorded walk:
+                docs/mocap.md).
             static_weight_m_per_rad: the same on the first frame, at least as strong; for a
                 static trial, in which the subject stands in the neutral pose.
         """

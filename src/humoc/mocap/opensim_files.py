@@ -4,11 +4,15 @@
   line 3, labels on line 4 (``Frame#``, ``Time``, then one label per marker), ``X1 Y1 Z1 ...``
   on line 5, then tab-separated rows; an empty field is a gap. Units (mm, cm or m) come
   from the header. The ``Time`` column is the clock (absolute time of frame 0 = its first
-  value); ``DataRate`` must agree with it within 1 %.
+  value). The rate is ``DataRate``; the Time column must agree with it to its printed
+  precision (OpenSim rounds it, e.g. 0.017 s steps at 60 Hz), and the clock is then
+  ``time[0] + k / DataRate``.
 * **MOT/STO**: optional name line, ``key=value`` lines (``nRows``, ``nColumns``,
   ``inDegrees``, ``version``, ...) up to ``endheader``, a tab-separated label row whose first
   label is ``time``, then rows of numbers. :func:`read_storage` returns the columns as they
-  are; :func:`write_storage` writes a file it reads back (version 1 header).
+  are, except a time column rounded to its printed precision (600 Hz printed with 3
+  decimals), which becomes the regular clock it stands for; :func:`write_storage` writes a
+  file it reads back (version 1 header).
 * **Ground reactions in a MOT**: columns named ``<p>force_<id>_v{x,y,z}`` (force on the
   subject), ``<p>force_<id>_p{x,y,z}`` (centre of pressure) and ``<p>torque_<id>_{x,y,z}`` or
   ``<p>force_<id>_m{x,y,z}`` (free moment), as in the OpenSim Rajagopal files
@@ -44,6 +48,7 @@ class TrcData:
     time_s: np.ndarray
     rate_hz: float
     units: str
+    notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -55,6 +60,7 @@ class Storage:
     columns: dict[str, np.ndarray]
     in_degrees: bool | None = None
     header: dict[str, str] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
 
 def _number(text: str) -> float:
@@ -112,18 +118,53 @@ def read_trc(path: str | Path) -> TrcData:
     if not rows:
         raise InputError("TRC data", "no frames", "", source)
     data = np.asarray(rows)
-    time = data[:, 1]
+    time, notes = data[:, 1], []
     if len(time) > 1:
-        step = np.median(np.diff(time))
-        if not np.isfinite(step) or abs(step * rate - 1.0) > 0.01:
-            raise InputError(
-                "TRC DataRate",
-                f"{rate:g} Hz but the Time column advances by {step:g} s",
-                "make DataRate match the Time column",
-                source,
-            )
+        decimals = _decimals([line.split()[1] for line in lines[5:] if len(line.split()) > 1])
+        time, note = regular_clock(time, rate, decimals, "TRC Time", source)
+        notes += [note] if note else []
     positions = data[:, 2:].reshape(len(data), n_markers, 3)
-    return TrcData(labels, positions, time, rate, units)
+    return TrcData(labels, positions, time, rate, units, tuple(notes))
+
+
+def _decimals(cells: Sequence[str]) -> int:
+    """The most digits after the decimal point among ``cells`` (the printed precision)."""
+    most = 0
+    for cell in cells:
+        mantissa = cell.strip().lower().split("e")[0]
+        if "." in mantissa:
+            most = max(most, len(mantissa.split(".", 1)[1]))
+    return most
+
+
+def regular_clock(
+    time: np.ndarray, rate_hz: float, decimals: int, field: str, source: str
+) -> tuple[np.ndarray, str]:
+    """The clock ``time[0] + k / rate_hz`` when ``time`` agrees with it to its printed
+    precision (half a unit of the last of ``decimals`` digits, and 1 % of a step), with a
+    note when the printed times were rounded; InputError when they disagree.
+    """
+    regular = time[0] + np.arange(len(time)) / rate_hz
+    tolerance = 0.5 * 10.0 ** (-decimals) + 0.01 / rate_hz + 1e-9
+    error = np.abs(time - regular)
+    worst = int(np.argmax(error))
+    if not np.isfinite(error[worst]) or error[worst] > tolerance:
+        step = float(np.median(np.diff(time)))
+        raise InputError(
+            field,
+            f"the rate {rate_hz:g} Hz gives {regular[worst]:.6g} s at row {worst + 1} but the "
+            f"column says {time[worst]:.6g} s (it advances by {step:g} s per row; printed "
+            f"with {decimals} decimals, it must agree to {tolerance:.2g} s)",
+            "make the rate (DataRate) match the time column, or export the file again",
+            source,
+        )
+    note = ""
+    if error.max() > 1e-9:
+        note = (
+            f"{field} is printed to {decimals} decimals: used {time[0]:g} s + k / "
+            f"{rate_hz:g} Hz (agrees to {error.max():.2g} s)"
+        )
+    return regular, note
 
 
 def read_storage(path: str | Path) -> Storage:
@@ -165,13 +206,33 @@ def read_storage(path: str | Path) -> Storage:
             "data", f"rows do not have {len(labels)} values (one per label)", "", source
         )
     in_degrees = header.get("inDegrees")
+    time, notes = _storage_clock(data[:, 0].copy(), lines[label_index + 1 :], source)
     return Storage(
         name=name,
-        time_s=data[:, 0].copy(),
+        time_s=time,
         columns={label: data[:, i].copy() for i, label in enumerate(labels[1:], start=1)},
         in_degrees=None if in_degrees is None else in_degrees.lower() == "yes",
         header=header,
+        notes=notes,
     )
+
+
+def _storage_clock(time: np.ndarray, rows: Sequence[str], source: str):
+    """A time column printed with too few decimals for its rate (1000 Hz rounded to 2
+    decimals, 600 Hz to 3) is the regular clock from its first to its last value when it
+    agrees with it to its printed precision; other (variable-step) time columns are kept."""
+    if len(time) < 3 or not np.isfinite(time).all() or time[-1] <= time[0]:
+        return time, ()
+    steps = np.diff(time)
+    if np.ptp(steps) <= 1e-9 * max(abs(time[-1]), 1.0):
+        return time, ()
+    decimals = _decimals([row.split()[0] for row in rows if row.strip()])
+    rate = (len(time) - 1) / (time[-1] - time[0])
+    try:
+        regular, note = regular_clock(time, rate, decimals, "MOT time", source)
+    except InputError:
+        return time, ()  # a variable step: the times are what they say
+    return regular, (note,) if note else ()
 
 
 def write_storage(

@@ -18,16 +18,18 @@ the cervicale, since every joint of the model turns about the same axis).
 
 The absolute value of the joint power is not differentiable where the power changes sign, which
 happens at every reversal of a joint, and IPOPT's Newton steps need second derivatives. It is
-replaced by the smooth ``sqrt(p^2 + eps^2) - eps`` with ``eps = POWER_SMOOTHING_W`` = 10 W: it
-underestimates ``|p|`` by less than ``eps`` per joint, and by less than 2.5% where
-``|p| > 4 eps``; its curvature is ``1/eps`` at ``p = 0`` (the choice of ``eps`` against the
-iterations it costs: ``docs/sit-to-stand.md``).
+replaced by the smooth ``sqrt(p^2 + eps^2) - eps`` with ``eps = POWER_SMOOTHING_W`` = 10 W. It
+underestimates ``|p|`` by less than ``eps`` per joint; at ``|p| = x eps`` it falls short by the
+fraction ``(1 + x - sqrt(1 + x^2)) / x``, which shrinks as ``x`` grows: 22% at ``4 eps``, under
+10% beyond ``10 eps``, under 2.5% only beyond ``39.5 eps`` (395 W). Its curvature is ``1/eps``
+at ``p = 0`` (the choice of ``eps`` against the iterations it costs: ``docs/sit-to-stand.md``).
 
 Three choices that the thesis does not state, each needed for a well-posed problem:
 
 * ``DURATION_COST`` per second of motion: standing upright at rest costs nothing in (6.2a),
-  so without it the transfer duration is undetermined (any amount of standing still can be
-  appended) and a free duration stretches the grid (the value: ``docs/sit-to-stand.md``).
+  and a slower transfer costs a little less, so without it the transfer runs to the upper
+  bound of its duration (the value: ``docs/sit-to-stand.md``). :attr:`ProblemVariant.THESIS`
+  drops it (the measurements: ``docs/sit-to-stand.md``).
 * The grid and the accelerations: the light pelvis between hip and lumbo-sacral joint gives
   the model fast modes, which a coarse grid lets the optimiser exploit with node-to-node
   oscillations of pelvis and trunk; every joint acceleration is bounded
@@ -56,6 +58,8 @@ from humoc.studies.sit_to_stand.cases import (
     PREPARATION,
     SUPPORT_POINTS,
     TABLE_6_1,
+    THESIS_DURATION_BOUNDS_S,
+    THESIS_INTERVALS,
     THESIS_TABLE_6_2,
     THESIS_TABLE_6_4,
     TRANSFER,
@@ -64,6 +68,7 @@ from humoc.studies.sit_to_stand.cases import (
     HandleAssistance,
     MobilityLevel,
     NurseAssistance,
+    ProblemVariant,
     chair_for_knee_flexion,
     chair_of_height,
     default_chair,
@@ -91,12 +96,15 @@ __all__ = [
     "MobilityLevel",
     "NurseAssistance",
     "POWER_SMOOTHING_W",
+    "ProblemVariant",
     "PREPARATION",
     "SUPPORT_POINTS",
     "SitToStand",
     "SitToStandResult",
     "SitToStandSettings",
     "TABLE_6_1",
+    "THESIS_DURATION_BOUNDS_S",
+    "THESIS_INTERVALS",
     "THESIS_TABLE_6_2",
     "THESIS_TABLE_6_4",
     "TRANSFER",

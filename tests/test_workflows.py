@@ -34,6 +34,7 @@ from humoc.workflows import (
 )
 from humoc.workflows.design import DesignSettings
 from humoc.workflows.ik import IKBody
+from humoc.workflows.preparation import PreparationSettings
 from humoc.workflows.sit_to_stand import SitToStandStepSettings
 
 SPEED_M_S = 1.2
@@ -72,6 +73,7 @@ def test_settings_refuse_bad_values_naming_the_option(make, flag):
         (lambda: ReconstructionStepSettings(prosthesis_side="middle"), "--prosthesis-side", Side),
         (lambda: SitToStandStepSettings(level="sprinting"), "--level", [*MobilityLevel, "all"]),
         (lambda: DesignSettings(device="crane"), "device", Device),
+        (lambda: PreparationSettings(sides=("left", "up")), "--side", Side),
     ],
 )
 def test_an_unknown_option_value_names_the_values_allowed(make, flag, allowed):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from humoc.errors import InputError
 from humoc.mocap import Side
+from humoc.options import choice
 from humoc.studies.gait_reconstruction import ReconstructionSettings
 from humoc.studies.preparation import prepare_reconstruction
 from humoc.workflows.output import Reporter, write_results
@@ -24,14 +25,9 @@ class PreparationSettings:
     problem: ReconstructionSettings = field(default_factory=ReconstructionSettings)
 
     def __post_init__(self):
-        try:
-            sides = tuple(Side(s) for s in self.sides)
-        except ValueError:
-            raise InputError(
-                "side", f"unknown side in {self.sides!r}", "use left, right or both"
-            ) from None
+        sides = tuple(choice(Side, side, "--side") for side in self.sides)
         if not sides:
-            raise InputError("side", "no side given", "use left, right or both")
+            raise InputError("--side", "no side given", "use left, right or both")
         object.__setattr__(self, "sides", sides)
 
 

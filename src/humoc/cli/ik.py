@@ -49,9 +49,11 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--range",
         dest="joint_range",
-        choices=[str(r) for r in JointRange],
-        default=str(JointRange.GAIT),
-        help="joint bounds: Table B.1 (gait, default) or wider anatomical ranges (sit-to-stand)",
+        choices=[*(str(r) for r in JointRange), ik.AUTO_RANGE],
+        default=ik.AUTO_RANGE,
+        help="joint bounds: Table B.1 (gait), wider anatomical ranges (sit-to-stand), or auto "
+        "(default): gait, then anatomical when a hip or knee flexion or the trunk tilt sits at "
+        "its gait bound in more than 20 %% of the frames",
     )
     parser.add_argument(
         "--body",

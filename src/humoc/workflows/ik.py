@@ -17,6 +17,7 @@ import csv
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -31,22 +32,26 @@ from humoc.mocap import (
 )
 from humoc.mocap.body_size import body_size
 from humoc.mocap.ik_files import write_ik_folder
+from humoc.mocap.ik_robust import DEFAULT_ROBUST
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
     JointRange,
     absent_marker_weights,
-    ik_position_bounds,
     lower_body_weights,
+    tight_gait_bounds,
     window,
 )
 from humoc.mocap.loading import loading_notes
 from humoc.mocap.scaling import scale_model, scale_model_from_walk, subject_of
+from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind, build_gait_model
 from humoc.options import choice
 from humoc.workflows.output import Reporter, write_results
 
 NAME = "ik"
 EVENTS_FILE = "events.csv"
+#: The markers the IK fitted (gaps filled, filtered), for OpenSim's IK with model.osim.
+TRC_FILE = "markers.trc"
 #: Frames from which the normal equations are compiled to C (the compilation costs seconds,
 #: so it pays off on long trials only).
 COMPILE_FROM_FRAMES = 5000
@@ -60,6 +65,11 @@ class IKBody(StrEnum):
     AUTO = "auto"
     FULL = "full"
     LOWER = "lower"
+
+
+#: The IK step's joint range besides the :class:`JointRange` members: gait, widened to
+#: anatomical where the gait bounds hold the motion (:func:`tight_gait_bounds`).
+AUTO_RANGE = "auto"
 
 
 def parse_frames(text: str | None) -> slice | None:
@@ -89,8 +99,11 @@ class IKSettings:
         marker_map: a marker set (a bundled set's name or a JSON definition,
             :mod:`humoc.mocap.marker_definitions`), or a JSON/CSV file renaming the trial's
             labels, or a bundled map's name; None recognises the set from the labels.
-        joint_range: a :class:`JointRange` or its value: ``"gait"`` (Table B.1 bounds) or
-            ``"anatomical"`` (wider, sit-to-stand).
+        joint_range: a :class:`JointRange` or its value, ``"gait"`` (Table B.1 bounds) or
+            ``"anatomical"`` (wider, sit-to-stand), or ``"auto"`` (:data:`AUTO_RANGE`): gait,
+            then anatomical when a hip or knee flexion or the trunk tilt sits at a gait bound
+            the anatomical range widens in more than 20 % of the frames
+            (:func:`humoc.mocap.inverse_kinematics.tight_gait_bounds`).
         body: an :class:`IKBody` or its value (``"auto"``, ``"full"``, ``"lower"``).
         cutoff_hz: marker low-pass cut-off [Hz] (0: no filtering).
         frames: a window of frames only (None: all).
@@ -103,13 +116,14 @@ class IKSettings:
     height_m: float | None = None
     sex: str | None = None
     marker_map: str | None = None
-    joint_range: JointRange = JointRange.GAIT
+    joint_range: JointRange | Literal["auto"] = AUTO_RANGE
     body: IKBody = IKBody.AUTO
     cutoff_hz: float = 6.0
     frames: slice | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "joint_range", choice(JointRange, self.joint_range, "--range"))
+        joint_range = choice(JointRange, self.joint_range, "--range", also=(AUTO_RANGE,))
+        object.__setattr__(self, "joint_range", joint_range)
         object.__setattr__(self, "body", choice(IKBody, self.body, "--body"))
         if self.sex not in (None, "female", "male"):
             raise InputError("--sex", f"unknown sex {self.sex!r}", "use female or male")
@@ -177,6 +191,8 @@ def ik_folder(
         markers = low_pass(markers, cutoff_hz)
     if frames is not None:
         markers = window(markers, frames)
+    requested = joint_range
+    joint_range = JointRange.GAIT if joint_range == AUTO_RANGE else joint_range
     solver = InverseKinematics(
         model,
         markers.labels,
@@ -188,9 +204,31 @@ def ik_folder(
     reporter.progress(
         f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
     )
-    result = solver.solve(markers)
+    result = solver.solve(markers, robust=DEFAULT_ROBUST)
+    widened = tight_gait_bounds(result, model) if requested == AUTO_RANGE else {}
+    if widened:
+        reporter.result(
+            "joint range: anatomical, the gait bounds hold "
+            + ", ".join(f"{n} in {100 * f:.0f} %" for n, f in widened.items())
+            + " of the frames; solving again"
+        )
+        joint_range = JointRange.ANATOMICAL
+        solver = InverseKinematics(
+            model,
+            markers.labels,
+            weights=weights,
+            joint_range=joint_range,
+            source=trial.source,
+            compile=markers.n_frames >= COMPILE_FROM_FRAMES,
+        )
+        result = solver.solve(markers, robust=DEFAULT_ROBUST)
+    for verdict in result.robust.markers if result.robust else ():
+        reporter.result(f"warning: marker {verdict.describe()}")
+    for name, fraction in result.bound_warnings().items():
+        reporter.result(f"warning: {name} at a bound in {100 * fraction:.0f} % of the frames")
     out.mkdir(parents=True, exist_ok=True)
     write_ik_folder(out, result, model)
+    write_trc(out / TRC_FILE, markers)
 
     detected = detect_gait_events(trial)
     comparisons = compare_with_file_events(detected, trial.events)
@@ -215,6 +253,9 @@ def ik_folder(
     from_static = scaling if static_trial is not None else None
     summary = _summary(result, model, solver, joint_range, trial, from_static, events, lower)
     summary["walk_scaling"] = None if from_static is not None else scaling.to_dict()
+    summary["joint_range_requested"] = requested
+    if widened:
+        summary["joint_range_widened_for"] = widened
     summary["body"] = size.to_dict()
     summary["marker_set"] = None if trial.marker_set is None else trial.marker_set.to_dict()
     summary["loading_notes"] = loading_notes(trial) + loading_notes(static_trial)
@@ -229,10 +270,8 @@ def ik_folder(
 
 
 def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:
-    bounds = ik_position_bounds(model, joint_range)
     finite = np.isfinite(result.q).all(axis=1)
     q = result.q[finite]
-    at_bound = np.isclose(q, bounds[:, 0]) | np.isclose(q, bounds[:, 1])
     steps = np.abs(np.diff(q, axis=0))
     rotations = [k for k, d in enumerate(model.tree.dofs) if d.kind is DofKind.ROTATION]
     largest = steps[:, rotations].max(axis=0) if len(steps) else np.zeros(len(rotations))
@@ -249,11 +288,11 @@ def _summary(result, model, solver, joint_range, trial, scaling, events, lower) 
         "joint_range": joint_range,
         "lower_body_only": lower,
         "locked_dofs": list(result.locked_dofs),
-        "fraction_at_bound": {
-            name: float(f)
-            for name, f in zip(model.dof_names, at_bound.mean(axis=0), strict=True)
-            if f > 0 and name not in result.locked_dofs
-        },
+        "fraction_at_bound": dict(result.fraction_at_bound),
+        "bound_warnings": result.bound_warnings(),
+        "robust": None if result.robust is None else result.robust.to_dict(),
+        "markers_dropped": list(result.excluded_markers),
+        "markers_down_weighted": [] if result.robust is None else list(result.robust.down_weighted),
         "largest_frame_step_rad": {
             model.dof_names[k]: float(v) for k, v in zip(rotations, largest, strict=True)
         },

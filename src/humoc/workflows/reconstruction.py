@@ -42,6 +42,7 @@ from humoc.studies.gait_reconstruction import (
     stability_analysis,
     stride_events,
 )
+from humoc.studies.gait_reconstruction.opensim import write_opensim_files
 from humoc.workflows.analysis import results_of, write_gait_parameters, write_orbital_energy
 from humoc.workflows.ik import IKSettings, ik_folder
 from humoc.workflows.output import Reporter, write_results
@@ -171,6 +172,7 @@ def write_stride(result: ReconstructionResult, plates, folder: Path) -> dict:
     ``results.json`` entry (the result's summary, the GRF validation, Table 5.5/5.6 values)."""
     folder.mkdir(parents=True, exist_ok=True)
     files.write_motion(result, folder)
+    write_opensim_files(result, folder)
     result.solution.save(folder / "solution.json")
     validation = grf_validation(result, plates)
     files.write_grf_validation(validation, folder / "grf_validation.csv")
@@ -293,6 +295,8 @@ def reconstruction_folder(
         if prosthesis is None
         else {"name": prosthesis, "side": prosthesis_side, "elbows_free": elbows_free},
         "rigid_unobserved_joints": list(unobserved),
+        "ik_markers_dropped": list(ik.result.excluded_markers),
+        "ik_bound_warnings": ik.result.bound_warnings(),
         **entries[0],
     }
     if len(entries) > 1:
@@ -334,7 +338,7 @@ def reconstruct_trial(
     settings = settings or ReconstructionStepSettings()
     check_walking(load_trial(trial_path, settings.marker_map, forces))  # refused before the IK
     if ik_path is None:
-        ik_settings = ik_settings or IKSettings(marker_map=settings.marker_map)
+        ik_settings = ik_settings or IKSettings(marker_map=settings.marker_map, joint_range="gait")
         ik_path = out / "ik"
         ik_folder(trial_path, ik_path, ik_settings, static=static, forces=forces, reporter=reporter)
     return reconstruction_folder(

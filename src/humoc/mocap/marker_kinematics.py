@@ -21,9 +21,9 @@ class MarkerKinematics:
     ``evaluate(q)`` returns ``(positions (m, 3), jacobian (3m, nq))``; rows of the Jacobian are
     ordered marker by marker, x, y, z. Functions are called through preallocated CasADi
     buffers (no argument conversion). With ``compile=True`` the normal equations are compiled
-    to C by CasADi's just-in-time compiler (a C compiler on the path; about 6 s once per
-    model and marker set, then about 12 us per call instead of about 80 us in CasADi's
-    SX virtual machine).
+    to C by CasADi's just-in-time compiler (a C compiler on the path; seconds once per model
+    and marker set, then several times faster per call than CasADi's SX virtual machine:
+    docs/mocap.md, ``ik_speed`` in benchmarks/RESULTS.md).
 
     Args:
         model: the human model.

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -33,6 +35,7 @@ from humoc.mocap.ik_files import write_ik_folder
 from humoc.mocap.ik_robust import DEFAULT_ROBUST
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
+    JointRange,
     absent_marker_weights,
     lower_body_weights,
     tight_gait_bounds,
@@ -42,6 +45,7 @@ from humoc.mocap.loading import loading_notes
 from humoc.mocap.scaling import scale_model, scale_model_from_walk, subject_of
 from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind, build_gait_model
+from humoc.options import choice
 from humoc.workflows.output import Reporter, write_results
 
 NAME = "ik"
@@ -51,8 +55,21 @@ TRC_FILE = "markers.trc"
 #: Frames from which the normal equations are compiled to C (the compilation costs seconds,
 #: so it pays off on long trials only).
 COMPILE_FROM_FRAMES = 5000
-JOINT_RANGES = ("auto", "gait", "anatomical")
-BODY_CHOICES = ("auto", "full", "lower")
+
+
+class IKBody(StrEnum):
+    """Which markers the inverse kinematics fits: ``LOWER``: arm and head markers weighted out
+    and those joints held; ``FULL``: all; ``AUTO``: lower when the trial lacks Plug-in-Gait's
+    upper-body markers."""
+
+    AUTO = "auto"
+    FULL = "full"
+    LOWER = "lower"
+
+
+#: The IK step's joint range besides the :class:`JointRange` members: gait, widened to
+#: anatomical where the gait bounds hold the motion (:func:`tight_gait_bounds`).
+AUTO_RANGE = "auto"
 
 
 def parse_frames(text: str | None) -> slice | None:
@@ -82,12 +99,12 @@ class IKSettings:
         marker_map: a marker set (a bundled set's name or a JSON definition,
             :mod:`humoc.mocap.marker_definitions`), or a JSON/CSV file renaming the trial's
             labels, or a bundled map's name; None recognises the set from the labels.
-        joint_range: ``"gait"`` (Table B.1 bounds), ``"anatomical"`` (wider, sit-to-stand) or
-            ``"auto"``: gait, then anatomical when a hip or knee flexion or the trunk tilt
-            sits at a gait bound the anatomical range widens in more than 20 % of the frames
+        joint_range: a :class:`JointRange` or its value, ``"gait"`` (Table B.1 bounds) or
+            ``"anatomical"`` (wider, sit-to-stand), or ``"auto"`` (:data:`AUTO_RANGE`): gait,
+            then anatomical when a hip or knee flexion or the trunk tilt sits at a gait bound
+            the anatomical range widens in more than 20 % of the frames
             (:func:`humoc.mocap.inverse_kinematics.tight_gait_bounds`).
-        body: ``"lower"``: arm and head markers weighted out and those joints held;
-            ``"full"``; ``"auto"``: lower when the trial lacks Plug-in-Gait's upper-body markers.
+        body: an :class:`IKBody` or its value (``"auto"``, ``"full"``, ``"lower"``).
         cutoff_hz: marker low-pass cut-off [Hz] (0: no filtering).
         frames: a window of frames only (None: all).
 
@@ -99,20 +116,15 @@ class IKSettings:
     height_m: float | None = None
     sex: str | None = None
     marker_map: str | None = None
-    joint_range: str = "auto"
-    body: str = "auto"
+    joint_range: JointRange | Literal["auto"] = AUTO_RANGE
+    body: IKBody = IKBody.AUTO
     cutoff_hz: float = 6.0
     frames: slice | None = None
 
     def __post_init__(self):
-        if self.joint_range not in JOINT_RANGES:
-            raise InputError(
-                "--range",
-                f"unknown joint range {self.joint_range!r}",
-                "use auto, gait or anatomical",
-            )
-        if self.body not in BODY_CHOICES:
-            raise InputError("--body", f"unknown body {self.body!r}", "use auto, full or lower")
+        joint_range = choice(JointRange, self.joint_range, "--range", also=(AUTO_RANGE,))
+        object.__setattr__(self, "joint_range", joint_range)
+        object.__setattr__(self, "body", choice(IKBody, self.body, "--body"))
         if self.sex not in (None, "female", "male"):
             raise InputError("--sex", f"unknown sex {self.sex!r}", "use female or male")
         if not self.cutoff_hz >= 0:
@@ -152,8 +164,8 @@ def ik_folder(
     mass_kg, height_m = size.mass_kg, size.height_m
     absent = absent_marker_weights(trial.markers)
     recorded = [label for label in trial.markers.labels if label not in absent]
-    lower = body == "lower" or (
-        body == "auto"
+    lower = body is IKBody.LOWER or (
+        body is IKBody.AUTO
         and any(
             entry not in PLUG_IN_GAIT.lower_body_required
             for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
@@ -179,7 +191,8 @@ def ik_folder(
         markers = low_pass(markers, cutoff_hz)
     if frames is not None:
         markers = window(markers, frames)
-    requested, joint_range = joint_range, "gait" if joint_range == "auto" else joint_range
+    requested = joint_range
+    joint_range = JointRange.GAIT if joint_range == AUTO_RANGE else joint_range
     solver = InverseKinematics(
         model,
         markers.labels,
@@ -192,14 +205,14 @@ def ik_folder(
         f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
     )
     result = solver.solve(markers, robust=DEFAULT_ROBUST)
-    widened = tight_gait_bounds(result, model) if requested == "auto" else {}
+    widened = tight_gait_bounds(result, model) if requested == AUTO_RANGE else {}
     if widened:
         reporter.result(
             "joint range: anatomical, the gait bounds hold "
             + ", ".join(f"{n} in {100 * f:.0f} %" for n, f in widened.items())
             + " of the frames; solving again"
         )
-        joint_range = "anatomical"
+        joint_range = JointRange.ANATOMICAL
         solver = InverseKinematics(
             model,
             markers.labels,

@@ -10,6 +10,7 @@ and residual orbital energies (Table 5.6) of the reconstructed motion; figures; 
 from __future__ import annotations
 
 import argparse
+import enum
 import resource
 import time
 from pathlib import Path
@@ -21,7 +22,7 @@ from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
 from humoc.cli.output import Reporter, prepare_output_folder, write_results
 from humoc.errors import InputError
 from humoc.figures import save_figure
-from humoc.mocap import fill_gaps, load_ik_result, load_trial, low_pass
+from humoc.mocap import detect_gait_events, fill_gaps, load_ik_result, load_trial, low_pass
 from humoc.model import (
     PROSTHETIC_RIGID_JOINTS,
     joints_without_observed_dofs,
@@ -44,6 +45,26 @@ from humoc.studies.gait_reconstruction import (
 )
 
 NAME = "reconstruct"
+
+
+class EventTiming(enum.StrEnum):
+    """Which events time a reconstruction's phase switches.
+
+    ``PLATES``: :func:`reconstruction_events` (plate events, held within 5 ms; the file's own
+    events elsewhere; kinematic ones where neither exists). ``KINEMATICS``: the kinematic
+    detection alone (no plate or file timing; each switch free within 50 ms of its event), so
+    the plates are independent of the timing they are compared with.
+    """
+
+    PLATES = "plates"
+    KINEMATICS = "kinematics"
+
+
+def timing_events(trial, timing: EventTiming) -> tuple:
+    """The gait events of ``trial`` for ``timing``."""
+    if EventTiming(timing) is EventTiming.KINEMATICS:
+        return detect_gait_events(trial, method="kinematics")
+    return reconstruction_events(trial)
 
 
 def add_parser(commands) -> argparse.ArgumentParser:
@@ -91,6 +112,13 @@ def add_parser(commands) -> argparse.ArgumentParser:
         metavar="S",
         help="first toe off of the stride [s] (default: "
         "the stride with the most force-plate events)",
+    )
+    parser.add_argument(
+        "--events",
+        choices=[t.value for t in EventTiming],
+        default=EventTiming.PLATES.value,
+        help="plates (default): switches timed by the plates' events (within 5 ms), the file's "
+        "events elsewhere; kinematics: by the kinematic detection alone (no plate timing)",
     )
     parser.add_argument(
         "--sequence",
@@ -294,6 +322,7 @@ def reconstruction_folder(
     prosthesis: str | None = None,
     prosthesis_side: str = "left",
     elbows_free: bool = False,
+    event_timing: EventTiming = EventTiming.PLATES,
     reporter: Reporter | None = None,
 ) -> dict:
     """Reconstruct the strides of a trial from its IK folder into ``out`` (an existing
@@ -309,6 +338,7 @@ def reconstruction_folder(
         start_s: first toe off [s] (default: the stride with the most plate events).
         prosthesis: a key of ``PROSTHETIC_SHANKS``: reconstruct with the prosthetic variant of
             the scaled model on ``prosthesis_side`` (23 DoFs; 25 with ``elbows_free``).
+        event_timing: which events time the phase switches (:class:`EventTiming`).
     Raises:
         InputError: an unreadable trial or IK folder, missing or out-of-order events, too
             few strides, an unknown prosthesis.
@@ -326,7 +356,7 @@ def reconstruction_folder(
         reporter.progress(
             f"joints no marker sees made rigid: {', '.join(unobserved)} ({model.nq} DoFs)"
         )
-    events = reconstruction_events(trial)
+    events = timing_events(trial, event_timing)
     starts = _stride_starts(events, strides, start_s, one_by_one, trial.source)
     joint = 1 if one_by_one else strides
     markers = low_pass(fill_gaps(trial.markers)) if settings.marker_weight > 0 else None
@@ -382,6 +412,7 @@ def reconstruction_folder(
         if prosthesis is None
         else {"name": prosthesis, "side": prosthesis_side, "elbows_free": elbows_free},
         "rigid_unobserved_joints": list(unobserved),
+        "event_timing": EventTiming(event_timing).value,
         **entries[0],
     }
     if len(entries) > 1:
@@ -411,6 +442,7 @@ def run(args, reporter: Reporter) -> int:
         prosthesis=args.prosthesis,
         prosthesis_side=args.prosthesis_side,
         elbows_free=args.elbows_free,
+        event_timing=EventTiming(args.events),
         reporter=reporter,
     )
     return EXIT_OK if results["converged"] else EXIT_FAILURE

@@ -366,7 +366,7 @@ def _solve_staged(transcription, solver, initial, progress) -> Solution:
         x_opt,
         g_opt,
         transcription.nlp,
-        status="Solve_Succeeded" if success else f"fatrop_return_status_{returned}",
+        status=f"fatrop_return_status_{returned}",  # as fatrop gave it: 0 is success
         success=success,
         iterations=int(stats.get("iter_count", -1)),
         timings={"build": transcription.build_seconds, "setup": setup, "solve": solve_seconds},

@@ -1396,6 +1396,7 @@ class ReconstructionResult:
             "weights": {
                 "rotation_per_rad": 1.0,
                 "translation_per_m": study.settings.translation_weight,
+                "acceleration_regularisation_s4": study.settings.acceleration_regularisation,
                 "torque_regularisation_per_nm2": study.settings.torque_regularisation,
                 "force_regularisation_per_bw2": study.settings.force_regularisation,
                 "force_rate_regularisation_per_bw2_s": study.settings.force_rate_regularisation,

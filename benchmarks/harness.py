@@ -3,7 +3,15 @@
 Each case is a function name in a benchmark module; it runs in its own process (spawned, so
 memory is that case's alone) and returns a dict with at least ``status`` and ``iterations``.
 ``wall_s`` is measured around the case (building, transcription and solve); ``peak_rss_mb``
-is the child's maximum resident set size.
+is the child's maximum resident set size; ``load_average`` the machine's one-minute load
+average when the case started. ``status`` is the solver's own return status,
+never relabelled.
+
+Every run writes one file, ``results/NAME/<UTC date and time>_<commit>.json``, with the cases
+of that run only, the commit (``+dirty`` when the tree had uncommitted changes), the machine
+and its load average at the end (each case records its own at its start); no run overwrites
+or merges into another.
+``make_results_tables.py`` renders the tables of ``RESULTS.md`` from these files.
 """
 
 from __future__ import annotations
@@ -11,8 +19,10 @@ from __future__ import annotations
 import importlib
 import json
 import multiprocessing
+import os
 import platform
 import resource
+import subprocess
 import sys
 import time
 from datetime import UTC, datetime
@@ -45,6 +55,7 @@ def run_cases(
     rows = []
     for case in cases:
         limit = (timeouts or {}).get(case, timeout_s)
+        load = os.getloadavg()[0]  # other jobs on the machine slow the case: say how many
         queue = context.Queue()
         process = context.Process(target=_child, args=(module, case, queue))
         process.start()
@@ -69,6 +80,7 @@ def run_cases(
                 }
             )
         row["case"] = case
+        row.setdefault("load_average", load)
         rows.append(row)
         print(f"  {case}: {row['status']}, {row['wall_s']:.2f} s", flush=True)
     return rows
@@ -87,7 +99,27 @@ SOLVE_COLUMNS = [
 ]
 
 
-def report(name: str, rows: list[dict], columns: list[str] = SOLVE_COLUMNS) -> Path:
+def commit() -> str:
+    """The repository's commit (short hash), ``+dirty`` with uncommitted changes to tracked
+    files, ``unknown`` outside a git checkout."""
+    root = Path(__file__).resolve().parents[1]
+
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True)
+        return done.stdout.strip() if done.returncode == 0 else ""
+
+    head = git("rev-parse", "--short=10", "HEAD")
+    if not head:
+        return "unknown"
+    return head + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+
+
+def report(
+    name: str,
+    rows: list[dict],
+    columns: list[str] = SOLVE_COLUMNS,
+) -> Path:
+    """Print the run's table and write it as a new file under ``results/name/``."""
     widths = [max(len(c), 12) for c in columns]
     print()
     print("  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True)))
@@ -98,29 +130,28 @@ def report(name: str, rows: list[dict], columns: list[str] = SOLVE_COLUMNS) -> P
             text = f"{value:.3g}" if isinstance(value, float) else str(value)
             cells.append(text.ljust(w))
         print("  ".join(cells))
-    RESULTS.mkdir(exist_ok=True)
-    path = RESULTS / f"{name}.json"
-    stamp = datetime.now(UTC).isoformat(timespec="seconds")
+    now = datetime.now(UTC)
+    stamp = now.isoformat(timespec="seconds")
     for row in rows:
-        row["date_utc"] = stamp
-    if path.exists():  # a run of some cases keeps the other cases' last figures
-        kept = [
-            r
-            for r in json.loads(path.read_text()).get("cases", [])
-            if r.get("case") not in {row["case"] for row in rows}
-        ]
-        rows = kept + rows
+        row.setdefault("date_utc", stamp)
+    revision = commit()
     payload = {
         "benchmark": name,
-        "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "date_utc": stamp,
+        "commit": revision,
+        "columns": list(columns),
         "machine": {
             "python": platform.python_version(),
             "platform": platform.platform(),
             "processor": platform.processor(),
             "cpus": multiprocessing.cpu_count(),
+            "load_average_after": os.getloadavg()[0],
         },
         "cases": rows,
     }
+    folder = RESULTS / name
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{now.strftime('%Y-%m-%dT%H%M%SZ')}_{revision.replace('+', '-')}.json"
     path.write_text(json.dumps(payload, indent=2) + "\n")
-    print(f"\nwrote {path}")
+    print(f"\nwrote {path}; regenerate the tables: python benchmarks/make_results_tables.py")
     return path

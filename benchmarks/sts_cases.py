@@ -74,7 +74,7 @@ def six_percentiles_assisted():
     results = solve_series(models, "severely-impaired")
     rows = [_row(r) for r in results]
     return {
-        "status": "Solve_Succeeded" if all(r.converged for r in results) else "failed",
+        "status": ", ".join(sorted({r["status"] for r in rows})),  # the solver's, each subject
         "iterations": sum(r["iterations"] for r in rows),
         "objective": sum(r["objective"] for r in rows),
         "max_constraint_violation": max(r["max_constraint_violation"] for r in rows),

@@ -717,9 +717,11 @@ def test_multistride_walk_within_the_targets(rch):
 def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
     """§5.1's prosthetic model (Table 5.3 shank on the left, head and shoulders rigid, elbows
     free: 25 DoFs) built from the scaled Plug-in-Gait subject, through the CLI's folder path
-    on a coarse grid (0.04 s) with the plates' force not in the objective: converged (measured
-    41 iterations), defects under 1e-6, no pelvis actuation, unilateral forces, joint RMS 1.42
-    deg, vertical force r 0.96 / 0.95 and RMSE 10.4 / 8.4 % body weight (right / left)."""
+    on the default 20 ms grid with the plates' force not in the objective: converged (measured
+    38 iterations), defects under 1e-6, no pelvis actuation, unilateral forces, joint RMS 1.23
+    deg, vertical force r 0.96 / 0.95 and RMSE 9.3 / 8.2 % body weight (right / left), within
+    the 10 % of the other recorded strides. On a 40 ms grid the right foot reached 10.4 %, and
+    the unmodified model on that grid 10.0 %: the grid, not the prosthesis, moved it."""
     shank = PROSTHETIC_SHANKS["transfem-gen1"]
     model, q = prosthetic_model_and_q(
         pig["model"], pig["ik"].q, "transfem-gen1", "left", elbows_free=True
@@ -742,7 +744,7 @@ def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
         PIG_MOTION,
         pig["folder"],
         out,
-        ReconstructionSettings(node_spacing_s=0.04, grf_weight=0.0),
+        ReconstructionSettings(grf_weight=0.0),
         prosthesis="transfem-gen1",
         elbows_free=True,
     )
@@ -761,7 +763,7 @@ def test_prosthetic_variant_of_the_scaled_subject(pig, tmp_path):
     assert expected < scaled_mass - 0.3
     for foot in ("right", "left"):
         assert validation["vertical_r"][foot] >= 0.9
-        assert validation["vertical_rmse_bw"][foot] <= 0.11
+        assert validation["vertical_rmse_bw"][foot] <= 0.10
 
 
 def test_unknown_prosthesis_is_an_input_error(pig, tmp_path, capsys):

@@ -170,7 +170,8 @@ def test_cli_writes_rollator_table_checks_and_figures(tmp_path, capsys):
     for name, scale in (("small", 0.95), ("tall", 1.05)):
         (folder / f"{name}.json").write_text(json.dumps(synthetic_requirements(scale, handle=True)))
     out = tmp_path / "out"
-    assert main(["design", "rollator", "--requirements", str(folder), "--out", str(out)]) == 0
+    code = main(["design", "rollator", "--requirements", str(folder), "--out", str(out)])
+    assert code == EXIT_OK
     results = json.loads((out / "results.json").read_text())
     assert results["converged"] and results["max_tracking_error_m"] < 1e-6
     assert 0 < results["effort_ratio"] < 0.3
@@ -182,7 +183,6 @@ def test_cli_writes_rollator_table_checks_and_figures(tmp_path, capsys):
     assert header[3:] == ["initial", "restored", "optimised", "thesis_optimised"]
     for name in ("joints", "design", "actuators"):
         assert (out / f"{name}.png").stat().st_size > 1000
-    assert EXIT_OK == 0
     assert "effort (7.5a)" in capsys.readouterr().out
 
 

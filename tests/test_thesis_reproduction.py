@@ -704,12 +704,27 @@ def test_foot_height_is_the_rest_of_de_levas_body_height(sex):
     assert height_mm - stacked == pytest.approx(printed[FOOT_HEIGHT]["length"], abs=1e-9)
 
 
-def test_table_2_5_repeats_table_2_4_absolute_values():
-    for segment, row in TABLE_2_5_ROWS.items():
-        if segment == FOOT_HEIGHT:
-            assert row != TABLE_2_4_ROWS[segment]
-        else:
-            assert row == TABLE_2_4_ROWS[segment], segment
+def test_table_2_5_segment_rows_are_humocs_absolute_values_not_its_relative_ones():
+    """Table 2.5 is headed relative values [%], but its segment rows are the absolute values
+    (mm, kg) that humoc computes for Table 2.4 (within each cell's tolerance, or Table 2.4's
+    documented discrepancy where humoc departs), never the relative values humoc computes
+    for the same cells; only its foot-height row is relative (checked cell by cell above)."""
+    compared = 0
+    for sex, segments in segment_cells(TABLE_2_5_ROWS).items():
+        for segment, quantities in segments.items():
+            if segment == FOOT_HEIGHT:
+                continue
+            for quantity, printed in quantities.items():
+                key = ("2.4", sex, segment, quantity)
+                absolute = computed_value(key)
+                reproduced = abs(absolute - printed) <= tolerance(key, printed)
+                assert reproduced == (key not in KNOWN_DISCREPANCIES), key
+                table = thesis_subject_table("elderly", sex)
+                total = table.subject.mass_kg if quantity == "mass" else table.subject.height_m
+                relative = 100 * _absolute_si(table, segment, quantity) / total
+                assert abs(relative - printed) > tolerance(key, printed), key
+                compared += 1
+    assert compared == 2 * 10 * 6
 
 
 # --- The generated document --------------------------------------------------------------------

@@ -185,6 +185,13 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
     marker_labels = [renaming.rename(bare[i]) for i in marker_columns]
     _check_unique(marker_labels, source)
     marker_xyz = scale * xyz[:, marker_columns, :]
+    if not np.isfinite(marker_xyz).any():
+        raise InputError(
+            "POINT",
+            "no marker has a position in any frame (every point is NaN, zero or invalid)",
+            "export the marker trajectories again",
+            source,
+        )
 
     check_body_size(marker_xyz, unit, source, "POINT:UNITS")
     plates_raw = list(c3d["data"].get("platform", []))
@@ -248,6 +255,8 @@ def _check_parameter_section(path: Path, source: str) -> dict:
     size = path.stat().st_size
     with path.open("rb") as stream:
         head = stream.read(512)
+        if len(head) >= 2 and head[1] == 0x50 and len(head) < 512:
+            raise _truncated(source, size, 512)
         if len(head) < 512 or head[1] != 0x50 or head[0] < 2:
             raise InputError("file", "not a C3D file (no C3D header)", "give a .c3d file", source)
         stream.seek((head[0] - 1) * 512)

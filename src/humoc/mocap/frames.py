@@ -199,6 +199,17 @@ def detect_frame(
 
 
 def to_internal(vectors: np.ndarray, frame: FrameConversion, scale: float | None = None):
-    """Apply ``p_int = R @ (scale * p_file)`` on the last axis of ``vectors`` (..., 3)."""
+    """Apply ``p_int = R @ (scale * p_file)`` on the last axis of ``vectors`` (..., 3).
+
+    A vector with a NaN or infinite component becomes NaN (as the product would make it),
+    without numpy's invalid-value warning.
+    """
     factor = frame.scale if scale is None else scale
-    return factor * np.asarray(vectors, dtype=float) @ np.asarray(frame.rotation).T
+    values = np.asarray(vectors, dtype=float)
+    rotation = np.asarray(frame.rotation).T
+    finite = np.isfinite(values).all(axis=-1)
+    if finite.all():
+        return factor * values @ rotation
+    out = np.full(values.shape, np.nan)
+    out[finite] = factor * values[finite] @ rotation
+    return out

@@ -81,6 +81,13 @@ def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
     xyz = trc.positions[:, columns, :].copy()
     xyz[np.all(xyz == 0.0, axis=2) | np.any(np.isnan(xyz), axis=2)] = np.nan
     xyz *= scale
+    if not np.isfinite(xyz).any():
+        raise InputError(
+            "markers",
+            "no marker has a position in any frame (every value is empty, NaN or zero)",
+            "export the marker trajectories again",
+            source,
+        )
     check_body_size(xyz, trc.units, source, "TRC Units")
 
     storage, raw_forces = None, []

@@ -62,6 +62,33 @@ def _number(text: str) -> float:
     return float(text) if text else np.nan
 
 
+def _trc_row(line: str, number: int, width: int, source: str) -> list[float]:
+    """One TRC data row: frame, time and 3 values a marker (an empty cell is a gap)."""
+    cells = line.split("\t") if "\t" in line else line.split()
+    if len(cells) < width or any(cell.strip() for cell in cells[width:]):
+        raise InputError(
+            f"TRC line {number}",
+            f"{len(cells)} values where the header's NumMarkers gives {width} "
+            "(frame, time, x y z per marker): a ragged or truncated row",
+            "write an empty field for each missing coordinate",
+            source,
+        )
+    try:
+        row = [_number(cell) for cell in cells[:width]]
+    except ValueError as error:
+        raise InputError(
+            f"TRC line {number}", f"not a row of numbers ({error})", "", source
+        ) from error
+    if not np.isfinite(row[1]) or np.isinf(row).any():
+        raise InputError(
+            f"TRC line {number}",
+            "no time" if not np.isfinite(row[1]) else "an infinite value",
+            "give each row its time and finite coordinates (an empty field is a gap)",
+            source,
+        )
+    return row
+
+
 def read_trc(path: str | Path) -> TrcData:
     """Read a TRC marker file (format in the module doc).
 
@@ -72,10 +99,19 @@ def read_trc(path: str | Path) -> TrcData:
     source = str(path)
     if not Path(path).is_file():
         raise InputError("file", "not found", "give the path of an existing .trc file", source)
-    lines = Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
-    if len(lines) < 6 or not lines[0].startswith("PathFileType"):
+    text = Path(path).read_text(encoding="utf-8", errors="replace")
+    lines = text.splitlines()
+    if not lines or not lines[0].startswith("PathFileType"):
         raise InputError(
             "TRC header", "first line is not 'PathFileType ...'", "give an OpenSim .trc", source
+        )
+    if len(lines) < 5:
+        raise InputError(
+            "TRC header",
+            f"{len(lines)} line(s): a TRC has 5 header lines (PathFileType, keys, values, "
+            "labels, X1 Y1 Z1 ...) before its rows",
+            "the file looks truncated: export it again",
+            source,
         )
     keys, values = lines[1].split(), lines[2].split()
     if len(keys) != len(values):
@@ -88,6 +124,13 @@ def read_trc(path: str | Path) -> TrcData:
         raise InputError(
             "TRC header", f"DataRate/NumMarkers unreadable ({error})", "", source
         ) from error
+    if not (np.isfinite(rate) and rate > 0) or n_markers < 1:
+        raise InputError(
+            "TRC header",
+            f"DataRate {rate:g} Hz and NumMarkers {n_markers}",
+            "a positive rate and at least one marker",
+            source,
+        )
     units = header.get("Units", "").strip().lower()
     if units not in _LENGTH_SCALE:
         raise InputError("TRC Units", f"unknown unit {units!r}", "write mm, cm or m", source)
@@ -97,20 +140,29 @@ def read_trc(path: str | Path) -> TrcData:
         raise InputError(
             "TRC labels", f"{len(labels)} labels for NumMarkers={n_markers}", "", source
         )
+    width = 2 + 3 * n_markers
     rows = []
     for number, line in enumerate(lines[5:], start=6):
         if not line.strip():
             continue
-        cells = line.split("\t") if "\t" in line else line.split()
-        cells = cells + [""] * (2 + 3 * n_markers - len(cells))
-        try:
-            rows.append([_number(cell) for cell in cells[: 2 + 3 * n_markers]])
-        except ValueError as error:
-            raise InputError(
-                f"TRC line {number}", f"not a row of numbers ({error})", "", source
-            ) from error
+        rows.append(_trc_row(line, number, width, source))
+    if rows and not text.endswith(("\n", "\r")):
+        raise InputError(
+            f"TRC line {len(lines)}",
+            "the file ends inside this row (no line break after it)",
+            "the file looks truncated: export it again",
+            source,
+        )
     if not rows:
         raise InputError("TRC data", "no frames", "", source)
+    announced = header.get("NumFrames", "")
+    if announced.isdigit() and len(rows) < int(announced):
+        raise InputError(
+            "TRC data",
+            f"{len(rows)} frames where the header's NumFrames says {announced}",
+            "the file looks truncated: export it again (or correct NumFrames)",
+            source,
+        )
     data = np.asarray(rows)
     time = data[:, 1]
     if len(time) > 1:
@@ -131,7 +183,8 @@ def read_storage(path: str | Path) -> Storage:
     source = str(path)
     if not Path(path).is_file():
         raise InputError("file", "not found", "give the path of an existing .mot/.sto", source)
-    lines = Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
+    text = Path(path).read_text(encoding="utf-8", errors="replace")
+    lines = text.splitlines()
     try:
         end = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
     except StopIteration:
@@ -152,18 +205,46 @@ def read_storage(path: str | Path) -> Storage:
     labels = [label for label in labels if label] if len(labels) > 1 else lines[label_index].split()
     if not labels or labels[0].lower() != "time":
         raise InputError("columns", "first column is not 'time'", "", source)
-    try:
-        data = np.asarray(
-            [[float(v) for v in line.split()] for line in lines[label_index + 1 :] if line.strip()]
-        )
-    except ValueError as error:
-        raise InputError("data", f"not a table of numbers ({error})", "", source) from error
-    if data.size == 0:
-        data = np.zeros((0, len(labels)))
-    if data.ndim != 2 or data.shape[1] != len(labels):
+    twice = sorted({label for label in labels if labels.count(label) > 1})
+    if twice:
         raise InputError(
-            "data", f"rows do not have {len(labels)} values (one per label)", "", source
+            "columns", f"{', '.join(twice)} appear more than once", "give each column once", source
         )
+    rows = []
+    for number in range(label_index + 1, len(lines)):
+        values = lines[number].split()
+        if not values:
+            continue
+        if len(values) != len(labels):
+            raise InputError(
+                "data",
+                f"line {number + 1} has {len(values)} values where the {len(labels)} labels "
+                "need one each (a ragged or truncated row)",
+                "",
+                source,
+            )
+        try:
+            rows.append([float(v) for v in values])
+        except ValueError as error:
+            raise InputError(
+                "data", f"line {number + 1} is not a row of numbers ({error})", "", source
+            ) from error
+    if rows and not text.endswith(("\n", "\r")):
+        raise InputError(
+            "data",
+            f"the file ends inside line {len(lines)} (no line break after it)",
+            "the file looks truncated: export it again",
+            source,
+        )
+    announced = header.get("nRows", "")
+    if announced.isdigit() and len(rows) < int(announced):
+        raise InputError(
+            "data",
+            f"{len(rows)} rows where the header's nRows says {announced}",
+            "the file looks truncated: export it again (or correct nRows)",
+            source,
+        )
+    data = np.asarray(rows, dtype=float).reshape(len(rows), len(labels))
     in_degrees = header.get("inDegrees")
     return Storage(
         name=name,
@@ -285,15 +366,18 @@ def ground_reactions(
     for key, names in groups.items():
         force_file = np.column_stack([storage.columns[n] for n in names["force"]])
         point_file = np.column_stack([storage.columns[n] for n in names["point"]])
-        loaded = np.linalg.norm(force_file, axis=1) > COP_THRESHOLD_N
-        reach = np.nanmax(np.abs(point_file[loaded])) if loaded.any() else 0.0
+        loaded = np.isfinite(force_file).all(axis=1) & np.isfinite(point_file).all(axis=1)
+        loaded[loaded] = np.linalg.norm(force_file[loaded], axis=1) > COP_THRESHOLD_N
+        reach = np.abs(point_file[loaded]).max() if loaded.any() else 0.0
         length_scale = 1e-3 if reach > 10.0 else 1.0
-        force = force_file @ rotation.T
-        centre = length_scale * point_file @ rotation.T
-        centre[force[:, 2] < COP_THRESHOLD_N] = np.nan
+        force = _rotated(force_file, rotation)
+        centre = length_scale * _rotated(point_file, rotation)
+        unloaded = ~np.isfinite(force[:, 2])
+        unloaded[~unloaded] = force[~unloaded, 2] < COP_THRESHOLD_N
+        centre[unloaded] = np.nan
         if "moment" in names:
             moment_file = np.column_stack([storage.columns[n] for n in names["moment"]])
-            moment = length_scale * moment_file @ rotation.T
+            moment = length_scale * _rotated(moment_file, rotation)
         else:
             moment = np.zeros_like(force)
         short = key.rsplit("_", 1)[-1].lower()
@@ -309,3 +393,11 @@ def ground_reactions(
             )
         )
     return tuple(records)
+
+
+def _rotated(vectors: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """``vectors @ rotation.T`` row by row, NaN rows kept NaN (without numpy's warnings)."""
+    out = np.full(vectors.shape, np.nan)
+    finite = np.isfinite(vectors).all(axis=1)
+    out[finite] = vectors[finite] @ rotation.T
+    return out

@@ -74,7 +74,7 @@ def test_optimised_design_needs_less_squared_torque(optimised, initial):
     assert np.allclose(initial.parameters, initial.design.initial_design)
     ratio = optimised.squared_torque_integral / initial.squared_torque_integral
     print(f"squared torque optimised / initial = {ratio:.3f}")
-    assert ratio < 0.9
+    assert ratio < 0.25  # measured 0.194
     # the objective is the torque integral: recompute it by the trapezoidal rule
     total = 0.0
     for scenario in optimised.design.scenarios:
@@ -129,7 +129,7 @@ def test_cli_writes_table_motions_and_figures(tmp_path, capsys):
     assert results["converged"] is True
     assert results["optimised"]["scenarios"] == ["small", "tall"]
     assert results["max_tracking_error_m"] < 1e-6
-    assert 0 < results["squared_torque_ratio"] < 1
+    assert 0.12 < results["squared_torque_ratio"] < 0.25  # measured 0.185
     rows = (out / "parameters.csv").read_text().splitlines()
     assert rows[0].startswith("symbol,description,unit,initial,optimised")
     assert len(rows) == 1 + 12

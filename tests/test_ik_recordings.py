@@ -140,8 +140,10 @@ def test_every_recording_scales_and_tracks_a_window(case):
     result = inverse_kinematics(
         model, markers, frames=slice(start, start + 50), weights=weights, joint_range=joint_range
     )
-    # measured mean residuals: RCH 0.7 cm, FunctionalWalk 0.6 cm, Rajagopal 1.3 cm, STS 0.9 cm
-    assert result.mean_residual_m < 0.02
+    # measured mean residuals: RCH 0.70 cm, FunctionalWalk 0.63 cm, Rajagopal 1.33 cm, STS
+    # 0.86 cm; each held to about 1.5 times its own
+    bound = {"rch": 0.010, "functional": 0.010, "rajagopal": 0.020, "sit_to_stand": 0.012}
+    assert result.mean_residual_m < bound.get(case, 0.02)
     assert np.isfinite(result.q).all()
     assert "elbow_left_rotY" in result.locked_dofs
     assert not any(d.startswith(("hip", "knee", "ankle")) for d in result.locked_dofs)

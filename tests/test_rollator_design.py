@@ -152,8 +152,8 @@ def test_optimised_needs_less_effort_than_the_restored_prototype(optimised, init
     effort = optimised.design_effort / initial.design_effort
     torque = optimised.squared_torque_integral / initial.squared_torque_integral
     print(f"effort (7.5a) ratio {effort:.3f}, squared torque ratio {torque:.3f}")
-    assert effort < 0.3  # measured 0.209
-    assert torque < 0.35  # measured 0.239
+    assert effort < 0.25  # measured 0.209
+    assert torque < 0.29  # measured 0.244
 
 
 def test_scenario_order_does_not_change_the_design(optimised, scenarios):
@@ -174,7 +174,7 @@ def test_cli_writes_rollator_table_checks_and_figures(tmp_path, capsys):
     assert code == EXIT_OK
     results = json.loads((out / "results.json").read_text())
     assert results["converged"] and results["max_tracking_error_m"] < 1e-6
-    assert 0 < results["effort_ratio"] < 0.3
+    assert 0.15 < results["effort_ratio"] < 0.25  # measured 0.209
     assert results["initial_reach_deficit_m"] > 0.05
     assert results["prototype_parameters"]["l1"] == pytest.approx(0.30)
     assert max(results["checks"]["max_actuator_force_per_side_n"]) <= 550 * (1 + 1e-6)

@@ -38,6 +38,8 @@ EXPECTED = {
     "wrong_units.trc": ("TRC Units: the markers span 0.00", "TRC Units: the markers span 0.00"),
     "wrong_scale.c3d": ("the values look like mm", "the values look like mm"),
     "unreadable.trc": ("first line is not 'PathFileType", "first line is not 'PathFileType"),
+    "short.trc": ("TRC header: 4 line(s)", "TRC header: 4 line(s)"),
+    "ragged.trc": ("20 values where the header's", "20 values where the header's"),
     "empty": ("unknown suffix ''", "ik.mot not found (give a folder written by humoc ik)"),
 }
 
@@ -121,7 +123,7 @@ def test_batch_records_each_defect_and_refuses_an_empty_cohort(corpus, tmp_path,
         argv = ["batch", str(cohort), "--out", str(out), "--scheduler", address]
         code = main([*argv, "--steps", "ik,analysis"])  # the controls hold no stride
     captured = capsys.readouterr()
-    _check_refusal(code, captured, "9 of 11 trials failed", "", tmp_path / "none")
+    _check_refusal(code, captured, "11 of 13 trials failed", "", tmp_path / "none")
     results = json.loads((out / "results.json").read_text())
     assert results["status"] == "failed" and results["n_ok"] == 2
     assert results["scheduler"] == address and results["workers"] == 0
@@ -137,7 +139,7 @@ def test_batch_records_each_defect_and_refuses_an_empty_cohort(corpus, tmp_path,
         assert from_ik in errors[trial]["error"] and copies[name].name in errors[trial]["error"]
         assert not (out / trial / "ik" / "results.json").exists()
     rows = pq.read_table(out / "cohort.parquet").to_pylist()
-    assert len(rows) == 22
+    assert len(rows) == 26
     assert all(r["gait_velocity_m_s"] is None for r in rows if r["status"] == "failed")
     good = [r for r in rows if r["trial"] in ("good_c3d", "good_trc")]
     assert len(good) == 4

@@ -16,6 +16,8 @@ written as C3D (mm, PROCESSING:Bodymass/Height) and TRC (mm). The defects:
 ``wrong_units.trc``    metre values in a file that says ``Units mm``
 ``wrong_scale.c3d``    millimetre values in a file whose POINT:UNITS says m
 ``unreadable.trc``     bytes that are no TRC
+``short.trc``          the first four lines of good.trc (a header cut short)
+``ragged.trc``         good.trc with its last row cut after 20 values
 ``empty/``             an empty folder
 ===================== ==============================================================
 
@@ -127,6 +129,12 @@ def make_bad_inputs(folder: str | Path) -> dict[str, Path]:
     whole = files["good.c3d"].read_bytes()
     files["truncated.c3d"] = folder / "truncated.c3d"
     files["truncated.c3d"].write_bytes(whole[: len(whole) // 2])
+    lines = files["good.trc"].read_text().splitlines(keepends=True)
+    files["short.trc"] = folder / "short.trc"
+    files["short.trc"].write_text("".join(lines[:4]))
+    files["ragged.trc"] = folder / "ragged.trc"
+    last = "\t".join(lines[-1].split("\t")[:20])
+    files["ragged.trc"].write_text("".join(lines[:-1]) + last + "\n")
     files["unreadable.trc"] = folder / "unreadable.trc"
     files["unreadable.trc"].write_bytes(bytes(range(256)) * 8)
     files["empty"] = folder / "empty"

@@ -78,7 +78,8 @@ def render(name: str, results: Path = RESULTS) -> str:
     ]
     for index, run in enumerate(found):
         label = "**Latest run**, " if index == 0 else "Earlier run, "
-        parts.append(label + heading(run) + "\n\n" + table(run))
+        note = f"\n\n{run['note'][0].upper()}{run['note'][1:]}." if run.get("note") else ""
+        parts.append(label + heading(run) + note + "\n\n" + table(run))
     return "\n\n".join(parts) + "\n"
 
 

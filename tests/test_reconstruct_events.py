@@ -7,9 +7,14 @@ from pathlib import Path
 import pytest
 
 from humoc.cli.main import main
-from humoc.cli.reconstruct import EventTiming, timing_events
+from humoc.errors import InputError
 from humoc.mocap import load_trial
 from humoc.studies.gait_reconstruction import EVENT_TOLERANCE_S, stride_events
+from humoc.workflows.reconstruction import (
+    EventTiming,
+    ReconstructionStepSettings,
+    timing_events,
+)
 
 PIG = (
     Path(__file__).resolve().parents[2]
@@ -37,6 +42,12 @@ def test_kinematic_timing_uses_no_plate_or_file_event():
 
 
 def test_unknown_event_timing_is_refused(tmp_path, capsys):
+    assert ReconstructionStepSettings(event_timing="kinematics").event_timing is (
+        EventTiming.KINEMATICS
+    )
+    with pytest.raises(InputError, match="plate") as error:
+        ReconstructionStepSettings(event_timing="plate")
+    assert error.value.field == "--events"
     with pytest.raises(SystemExit) as stop:
         main(["reconstruct", str(PIG), "--events", "plate", "--out", str(tmp_path / "o")])
     assert stop.value.code == 2

@@ -33,12 +33,15 @@ from humoc.studies.sit_to_stand.cases import (
     POWER_SMOOTHING_W,
     PREPARATION,
     TABLE_6_1,
+    THESIS_DURATION_BOUNDS_S,
+    THESIS_INTERVALS,
     TRANSFER,
     Chair,
     CostWeights,
     HandleAssistance,
     MobilityLevel,
     NurseAssistance,
+    ProblemVariant,
     _marker_at_zero,
     default_chair,
     sitting_pose_on,
@@ -53,7 +56,7 @@ class SitToStandSettings:
     docstring for the choice). The solver is given to :meth:`SitToStand.solve`.
 
     Raises:
-        InputError: an unknown ``formulation``.
+        InputError: an unknown ``formulation`` or ``problem``.
     """
 
     intervals: tuple[int, int] = (30, 40)
@@ -62,11 +65,27 @@ class SitToStandSettings:
     acceleration_limit_rad_s2: float = 150.0
     """Bound on every joint acceleration [rad/s^2] (see the module docstring)."""
     formulation: Formulation = Formulation.IMPLICIT
+    problem: ProblemVariant = ProblemVariant.DEFAULT
+    """Without given weights, ``THESIS`` drops the duration cost (:class:`ProblemVariant`)."""
 
     def __post_init__(self):
         object.__setattr__(
             self, "formulation", choice(Formulation, self.formulation, "formulation")
         )
+        object.__setattr__(self, "problem", choice(ProblemVariant, self.problem, "problem"))
+
+    @classmethod
+    def for_problem(cls, problem: ProblemVariant | str, **changes) -> SitToStandSettings:
+        """The settings of ``problem``: for ``THESIS`` its grid and duration bounds, ``changes``
+        (any field) applied last."""
+        problem = choice(ProblemVariant, problem, "problem")
+        if problem is ProblemVariant.THESIS:
+            changes = {
+                "intervals": THESIS_INTERVALS,
+                "duration_bounds_s": THESIS_DURATION_BOUNDS_S,
+                **changes,
+            }
+        return cls(problem=problem, **changes)
 
 
 #: The solver :meth:`SitToStand.solve` uses unless given one.
@@ -111,6 +130,8 @@ class SitToStand:
             assistance = NurseAssistance()
         self.assistance = assistance
         self.settings = settings or SitToStandSettings()
+        if weights is None and self.settings.problem is ProblemVariant.THESIS:
+            self.weights = dataclasses.replace(self.weights, duration=0.0)  # (6.2a) as written
         self.sitting_pose = sitting_pose_on(self.functions, self.chair)
         self.body_weight_n = model.tree.total_mass_kg * model.tree.gravity_m_s2
         self.problem = self._build()

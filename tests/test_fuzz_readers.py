@@ -432,7 +432,7 @@ def trc_cases(rng: np.random.Generator) -> list[Case]:
         ("TRC header", 3, "0"),
         ("TRC header", 3, "x"),
         ("TRC labels", 3, str(len(labels) + 1)),
-        ("TRC DataRate", 0, "50"),
+        ("TRC Time", 0, "50"),
     ):
         changed = list(values)
         changed[column] = value

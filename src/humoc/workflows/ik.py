@@ -1,12 +1,14 @@
 """The inverse-kinematics step: scale the gait model to a subject and fit its joint angles to
 a recording.
 
-Steps: read the trial (and the static trial) with the marker map; scale the 34-DoF model from
-the static trial (or build it from anthropometry when there is none); fill short gaps and
-low-pass the markers; inverse kinematics of every frame; gait events from the force plates and
-the kinematics, compared with the file's; write the IK folder (:mod:`humoc.mocap.ik_files`:
-``ik.mot`` in degrees, residuals in m, ``model.bioMod``), ``events.csv`` (times in s) and
-``results.json``.
+Steps: read the trial (and the static trial) with its marker set; find the body mass and
+height (given, in the file, from the plates or the markers:
+:func:`humoc.mocap.body_size.body_size`); scale the 34-DoF model from the static trial (or
+from a frame of the walk when there is none: :func:`humoc.mocap.scaling.scale_model_from_walk`);
+fill short gaps and low-pass the markers; inverse kinematics of every frame; gait events from
+the force plates and the kinematics, compared with the file's; write the IK folder
+(:mod:`humoc.mocap.ik_files`: ``ik.mot`` in degrees, residuals in m, ``model.bioMod``),
+``events.csv`` (times in s) and ``results.json``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from humoc.mocap import (
     load_trial,
     low_pass,
 )
+from humoc.mocap.body_size import body_size
 from humoc.mocap.ik_files import write_ik_folder
 from humoc.mocap.inverse_kinematics import (
     InverseKinematics,
@@ -34,7 +37,8 @@ from humoc.mocap.inverse_kinematics import (
     lower_body_weights,
     window,
 )
-from humoc.mocap.scaling import scale_model, subject_of
+from humoc.mocap.loading import loading_notes
+from humoc.mocap.scaling import scale_model, scale_model_from_walk, subject_of
 from humoc.model import DofKind, build_gait_model
 from humoc.workflows.output import Reporter, write_results
 
@@ -67,10 +71,13 @@ class IKSettings:
     """Subject, markers and filtering of the inverse kinematics.
 
     Attributes:
-        mass_kg: body mass [kg] (default: the trial file's).
-        height_m: body height [m] (default: the trial file's).
-        sex: ``"female"`` or ``"male"``: which de Leva table scales the segment masses.
-        marker_map: a JSON/CSV file renaming the trial's labels, or a bundled map's name.
+        mass_kg: body mass [kg] (default: the file's, else what the plates weigh).
+        height_m: body height [m] (default: the file's, else from the markers).
+        sex: ``"female"`` or ``"male"``: which de Leva table scales the segment masses;
+            None takes the file's (an InputError when it stores none).
+        marker_map: a marker set (a bundled set's name or a JSON definition,
+            :mod:`humoc.mocap.marker_definitions`), or a JSON/CSV file renaming the trial's
+            labels, or a bundled map's name; None recognises the set from the labels.
         joint_range: ``"gait"`` (Table B.1 bounds) or ``"anatomical"`` (wider, sit-to-stand).
         body: ``"lower"``: arm and head markers weighted out and those joints held;
             ``"full"``; ``"auto"``: lower when the trial lacks Plug-in-Gait's upper-body markers.
@@ -83,7 +90,7 @@ class IKSettings:
 
     mass_kg: float | None = None
     height_m: float | None = None
-    sex: str = "female"
+    sex: str | None = None
     marker_map: str | None = None
     joint_range: str = "gait"
     body: str = "auto"
@@ -97,6 +104,8 @@ class IKSettings:
             )
         if self.body not in BODY_CHOICES:
             raise InputError("--body", f"unknown body {self.body!r}", "use auto, full or lower")
+        if self.sex not in (None, "female", "male"):
+            raise InputError("--sex", f"unknown sex {self.sex!r}", "use female or male")
         if not self.cutoff_hz >= 0:
             raise InputError("--cutoff", f"must be 0 or positive, got {self.cutoff_hz}")
 
@@ -107,23 +116,31 @@ def ik_folder(
     settings: IKSettings | None = None,
     *,
     static: Path | None = None,
+    forces: Path | None = None,
     reporter: Reporter | None = None,
 ) -> dict:
     """Scale, fit and write the IK folder of one trial into ``out`` (created when missing).
 
     The steps of the module doc, with the static trial ``static`` (.c3d or .trc) scaling the
-    model when given; ``results.json`` is written last, so a folder without it is incomplete.
+    model when given, and ``forces`` the ground reactions of a .trc trial; ``results.json`` is
+    written last, so a folder without it is incomplete.
     Returns the results (without the header keys of ``results.json``).
 
     Raises:
-        InputError: an unreadable trial, a missing subject mass or height, missing markers.
+        InputError: an unreadable trial, a missing subject mass, height or sex, missing
+            markers.
     """
     settings = settings or IKSettings()
     reporter = reporter or Reporter(echo=False)
     mass_kg, height_m, sex = settings.mass_kg, settings.height_m, settings.sex
     marker_map, joint_range, body = settings.marker_map, settings.joint_range, settings.body
     cutoff_hz, frames = settings.cutoff_hz, settings.frames
-    trial = load_trial(trial_path, marker_map)
+    trial = load_trial(trial_path, marker_map, forces)
+    static_trial = None if static is None else load_trial(static, marker_map)
+    size = body_size(trial, static_trial, mass_kg, height_m)
+    for line in [*loading_notes(trial), *loading_notes(static_trial), size.describe()]:
+        reporter.progress(line)
+    mass_kg, height_m = size.mass_kg, size.height_m
     absent = absent_marker_weights(trial.markers)
     recorded = [label for label in trial.markers.labels if label not in absent]
     lower = body == "lower" or (
@@ -133,27 +150,20 @@ def ik_folder(
             for entry in PLUG_IN_GAIT.missing(recorded, full_body=True)
         )
     )
-    scaling = None
-    if static is not None:
-        static_trial = load_trial(static, marker_map)
-        if mass_kg is None and static_trial.mass_kg is None:
-            mass_kg = trial.mass_kg
-        if height_m is None and static_trial.height_m is None:
-            height_m = trial.height_m
-        subject = subject_of(static_trial, mass_kg, height_m, sex)
-        weights = lower_body_weights(build_gait_model(subject)) if lower else None
-        reporter.progress(f"scaling from {static} ...")
-        scaling = scale_model(
-            static_trial,
-            mass_kg=subject.mass_kg,
-            height_m=subject.height_m,
-            sex=sex,
-            weights=weights,
-        )
-        model = scaling.model
-    else:
-        model = build_gait_model(subject_of(trial, mass_kg, height_m, sex))
-    weights = {**absent, **(lower_body_weights(model) if lower else {})}
+    subject = subject_of(static_trial or trial, mass_kg, height_m, sex or trial.sex)
+    weights = lower_body_weights(build_gait_model(subject)) if lower else None
+    reporter.progress(f"scaling from {static or 'the walk (no static trial)'} ...")
+    scale = scale_model if static_trial is not None else scale_model_from_walk
+    scaling = scale(
+        static_trial or trial,
+        mass_kg=subject.mass_kg,
+        height_m=subject.height_m,
+        sex=subject.sex,
+        weights=weights,
+    )
+    model = scaling.model
+    set_weights = {} if trial.marker_set is None else dict(trial.marker_set.weights)
+    weights = {**set_weights, **absent, **(lower_body_weights(model) if lower else {})}
 
     markers = fill_gaps(trial.markers)
     if cutoff_hz > 0:
@@ -195,7 +205,12 @@ def ik_folder(
             {k: ("" if v is None else v) for k, v in event.items()} for event in events
         )
 
-    summary = _summary(result, model, solver, joint_range, trial, scaling, events, lower)
+    from_static = scaling if static_trial is not None else None
+    summary = _summary(result, model, solver, joint_range, trial, from_static, events, lower)
+    summary["walk_scaling"] = None if from_static is not None else scaling.to_dict()
+    summary["body"] = size.to_dict()
+    summary["marker_set"] = None if trial.marker_set is None else trial.marker_set.to_dict()
+    summary["loading_notes"] = loading_notes(trial) + loading_notes(static_trial)
     path = write_results(out, NAME, summary)
     reporter.result(
         f"{result.n_frames} frames at {result.frames_per_second:.0f} frames/s; marker residual "

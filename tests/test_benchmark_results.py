@@ -24,7 +24,10 @@ def test_results_md_is_rendered_from_the_run_files():
     marked = {m.group("name") for m in tables.BLOCK.finditer(text)}
     folders = {p.name for p in tables.RESULTS.iterdir() if p.is_dir()}
     assert folders <= marked
-    assert not list(tables.RESULTS.glob("*.json")), "results are kept one file per run"
+    for path in tables.RESULTS.glob("*.json"):  # a benchmark that rewrites one file a run
+        run = json.loads(path.read_text())
+        assert run.get("commit") and run.get("date_utc"), f"{path}: a run without its label"
+        assert "cases" not in run, f"{path}: harness cases go to results/NAME/, one file a run"
 
 
 def test_every_run_file_names_its_date_commit_and_columns():

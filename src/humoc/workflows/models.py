@@ -21,6 +21,7 @@ from humoc.model import (
     build_sts_model,
     write_biomod,
 )
+from humoc.model.osim import write_osim
 from humoc.workflows.output import Reporter, write_results
 
 ANTHROPOMETRY = "anthropometry"
@@ -143,10 +144,11 @@ def build_model(subject: Subject, settings: ModelSettings | None = None) -> Huma
 
 
 def write_model(model: HumanModel, out: Path, reporter: Reporter | None = None) -> dict:
-    """Write ``out/<kind>.bioMod``; return its ``results.json`` entry (file name, DoFs,
-    bounds, contact points and markers of :meth:`HumanModel.to_dict`)."""
+    """Write ``out/<kind>.bioMod`` and ``out/<kind>.osim``; return its ``results.json`` entry
+    (file name, DoFs, bounds, contact points and markers of :meth:`HumanModel.to_dict`)."""
     reporter = reporter or Reporter(echo=False)
     path = write_biomod(model.tree, out / f"{model.kind}.bioMod", title=model.name)
+    write_osim(model.tree, out / f"{model.kind}.osim", model.name)
     reporter.progress(f"wrote {path}")
     return {"biomod": path.name, **model.to_dict()}
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from humoc.cli.common import EXIT_OK, add_common
 from humoc.errors import InputError
+from humoc.mocap.inverse_kinematics import JointRange
 from humoc.mocap.loading import marker_choice
 from humoc.workflows import WORKFLOWS, ik
 from humoc.workflows.output import Reporter, prepare_output_folder
@@ -48,16 +49,16 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--range",
         dest="joint_range",
-        choices=ik.JOINT_RANGES,
-        default="auto",
+        choices=[*(str(r) for r in JointRange), ik.AUTO_RANGE],
+        default=ik.AUTO_RANGE,
         help="joint bounds: Table B.1 (gait), wider anatomical ranges (sit-to-stand), or auto "
         "(default): gait, then anatomical when a hip or knee flexion or the trunk tilt sits at "
         "its gait bound in more than 20 %% of the frames",
     )
     parser.add_argument(
         "--body",
-        choices=ik.BODY_CHOICES,
-        default="auto",
+        choices=[str(b) for b in ik.IKBody],
+        default=str(ik.IKBody.AUTO),
         help="lower: arm and head markers weighted out, those joints held (auto: lower when "
         "the trial lacks Plug-in-Gait's upper-body markers)",
     )

@@ -28,6 +28,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -45,6 +46,16 @@ from humoc.mocap.ik_robust import (
 from humoc.mocap.marker_kinematics import MarkerKinematics, cholesky_solve
 from humoc.mocap.trial import MarkerTrajectories, Trial
 from humoc.model import DofKind, HumanModel
+from humoc.options import choice
+
+
+class JointRange(StrEnum):
+    """The joint bounds of the inverse kinematics: Table B.1 (``GAIT``) or the wider normal
+    active ranges of :data:`ANATOMICAL_RANGES_RAD` (``ANATOMICAL``, e.g. for sit-to-stand)."""
+
+    GAIT = "gait"
+    ANATOMICAL = "anatomical"
+
 
 #: Normal active ranges of motion [rad] used by ``joint_range="anatomical"`` (American Academy
 #: of Orthopaedic Surgeons normal values: hip flexion 120 deg, extension 30 deg; knee flexion
@@ -118,7 +129,9 @@ def tight_gait_bounds(
     return found
 
 
-def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
+def ik_position_bounds(
+    model: HumanModel, joint_range: JointRange | str = JointRange.GAIT
+) -> np.ndarray:
     """Bounds (nq, 2) for inverse kinematics.
 
     The pelvis (root) pose is free: its translations unbounded (the laboratory's origin is
@@ -126,8 +139,7 @@ def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarr
     widen to :data:`ANATOMICAL_RANGES_RAD` (``"anatomical"``, e.g. for sit-to-stand, where the
     hips flex beyond Table B.1's 0.8 rad).
     """
-    if joint_range not in ("gait", "anatomical"):
-        raise InputError("joint_range", f"unknown range {joint_range!r}", "use gait or anatomical")
+    joint_range = choice(JointRange, joint_range, "joint_range")
     bounds = []
     for segment in model.tree.segments:
         for dof in segment.dofs:
@@ -136,7 +148,7 @@ def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarr
                     bounds.append((-np.inf, np.inf))
                 else:
                     bounds.append((-np.pi, np.pi))
-            elif joint_range == "anatomical" and dof.name in ANATOMICAL_RANGES_RAD:
+            elif joint_range is JointRange.ANATOMICAL and dof.name in ANATOMICAL_RANGES_RAD:
                 bounds.append(ANATOMICAL_RANGES_RAD[dof.name])
             else:
                 bounds.append(dof.position_bounds)
@@ -261,7 +273,7 @@ class InverseKinematics:
         labels: Sequence[str],
         *,
         weights: Mapping[str, float] | None = None,
-        joint_range: str = "gait",
+        joint_range: JointRange | str = JointRange.GAIT,
         source: str | None = None,
         compile: bool = False,
         check_markers: bool = True,
@@ -469,9 +481,8 @@ class InverseKinematics:
                 the bounds. The default is weak (a 0.1 rad angle costs like a marker 2 mm off;
                 a joint seen by markers 0.2-0.4 m from it is pulled by under 0.5 % of its
                 angle): it keeps directions the markers hardly see (the foot's roll with
-                Plug-in-Gait) from drifting to a bound. On the Plug-in-Gait walk it takes the
-                left foot's roll off its bound in 84 % -> 23 % of the frames and changes the
-                mean residual by 0.1 mm.
+                Plug-in-Gait) from drifting to a bound (its effect on a recorded walk:
+                docs/mocap.md).
             static_weight_m_per_rad: the same on the first frame, at least as strong; for a
                 static trial, in which the subject stands in the neutral pose.
             robust: a robust loss and the dropping of persistent outliers
@@ -661,7 +672,7 @@ def inverse_kinematics(
     trial: Trial | MarkerTrajectories,
     *,
     weights: Mapping[str, float] | None = None,
-    joint_range: str = "gait",
+    joint_range: JointRange | str = JointRange.GAIT,
     frames: slice | None = None,
     compile: bool = False,
     robust: RobustSettings | None = DEFAULT_ROBUST,

@@ -100,6 +100,7 @@ def test_sts_refuses_impossible_settings(tmp_path, capsys):
         _check_refusal(code, capsys.readouterr(), expected, "", out)
 
 
+@pytest.mark.slow
 def test_batch_records_each_defect_and_refuses_an_empty_cohort(corpus, tmp_path, capsys):
     empty_out = tmp_path / "empty_out"
     code = main(["batch", str(corpus["empty"]), "--out", str(empty_out)])

@@ -120,6 +120,7 @@ def test_gait_reconstruction_example_converges_near_the_plates():
         assert float(r) >= 0.9 and float(rmse) <= 10.0
 
 
+@pytest.mark.slow
 def test_device_design_example():
     out = run("ch7_device_design.py")
     assert "2 scenarios: converged True" in out

@@ -397,6 +397,7 @@ def test_contact_points_fitted_to_the_floor(pig):
     assert shifts["hallux_right"] > 0.02
 
 
+@pytest.mark.slow
 def test_failed_solve_is_reported_and_saved(pig, tmp_path):
     """Two IPOPT iterations: exit status 1, the last iterate and the outputs marked."""
     out = tmp_path / "recon"

@@ -99,6 +99,13 @@ def _read_trc_trial(path: Path, marker_map, forces) -> Trial:
     labels, xyz, notes, used = resolve_markers(
         [bare[i] for i in columns], xyz, marker_map, source, [i + 1 for i in columns]
     )
+    if not np.isfinite(xyz).any():
+        raise InputError(
+            "markers",
+            "no marker has a position in any frame (every value is empty, NaN or zero)",
+            "export the marker trajectories again",
+            source,
+        )
     check_body_size(xyz, trc.units, source, "TRC Units")
 
     storage, raw_forces = None, []

@@ -238,6 +238,7 @@ class GaitReconstruction:
         strides: int = 1,
         model: HumanModel | None = None,
         ik_q=None,
+        events=None,
     ) -> GaitReconstruction:
         """The reconstruction of a loaded trial (:func:`humoc.mocap.load_trial`) from its
         inverse kinematics (:func:`humoc.mocap.load_ik_result`): timed by
@@ -249,6 +250,8 @@ class GaitReconstruction:
             strides: consecutive strides solved as one problem.
             model, ik_q: a variant of the IK's model and its q, (n, model.nq), in place of
                 the IK's own (a prosthetic or a reduced model).
+            events: the gait events that time the switches, in place of
+                :func:`reconstruction_events` (e.g. the kinematic detection alone).
         """
         settings = settings or ReconstructionSettings()
         markers = low_pass(fill_gaps(trial.markers)) if settings.marker_weight > 0 else None
@@ -256,7 +259,7 @@ class GaitReconstruction:
             ik.model if model is None else model,
             ik.result.time_s,
             ik.result.q if ik_q is None else ik_q,
-            reconstruction_events(trial),
+            reconstruction_events(trial) if events is None else tuple(events),
             settings,
             start_s=start_s,
             markers=markers,

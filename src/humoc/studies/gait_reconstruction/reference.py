@@ -1,7 +1,18 @@
-"""The inverse kinematics as a smooth function of time, the reference of the tracking."""
+"""The inverse kinematics as a smooth function of time, the reference of the tracking.
+
+Evaluated on a CasADi symbol, the reference's graph has the same structure whatever its
+numbers: every coefficient enters through a product with ``coefficient + SHIFT`` and the sum
+of those products is corrected by ``SHIFT`` times the sum of the basis functions. A coefficient
+of exactly 0 or 1 (a trend slope of 0 where the inverse kinematics rests on a bound at both
+ends of the window, a coordinate held constant) would otherwise be folded away by CasADi as it
+builds the graph, and the compiled node derivatives (:mod:`humoc.ocp.codegen`), which are keyed
+by structure, would differ from one trial to the next. The shift changes the value by rounding
+only (about ``1e-16 * terms`` in the reference's units).
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -9,6 +20,17 @@ import numpy as np
 
 #: Cosine terms of the reference per stride.
 REFERENCE_TERMS = 40
+#: Added to every coefficient in the symbolic graph and taken off again (module docstring):
+#: a number no measured coefficient plus it equals 0, 1, -1 or 2 exactly.
+SHIFT = 1.0 / math.pi
+
+
+def _shifted(coefficients: np.ndarray, basis: list) -> ca.SX:
+    """``coefficients.T @ basis`` (coefficients (m, n), basis m SX scalars) as a graph whose
+    structure does not depend on the coefficients' values (module docstring)."""
+    columns = ca.DM(coefficients + SHIFT).T  # (n, m), no entry CasADi simplifies
+    stacked = ca.vertcat(*basis)
+    return ca.mtimes(columns, stacked) - SHIFT * ca.sum1(stacked)
 
 
 @dataclass(frozen=True)
@@ -39,12 +61,12 @@ class Reference:
         s = (t - self.start_s) / (self.end_s - self.start_s)
         k = np.arange(self.coefficients.shape[0])
         if isinstance(t, ca.SX | ca.MX):
-            basis = ca.vertcat(*[ca.cos(np.pi * j * s) for j in k])
-            return (
-                ca.DM(self.offset)
-                + ca.DM(self.slope) * (t - self.start_s)
-                + ca.mtimes(ca.DM(self.coefficients).T, basis)
-            )
+            # rows: the constant (offset and the k = 0 cosine), the slope, the cosines k >= 1
+            constant = self.offset + self.coefficients[0]
+            rows = np.vstack([constant, self.slope, self.coefficients[1:]])
+            basis = [ca.SX(1.0) if isinstance(t, ca.SX) else ca.MX(1.0), t - self.start_s]
+            basis += [ca.cos(np.pi * j * s) for j in k[1:]]
+            return _shifted(rows, basis)
         t = np.atleast_1d(np.asarray(t, dtype=float))
         basis = np.cos(np.outer((t - self.start_s) / (self.end_s - self.start_s), k) * np.pi)
         return self.offset + np.outer(t - self.start_s, self.slope) + basis @ self.coefficients
@@ -56,8 +78,8 @@ class Reference:
         k = np.arange(self.coefficients.shape[0])
         factor = -((np.pi * k / span) ** 2)
         if isinstance(t, ca.SX | ca.MX):
-            basis = ca.vertcat(*[f * ca.cos(np.pi * j * s) for j, f in zip(k, factor, strict=True)])
-            return ca.mtimes(ca.DM(self.coefficients).T, basis)
+            basis = [f * ca.cos(np.pi * j * s) for j, f in zip(k[1:], factor[1:], strict=True)]
+            return _shifted(self.coefficients[1:], basis)
         t = np.atleast_1d(np.asarray(t, dtype=float))
         basis = np.cos(np.outer((t - self.start_s) / span, k) * np.pi) * factor
         return basis @ self.coefficients

@@ -1,5 +1,5 @@
 """The Plug-in-Gait stride's compiled derivatives serve another subject, and `humoc prepare`'s
-template strides cover a recorded stride's.
+template strides cover every library a recorded stride asks for (so nothing compiles).
 
 Nothing is compiled: each solve is stopped where it would compile, and the libraries it asks
 for are compared by name (structure key).
@@ -77,33 +77,43 @@ def test_another_subject_needs_no_other_library(recorded, monkeypatch):
     assert theirs == ours
 
 
-def test_the_prepared_template_covers_a_recorded_stride_but_its_fitting_terms(
-    recorded, monkeypatch
-):
-    """Starting with the same foot (the left), the template asks for every library of the
-    recorded stride except the fitting terms, whose structure the recorded reference changes
-    (trend slopes exactly zero where the inverse kinematics rests on a bound at both ends)."""
+@pytest.fixture(scope="module")
+def template_libraries():
+    """The libraries of `humoc prepare`'s template strides (left and right foot first)."""
+    walk = synthetic_walk()
+    q = _template_q(walk.time_s, walk.q)
+    names: set[str] = set()
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        for side in (Side.LEFT, Side.RIGHT):
+            start = min(
+                e.time_s for e in walk.events if e.kind is EventKind.TOE_OFF and e.side is side
+            )
+            study = GaitReconstruction(
+                walk.model, walk.time_s, q, walk.events, start_s=start, plates=walk.plates
+            )
+            names |= _libraries(study, monkeypatch)
+    return names
+
+
+def test_the_prepared_template_covers_a_recorded_stride(recorded, template_libraries, monkeypatch):
+    """After `humoc prepare` the recorded stride compiles nothing: its fitting terms too,
+    though its reference has trend slopes of exactly 0 (the inverse kinematics resting on a
+    bound at both ends of the window), which once changed their structure."""
     trial, first, _, ik = recorded
     events = reconstruction_events(trial)
-    recorded_libraries = _libraries(
-        GaitReconstruction(first, ik.time_s, ik.q, events, plates=trial.force_plates),
-        monkeypatch,
+    study = GaitReconstruction(first, ik.time_s, ik.q, events, plates=trial.force_plates)
+    assert (study.reference.slope == 0.0).any()
+    recorded_libraries = _libraries(study, monkeypatch)
+    assert len(recorded_libraries) > 50
+    assert recorded_libraries <= template_libraries
+
+
+def test_the_prepared_template_covers_a_new_subject(recorded, template_libraries, monkeypatch):
+    """A new subject after `humoc prepare`: another body (61.3 kg, 1.62 m, male) with its own
+    inverse kinematics of the walk, so its own reference and fitted contact points."""
+    trial, _, second, _ = recorded
+    ik = inverse_kinematics(second, low_pass(fill_gaps(trial.markers)))
+    study = GaitReconstruction(
+        second, ik.time_s, ik.q, reconstruction_events(trial), plates=trial.force_plates
     )
-    walk = synthetic_walk()
-    start = min(
-        e.time_s for e in walk.events if e.kind is EventKind.TOE_OFF and e.side is Side.LEFT
-    )
-    template = _libraries(
-        GaitReconstruction(
-            walk.model,
-            walk.time_s,
-            _template_q(walk.time_s, walk.q),
-            walk.events,
-            start_s=start,
-            plates=walk.plates,
-        ),
-        monkeypatch,
-    )
-    missing = recorded_libraries - template
-    assert len(missing) <= 0.1 * len(recorded_libraries)
-    assert all(name.startswith("objective_fit_") for name in missing)
+    assert _libraries(study, monkeypatch) <= template_libraries

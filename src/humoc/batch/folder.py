@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from humoc.batch.cohort import discover_cohort
-from humoc.batch.pipeline import INPUT, PIPELINE, select_steps
+from humoc.batch.pipeline import INPUT, PIPELINE, select_steps, with_codegen
 from humoc.batch.runner import run_cohort
 from humoc.errors import InputError
 from humoc.workflows.output import Reporter, write_results
@@ -37,6 +37,8 @@ class BatchSettings:
         redo: also rerun the trials and steps that finished.
         force: write into an ``out`` that holds files of something other than this cohort's
             batch.
+        codegen: solve the reconstructions with compiled node derivatives (cached by problem
+            structure: the first trial compiles them, the others load them).
 
     Raises:
         InputError: fewer than one worker, an unknown step.
@@ -47,6 +49,7 @@ class BatchSettings:
     workers: int | None = None
     redo: bool = False
     force: bool = False
+    codegen: bool = False
 
     def __post_init__(self):
         if self.workers is not None and self.workers < 1:
@@ -101,7 +104,7 @@ def batch_folder(
     """
     settings = settings or BatchSettings()
     reporter = reporter or Reporter(echo=False)
-    steps = select_steps(settings.steps)
+    steps = with_codegen(select_steps(settings.steps), settings.codegen)
     cohort, out = cohort.resolve(), out.resolve()
     specs = discover_cohort(cohort, exclude=out)
     prepare_batch_folder(out, cohort, settings.force)

@@ -35,6 +35,7 @@ import numpy as np
 
 from humoc.batch.cohort import TrialSpec
 from humoc.errors import InputError
+from humoc.ocp import codegen as codegen_cache
 from humoc.stability.analysis import COM_CUTOFF_HZ
 from humoc.studies.gait_reconstruction import ReconstructionSettings
 from humoc.workflows import (
@@ -165,8 +166,11 @@ def _analysis_measures(results: dict) -> Measures:
     return measures
 
 
-def _reconstruction(context: TrialContext, settings: ReconstructionSettings | None = None):
+def _reconstruction(
+    context: TrialContext, settings: ReconstructionSettings | None = None, codegen: bool = False
+):
     spec = context.spec
+    before = codegen_cache.compilations
     results = WORKFLOWS["reconstruct"].run(
         spec.path,
         context.step_folder("reconstruction"),
@@ -174,7 +178,10 @@ def _reconstruction(context: TrialContext, settings: ReconstructionSettings | No
         ik_path=context.step_folder("ik"),
         forces=spec.forces,
         reporter=context.reporter,
+        codegen=codegen,
     )
+    results["codegen"] = codegen
+    results["compiled_libraries"] = codegen_cache.compilations - before
     if not results["converged"]:
         raise StepResultError(
             f"the reconstruction did not converge ({results['solver_status']}, "
@@ -196,6 +203,7 @@ def _reconstruction_measures(results: dict) -> Measures:
             "reconstruction_stride_start_s": (results.get("stride_s") or [None])[0],
             "reconstruction_stride_end_s": (results.get("stride_s") or [None, None])[1],
             "reconstruction_wall_s": results["wall_s"],
+            "reconstruction_compiled_libraries": results.get("compiled_libraries"),
             "reconstruction_grf_validated": validated,
         }
     }
@@ -209,11 +217,29 @@ def _reconstruction_measures(results: dict) -> Measures:
     return measures
 
 
-def reconstruction_step(settings: ReconstructionSettings | None = None) -> Step:
+def reconstruction_step(
+    settings: ReconstructionSettings | None = None, *, codegen: bool = False
+) -> Step:
     """The reconstruction step with these settings (default :class:`ReconstructionSettings`,
-    as ``humoc reconstruct``): one stride, the one with the most plate events."""
-    run = _reconstruction if settings is None else partial(_reconstruction, settings=settings)
+    as ``humoc reconstruct``): one stride, the one with the most plate events; ``codegen``
+    solves with compiled node derivatives (``humoc reconstruct --codegen``), which every
+    subject of one problem structure shares (:mod:`humoc.ocp.codegen`): only the first trial
+    of a cohort compiles, none after ``humoc prepare``. Its results and table count the
+    libraries the trial's process compiled (``reconstruction_compiled_libraries``)."""
+    if settings is None and not codegen:
+        return Step("reconstruction", _reconstruction, _reconstruction_measures, needs=("ik",))
+    run = partial(_reconstruction, settings=settings, codegen=codegen)
     return Step("reconstruction", run, _reconstruction_measures, needs=("ik",))
+
+
+def with_codegen(steps: Sequence[Step], codegen: bool) -> tuple[Step, ...]:
+    """``steps`` with the default reconstruction step replaced by one solving with compiled
+    node derivatives when ``codegen`` (the others as they are)."""
+    if not codegen:
+        return tuple(steps)
+    return tuple(
+        reconstruction_step(codegen=True) if step.run is _reconstruction else step for step in steps
+    )
 
 
 #: The per-trial steps, in order.

@@ -93,6 +93,20 @@ def _client(scheduler: str | None, workers: int) -> tuple[Client, LocalCluster |
     return Client(cluster), cluster
 
 
+def _reconstruction_summary(outcome: dict) -> str:
+    """``; reconstruction S s, N iterations[, K libraries compiled]`` of a trial's outcome, or
+    "" without a reconstruction step."""
+    trial = (outcome.get("measures", {}).get("reconstruction") or {}).get("trial") or {}
+    if trial.get("reconstruction_wall_s") is None:
+        return ""
+    text = (
+        f"; reconstruction {trial['reconstruction_wall_s']:.1f} s, "
+        f"{trial.get('reconstruction_iterations')} iterations"
+    )
+    compiled = trial.get("reconstruction_compiled_libraries")
+    return text + (f", {compiled} libraries compiled" if compiled else "")
+
+
 def _lost(spec: TrialSpec, error: BaseException) -> dict:
     """The outcome of a task that ended without one (its worker died, the scheduler left)."""
     return {
@@ -169,7 +183,8 @@ def run_cohort(
                 outcomes[spec.trial_id] = outcome
                 if outcome["status"] == OK:
                     counts.done += 1
-                    message = f"ok {spec.trial_id} ({outcome.get('wall_s', 0):.1f} s)"
+                    message = f"ok {spec.trial_id} ({outcome.get('wall_s', 0):.1f} s"
+                    message += f"{_reconstruction_summary(outcome)})"
                 else:
                     counts.failed += 1
                     message = f"FAILED {spec.trial_id}: {outcome['error']}"

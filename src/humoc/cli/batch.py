@@ -81,6 +81,12 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--redo", action="store_true", help="also rerun the trials and steps that finished"
     )
+    parser.add_argument(
+        "--codegen",
+        action="store_true",
+        help="solve the reconstructions with compiled node derivatives, cached for every "
+        "subject (the first trial compiles them unless `humoc prepare` did)",
+    )
     add_common(parser, needs_out=True)
     return parser
 
@@ -92,6 +98,7 @@ def run(args, reporter: Reporter) -> int:
         workers=args.workers,
         redo=args.redo,
         force=args.force,
+        codegen=args.codegen,
     )
     results = folder.batch_folder(args.cohort, args.out, settings, reporter)
     if not results["failures"]:

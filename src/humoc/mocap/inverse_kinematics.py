@@ -17,20 +17,32 @@ ASIS/PSIS midpoints, then the six pelvis DoFs alone), then all DoFs with more it
 DoFs that no present marker depends on (the arms when a lower-body marker set has no arm
 markers) are held at their neutral value, 0 clipped into the bounds, and listed in
 ``InverseKinematicsResult.locked_dofs``.
+
+With ``robust`` settings (:mod:`humoc.mocap.ik_robust`) the marker weights follow a robust
+loss of each marker's residual (iteratively reweighted), and markers that stay far from the
+model over most of the trial are dropped and the trial solved again; the result names them.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
-from scipy.linalg.lapack import dposv as _dposv
 
-from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
+from humoc.mocap.ik_robust import (
+    BOUND_WARNING_FRACTION,
+    DEFAULT_ROBUST,
+    RobustReport,
+    RobustSettings,
+    bound_warnings,
+    drop_persistent_outliers,
+    fraction_at_bound,
+    robust_weights,
+)
+from humoc.mocap.marker_kinematics import MarkerKinematics, cholesky_solve
 from humoc.mocap.trial import MarkerTrajectories, Trial
 from humoc.model import DofKind, HumanModel
 
@@ -71,6 +83,41 @@ def absent_marker_weights(markers: MarkerTrajectories) -> dict[str, float]:
     return {label: 0.0 for label, seen in zip(markers.labels, recorded, strict=True) if not seen}
 
 
+#: DoFs whose flexion beyond Table B.1 marks a motion other than walking (sitting, rising).
+_WIDENING_DOFS = (
+    "hip_right_rotY",
+    "hip_left_rotY",
+    "knee_right_rotY",
+    "knee_left_rotY",
+    "middle_trunk_rotY",
+)
+
+
+def tight_gait_bounds(
+    result: InverseKinematicsResult,
+    model: HumanModel,
+    threshold: float = BOUND_WARNING_FRACTION,
+    margin_rad: float = 0.1,
+) -> dict[str, float]:
+    """Hip and knee flexions and trunk tilt of a ``joint_range="gait"`` fit held at a Table
+    B.1 bound that :data:`ANATOMICAL_RANGES_RAD` widens by more than ``margin_rad``, in more
+    than ``threshold`` of the frames (a sit-to-stand's hips and knees): the motion needs
+    ``joint_range="anatomical"``. Their fraction of the frames, by DoF."""
+    gait = ik_position_bounds(model, "gait")
+    wide = ik_position_bounds(model, "anatomical")
+    q = result.q[np.isfinite(result.q).all(axis=1)]
+    found = {}
+    for k, name in enumerate(model.dof_names):
+        if name not in _WIDENING_DOFS or name in result.locked_dofs or not len(q):
+            continue
+        low = (q[:, k] <= gait[k, 0] + 1e-6) & (wide[k, 0] < gait[k, 0] - margin_rad)
+        high = (q[:, k] >= gait[k, 1] - 1e-6) & (wide[k, 1] > gait[k, 1] + margin_rad)
+        fraction = float(np.mean(low | high))
+        if fraction > threshold:
+            found[name] = fraction
+    return found
+
+
 def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarray:
     """Bounds (nq, 2) for inverse kinematics.
 
@@ -96,124 +143,6 @@ def ik_position_bounds(model: HumanModel, joint_range: str = "gait") -> np.ndarr
     return np.array(bounds, dtype=float)
 
 
-class MarkerKinematics:
-    """Positions of chosen model markers, their Jacobian dp/dq and the Gauss-Newton normal
-    equations of the weighted marker fit, as CasADi SX functions of the model.
-
-    ``evaluate(q)`` returns ``(positions (m, 3), jacobian (3m, nq))``; rows of the Jacobian are
-    ordered marker by marker, x, y, z. Functions are called through preallocated CasADi
-    buffers (no argument conversion). With ``compile=True`` the normal equations are compiled
-    to C by CasADi's just-in-time compiler (a C compiler on the path; about 6 s once per
-    model and marker set, then about 12 us per call instead of about 80 us in CasADi's
-    SX virtual machine).
-
-    Args:
-        model: the human model.
-        marker_names: model markers to evaluate, in this order.
-        compile: compile the normal equations to C (falls back to the SX virtual machine,
-            with ``compiled`` False, when compilation fails).
-    """
-
-    def __init__(self, model: HumanModel, marker_names: Sequence[str], compile: bool = False):
-        functions = ModelFunctions(model)
-        self.model = model
-        self.marker_names = tuple(marker_names)
-        self.nq = functions.nq
-        n = 3 * len(self.marker_names)
-        indices = [functions.point_index(name) for name in self.marker_names]
-        q = ca.SX.sym("q", self.nq)
-        stacked = ca.vec(functions.marker_positions(q)[:, indices])
-        jacobian = ca.jacobian(stacked, q)
-        self.sparsity = np.array(ca.DM(jacobian.sparsity(), 1)) != 0  # (3m, nq)
-        # J^T in CasADi's column-major layout is J in numpy's row-major layout.
-        self.function = ca.Function(
-            "marker_kinematics", [q], [stacked, ca.densify(jacobian.T)], ["q"], ["p", "J_T"]
-        )
-        self._q = np.zeros(self.nq)
-        self._p = np.zeros(n)
-        self._jacobian = np.zeros((n, self.nq))
-        self._call = _bind(self.function, [self._q], [self._p, self._jacobian])
-        self.compiled = False
-        self._last_target = self._last_sqrt_w = None
-        if compile:
-            target = ca.SX.sym("target", n)
-            sqrt_w = ca.SX.sym("sqrt_w", n)
-            residual = (stacked - target) * sqrt_w
-            weighted = jacobian * ca.repmat(sqrt_w, 1, self.nq)
-            outputs = [
-                ca.dot(residual, residual),
-                weighted.T @ residual,
-                ca.densify(weighted.T @ weighted),
-                stacked,
-            ]
-            try:
-                normal = ca.Function(
-                    "marker_normal_equations",
-                    [q, target, sqrt_w],
-                    outputs,
-                    {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}},
-                )
-                self._target = np.zeros(n)
-                self._sqrt_w = np.zeros(n)
-                self._cost = np.zeros(1)
-                self._gradient = np.zeros(self.nq)
-                self._hessian = np.zeros((self.nq, self.nq))
-                self._normal = _bind(
-                    normal,
-                    [self._q, self._target, self._sqrt_w],
-                    [self._cost, self._gradient, self._hessian, self._p],
-                )
-                self.compiled = True
-            except RuntimeError:
-                self.compiled = False
-
-    def _evaluate_in_place(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        self._q[:] = q
-        self._call()
-        return self._p, self._jacobian
-
-    def normal_equations(self, q, target, sqrt_w):
-        """``(cost, gradient, Gauss-Newton Hessian, positions)`` of the weighted fit
-        ``sum (sqrt_w * (p(q) - target))^2``; the arrays are reused by the next call."""
-        self._q[:] = q
-        if self.compiled:
-            if target is not self._last_target or sqrt_w is not self._last_sqrt_w:
-                self._target[:] = target  # copied once per frame, not per evaluation
-                self._sqrt_w[:] = sqrt_w
-                self._last_target, self._last_sqrt_w = target, sqrt_w
-            self._normal()
-            return self._cost[0], self._gradient, self._hessian, self._p
-        self._call()
-        residual = (self._p - target) * sqrt_w
-        weighted = self._jacobian * sqrt_w[:, None]
-        return residual @ residual, weighted.T @ residual, weighted.T @ weighted, self._p
-
-    def evaluate(self, q) -> tuple[np.ndarray, np.ndarray]:
-        p, jacobian = self._evaluate_in_place(np.asarray(q, dtype=float))
-        return p.reshape(-1, 3).copy(), jacobian.copy()
-
-    def positions(self, q) -> np.ndarray:
-        """Marker positions (m, 3) [m] at ``q``."""
-        return self.evaluate(q)[0]
-
-
-def _cholesky_solve(matrix: np.ndarray, rhs: np.ndarray):
-    """Solve a symmetric positive definite system by LAPACK's dposv; returns (x, info)."""
-    _, x, info = _dposv(matrix, rhs, lower=0, overwrite_a=1, overwrite_b=0)
-    return x, info
-
-
-def _bind(function: ca.Function, inputs, outputs):
-    """A call of ``function`` reading ``inputs`` and writing ``outputs`` (numpy arrays)."""
-    buffer, call = function.buffer()
-    for k, array in enumerate(inputs):
-        buffer.set_arg(k, memoryview(array))
-    for k, array in enumerate(outputs):
-        buffer.set_res(k, memoryview(array))
-    call._buffer = buffer  # keep the buffer alive with the call
-    return call
-
-
 @dataclass(frozen=True)
 class InverseKinematicsResult:
     """Joint angles per frame and how well they fit the markers.
@@ -226,7 +155,14 @@ class InverseKinematicsResult:
         residuals_m: (n, m) distance between model and measured marker [m]; NaN where missing.
         iterations: (n,) Levenberg-Marquardt iterations per frame.
         locked_dofs: DoFs held at their neutral value (no marker depends on them).
-        solve_s: wall time of the frame loop [s] (the first frame's start included).
+        solve_s: wall time of the frame loop [s] (the first frame's start included; all
+            passes).
+        excluded_markers: markers left out of the fit (dropped as persistent outliers);
+            their residuals to the fitted pose stay in ``residuals_m`` but not in
+            :attr:`rms_m` and :attr:`mean_residual_m`.
+        robust: what the robust handling did (None: plain least squares).
+        fraction_at_bound: per DoF (held ones left out), the fraction of the frames at a
+            bound (only DoFs that touch one).
     """
 
     time_s: np.ndarray
@@ -237,24 +173,40 @@ class InverseKinematicsResult:
     iterations: np.ndarray
     locked_dofs: tuple[str, ...] = ()
     solve_s: float = float("nan")
+    excluded_markers: tuple[str, ...] = ()
+    robust: RobustReport | None = None
+    fraction_at_bound: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def n_frames(self) -> int:
         return self.q.shape[0]
 
     @property
+    def fitted_residuals_m(self) -> np.ndarray:
+        """(n, m) ``residuals_m`` with the excluded markers' columns NaN."""
+        if not self.excluded_markers:
+            return self.residuals_m
+        keep = np.array([name not in self.excluded_markers for name in self.marker_names])
+        return np.where(keep[None, :], self.residuals_m, np.nan)
+
+    def bound_warnings(self, threshold: float = BOUND_WARNING_FRACTION) -> dict[str, float]:
+        """DoFs at a bound in more than ``threshold`` of the frames, with that fraction."""
+        return bound_warnings(self.fraction_at_bound, threshold)
+
+    @property
     def rms_m(self) -> np.ndarray:
-        """(n,) root mean square of the present markers' residuals per frame [m]."""
-        present = np.isfinite(self.residuals_m)
-        total = np.where(present, self.residuals_m, 0.0) ** 2
+        """(n,) root mean square of the fitted present markers' residuals per frame [m]."""
+        residuals = self.fitted_residuals_m
+        present = np.isfinite(residuals)
+        total = np.where(present, residuals, 0.0) ** 2
         count = present.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(count > 0, np.sqrt(total.sum(axis=1) / count), np.nan)
 
     @property
     def mean_residual_m(self) -> float:
-        """Mean over frames and present markers of the residual distance [m]."""
-        return float(np.nanmean(self.residuals_m))
+        """Mean over frames and fitted present markers of the residual distance [m]."""
+        return float(np.nanmean(self.fitted_residuals_m))
 
     @property
     def frames_per_second(self) -> float:
@@ -422,7 +374,7 @@ class InverseKinematics:
             while True:
                 system = system_base.copy()
                 system.reshape(-1)[::size] += damping * diagonal
-                step, info = _cholesky_solve(system, rhs)
+                step, info = cholesky_solve(system, rhs)
                 if info != 0:  # not positive definite: damp more
                     damping *= 10.0
                     continue
@@ -493,6 +445,7 @@ class InverseKinematics:
         smoothing_m_per_rad: float = 0.03,
         neutral_weight_m_per_rad: float = 0.02,
         static_weight_m_per_rad: float = 0.0,
+        robust: RobustSettings | None = None,
     ) -> InverseKinematicsResult:
         """Fit every frame of ``markers`` (positions in the internal frame [m]).
 
@@ -521,16 +474,82 @@ class InverseKinematics:
                 mean residual by 0.1 mm.
             static_weight_m_per_rad: the same on the first frame, at least as strong; for a
                 static trial, in which the subject stands in the neutral pose.
+            robust: a robust loss and the dropping of persistent outliers
+                (:class:`~humoc.mocap.ik_robust.RobustSettings`); None: plain least squares.
         """
         positions = markers.positions_m[:, self.label_columns, :]
-        n_frames, n_markers = positions.shape[:2]
         present = np.isfinite(positions).all(axis=2)
-        weights3 = np.repeat(np.sqrt(self.weights), 3)
+        options = dict(
+            initial_q=initial_q,
+            max_iterations=max_iterations,
+            first_frame_iterations=first_frame_iterations,
+            tolerance=tolerance,
+            step_tolerance=step_tolerance,
+            smoothing_m_per_rad=smoothing_m_per_rad,
+            neutral_weight_m_per_rad=neutral_weight_m_per_rad,
+            static_weight_m_per_rad=static_weight_m_per_rad,
+        )
+        active = self.weights > 0
+        started = time.perf_counter()
+        run = self._run(positions, present, active, robust, options)
+        q_out, residuals, iterations, locked = run
+        report = None
+        if robust is not None:
+            segments = [self.model.tree.marker(name).segment for name in self.marker_names]
+            required = [
+                s.name
+                for s in self.model.tree.segments
+                if s.name.split("_")[0] in ("thigh", "shank", "foot") and s.name in segments
+            ]
+
+            def solve_again(fitted, last):
+                # the pass before is close (the outlier hardly weighed): start each frame there
+                return self._run(positions, present, fitted, robust, options, warm_q=last[0])
+
+            active, run, report = drop_persistent_outliers(
+                run, active, self.marker_names, segments, _ROOT, required, robust, solve_again
+            )
+            q_out, residuals, iterations, locked = run
+        solve_s = time.perf_counter() - started
+        locked_names = tuple(str(n) for n in np.array(self.model.dof_names)[locked])
+        return InverseKinematicsResult(
+            time_s=markers.time_s,
+            q=q_out,
+            dof_names=self.model.dof_names,
+            marker_names=self.marker_names,
+            residuals_m=residuals,
+            iterations=iterations,
+            locked_dofs=locked_names,
+            solve_s=solve_s,
+            excluded_markers=tuple(
+                name for name, on in zip(self.marker_names, active, strict=True) if not on
+            ),
+            robust=report,
+            fraction_at_bound=fraction_at_bound(
+                q_out, self.bounds, self.model.dof_names, skip=locked_names
+            ),
+        )
+
+    def _run(self, positions, present_all, active, robust, options, warm_q=None):
+        """One pass over the frames with the markers ``active`` (m,) fitted, each frame
+        started from ``warm_q`` (n, nq) where given; returns ``(q, residuals, iterations,
+        locked)`` (residuals of every present marker)."""
+        initial_q = options["initial_q"]
+        max_iterations = options["max_iterations"]
+        tolerance, step_tolerance = options["tolerance"], options["step_tolerance"]
+        smoothing_m_per_rad = options["smoothing_m_per_rad"]
+        neutral_weight_m_per_rad = options["neutral_weight_m_per_rad"]
+        static_weight_m_per_rad = options["static_weight_m_per_rad"]
+        n_frames, n_markers = positions.shape[:2]
+        present = present_all & active[None, :]
+        base_weights = np.where(active, self.weights, 0.0)
+        weights3 = np.repeat(np.sqrt(base_weights), 3)
+        robust_w = np.ones(n_markers)
         q_out = np.full((n_frames, self.nq), np.nan)
         residuals = np.full((n_frames, n_markers), np.nan)
         iterations = np.zeros(n_frames, dtype=int)
-        free_mask = ~self.locked
-        started = time.perf_counter()
+        locked = ~self.kinematics.sparsity[np.repeat(active, 3)].any(axis=0)
+        free_mask = ~locked
         q = None if initial_q is None else np.clip(initial_q, self.bounds[:, 0], self.bounds[:, 1])
         first = True
         previous, previous_solved = None, -2
@@ -553,13 +572,25 @@ class InverseKinematics:
                     q_out[k] = q
                 continue
             target = np.where(mask3, positions[k].ravel(), 0.0)
-            sqrt_w = np.where(mask3, weights3, 0.0)
+            if robust is None:
+                sqrt_w = np.where(mask3, weights3, 0.0)
+            else:
+                sqrt_w = np.where(mask3, weights3 * np.repeat(np.sqrt(robust_w), 3), 0.0)
             budget = max_iterations
+            warm = None
+            if warm_q is not None and np.isfinite(warm_q[k]).all():
+                warm = np.where(locked, self.neutral, warm_q[k])
             if q is None:
-                q = self._initial_pose(target, sqrt_w, present[k])
+                q = (
+                    warm
+                    if warm is not None
+                    else self._initial_pose(target, np.where(mask3, weights3, 0.0), present[k])
+                )
+            rounds, change = 0, 0.3
             if first:
-                budget = first_frame_iterations
+                budget = options["first_frame_iterations"]
                 prior = (self.neutral, first_weights) if first_weights.any() else None
+                rounds, change = 10, 0.02
             else:
                 reference = q.copy()
                 reference[observed_later] = (smoothing * q + neutral_weights * self.neutral)[
@@ -567,18 +598,51 @@ class InverseKinematics:
                 ] / later_weights[observed_later]
                 prior = (reference, later_weights) if later_weights.any() else None
             start = q
-            if k > 0 and previous_solved == k - 1 and previous is not None:
+            if warm is not None:
+                start = warm
+            elif k > 0 and previous_solved == k - 1 and previous is not None:
                 # constant-velocity prediction from the last two frames
                 start = np.minimum(np.maximum(2.0 * q - previous, self._lo), self._hi)
-            first = False
             previous, previous_solved = q, k
             q, raw, iterations[k], damping = self._lm(
                 start, target, sqrt_w, free_mask, budget, damping, tolerance, prior, step_tolerance
             )
-            q_out[k] = q
             distance = np.linalg.norm(raw.reshape(-1, 3), axis=1)
-            residuals[k] = np.where(present[k], distance, np.nan)
-        solve_s = time.perf_counter() - started
+            if robust is not None:
+                # Iteratively reweighted: the weights of this frame's residuals; solve again
+                # where they differ much from the ones used (and until they settle, first).
+                updated = np.where(present_all[k], robust_weights(distance, robust), robust_w)
+                for _ in range(1 + rounds):
+                    if not np.any(np.abs(updated - robust_w)[present[k]] > change):
+                        break
+                    robust_w = updated
+                    sqrt_w = np.where(mask3, weights3 * np.repeat(np.sqrt(robust_w), 3), 0.0)
+                    q, raw, extra, damping = self._lm(
+                        q,
+                        target,
+                        sqrt_w,
+                        free_mask,
+                        budget,
+                        damping,
+                        tolerance,
+                        prior,
+                        step_tolerance,
+                    )
+                    iterations[k] += extra
+                    distance = np.linalg.norm(raw.reshape(-1, 3), axis=1)
+                    updated = np.where(present_all[k], robust_weights(distance, robust), robust_w)
+                robust_w = updated
+            first = False
+            q_out[k] = q
+            if not active.all():  # the left-out markers' distance to the fitted pose
+                left_out = present_all[k] & ~active
+                if left_out.any():
+                    model_points = self.kinematics.positions(q)
+                    measured = positions[k]
+                    distance = np.where(
+                        left_out, np.linalg.norm(model_points - measured, axis=1), distance
+                    )
+            residuals[k] = np.where(present_all[k], distance, np.nan)
         if q is None:
             raise InputError(
                 "markers",
@@ -587,18 +651,9 @@ class InverseKinematics:
                 self.source,
             )
         # Frames before the first solvable one take its pose.
-        first = int(np.argmax(np.isfinite(q_out[:, 0])))
-        q_out[:first] = q_out[first]
-        return InverseKinematicsResult(
-            time_s=markers.time_s,
-            q=q_out,
-            dof_names=self.model.dof_names,
-            marker_names=self.marker_names,
-            residuals_m=residuals,
-            iterations=iterations,
-            locked_dofs=tuple(str(n) for n in np.array(self.model.dof_names)[self.locked]),
-            solve_s=solve_s,
-        )
+        first_solved = int(np.argmax(np.isfinite(q_out[:, 0])))
+        q_out[:first_solved] = q_out[first_solved]
+        return q_out, residuals, iterations, locked
 
 
 def inverse_kinematics(
@@ -609,12 +664,14 @@ def inverse_kinematics(
     joint_range: str = "gait",
     frames: slice | None = None,
     compile: bool = False,
+    robust: RobustSettings | None = DEFAULT_ROBUST,
     **options,
 ) -> InverseKinematicsResult:
     """Joint angles of ``model`` fitted to every frame of ``trial``; see :class:`InverseKinematics`.
 
-    ``frames`` selects a window (e.g. ``slice(0, 50)``); ``options`` go to
-    :meth:`InverseKinematics.solve`.
+    ``frames`` selects a window (e.g. ``slice(0, 50)``); ``robust`` (default the robust loss
+    and outlier dropping of :class:`~humoc.mocap.ik_robust.RobustSettings`; None for plain
+    least squares) and ``options`` go to :meth:`InverseKinematics.solve`.
     """
     markers = trial.markers if isinstance(trial, Trial) else trial
     source = trial.source if isinstance(trial, Trial) else None
@@ -628,7 +685,7 @@ def inverse_kinematics(
         source=source,
         compile=compile,
     )
-    return solver.solve(markers, **options)
+    return solver.solve(markers, robust=robust, **options)
 
 
 def window(markers: MarkerTrajectories, frames: slice) -> MarkerTrajectories:

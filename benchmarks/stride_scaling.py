@@ -194,7 +194,7 @@ def pig_second_subject_from_first_x_only():
 CASES = [
     "rch_one_stride",
     "rch_two_strides",
-    "rch_three_strides",
+    "rch_three_strides",  # an InputError: the walk has two complete strides
     "pig_second_subject_cold",
     "pig_second_subject_from_first",
     "pig_second_subject_from_first_x_only",

@@ -21,13 +21,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from humoc.model.tree import Side
+
 if TYPE_CHECKING:
     from humoc.mocap.marker_definitions import MarkerSetUse
-
-
-class Side(StrEnum):
-    LEFT = "left"
-    RIGHT = "right"
 
 
 class EventKind(StrEnum):

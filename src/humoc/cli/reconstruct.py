@@ -72,6 +72,13 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "the stride with the most force-plate events)",
     )
     parser.add_argument(
+        "--events",
+        choices=[t.value for t in reconstruction.EventTiming],
+        default=reconstruction.EventTiming.PLATES.value,
+        help="plates (default): switches timed by the plates' events (within 5 ms), the file's "
+        "events elsewhere; kinematics: by the kinematic detection alone (no plate timing)",
+    )
+    parser.add_argument(
         "--sequence",
         choices=sorted(SEQUENCES),
         default=ReconstructionSettings.sequence,
@@ -146,6 +153,7 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
         prosthesis=args.prosthesis,
         prosthesis_side=args.prosthesis_side,
         elbows_free=args.elbows_free,
+        event_timing=args.events,
     )
 
 

@@ -12,6 +12,7 @@ reconstructed motion; figures; ``results.json``.
 
 from __future__ import annotations
 
+import enum
 import json
 import resource
 import time
@@ -21,7 +22,7 @@ from pathlib import Path
 from humoc.anthropometry import PROSTHETIC_SHANKS
 from humoc.errors import InputError
 from humoc.figures import save_figure
-from humoc.mocap import load_ik_result, load_trial
+from humoc.mocap import detect_gait_events, load_ik_result, load_trial
 from humoc.mocap.body_size import check_walking
 from humoc.model import (
     PROSTHETIC_RIGID_JOINTS,
@@ -50,6 +51,26 @@ from humoc.workflows.output import Reporter, write_results
 NAME = "reconstruct"
 
 
+class EventTiming(enum.StrEnum):
+    """Which events time a reconstruction's phase switches.
+
+    ``PLATES``: :func:`reconstruction_events` (plate events, held within 5 ms; the file's own
+    events elsewhere; kinematic ones where neither exists). ``KINEMATICS``: the kinematic
+    detection alone (no plate or file timing; each switch free within 50 ms of its event), so
+    the plates are independent of the timing they are compared with.
+    """
+
+    PLATES = "plates"
+    KINEMATICS = "kinematics"
+
+
+def timing_events(trial, timing: EventTiming) -> tuple:
+    """The gait events of ``trial`` for ``timing``."""
+    if EventTiming(timing) is EventTiming.KINEMATICS:
+        return detect_gait_events(trial, method="kinematics")
+    return reconstruction_events(trial)
+
+
 @dataclass(frozen=True)
 class ReconstructionStepSettings:
     """Which strides to reconstruct, with which model and problem.
@@ -66,9 +87,10 @@ class ReconstructionStepSettings:
             the scaled model on ``prosthesis_side`` (23 DoFs; 25 with ``elbows_free``).
         prosthesis_side: a :class:`~humoc.model.Side` or its value (``"left"``, the
             thesis's, or ``"right"``).
+        event_timing: which events time the phase switches (:class:`EventTiming`).
 
     Raises:
-        InputError: fewer than one stride, an unknown prosthesis or side.
+        InputError: fewer than one stride, an unknown prosthesis, side or event timing.
     """
 
     problem: ReconstructionSettings = field(default_factory=ReconstructionSettings)
@@ -79,8 +101,11 @@ class ReconstructionStepSettings:
     prosthesis: str | None = None
     prosthesis_side: Side = Side.LEFT
     elbows_free: bool = False
+    event_timing: EventTiming = EventTiming.PLATES
 
     def __post_init__(self):
+        timing = choice(EventTiming, self.event_timing, "--events")
+        object.__setattr__(self, "event_timing", timing)
         if self.strides < 1:
             raise InputError("--strides", f"must be at least 1, got {self.strides}")
         if self.prosthesis is not None:
@@ -244,14 +269,21 @@ def reconstruction_folder(
         reporter.progress(
             f"joints no marker sees made rigid: {', '.join(unobserved)} ({model.nq} DoFs)"
         )
-    events = reconstruction_events(trial)
+    events = timing_events(trial, step.event_timing)
     starts = stride_starts(events, strides, start_s, one_by_one, trial.source)
     joint = 1 if one_by_one else strides
     entries, converged = [], True
     for index, start in enumerate(starts):
         started = time.perf_counter()
         study = GaitReconstruction.from_trial(
-            trial, ik, problem, start_s=start, strides=joint, model=model, ik_q=ik_q
+            trial,
+            ik,
+            problem,
+            start_s=start,
+            strides=joint,
+            model=model,
+            ik_q=ik_q,
+            events=events,
         )
         label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
         reporter.progress(
@@ -295,6 +327,7 @@ def reconstruction_folder(
         if prosthesis is None
         else {"name": prosthesis, "side": prosthesis_side, "elbows_free": elbows_free},
         "rigid_unobserved_joints": list(unobserved),
+        "event_timing": step.event_timing.value,
         "ik_markers_dropped": list(ik.result.excluded_markers),
         "ik_bound_warnings": ik.result.bound_warnings(),
         **entries[0],

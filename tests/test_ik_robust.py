@@ -30,7 +30,7 @@ from humoc.mocap.synthetic import (
     write_walk_c3d,
 )
 from humoc.model import DofKind
-from humoc.workflows.ik import IKSettings, ik_folder
+from humoc.workflows.ik import TRC_FILE, IKSettings, ik_folder
 from humoc.workflows.output import Reporter
 
 #: A constant displacement of 35 cm (a marker stuck on the wrong place, or two swapped).
@@ -193,3 +193,6 @@ def test_ik_step_names_the_dropped_marker(walk, tmp_path, capsys):
     back = load_ik_result(out).result  # what humoc reconstruct reads of the folder
     assert back.excluded_markers == ("LTIB",)
     assert np.nanmean(back.rms_m) == pytest.approx(stored["marker_rms_m"], rel=1e-3)
+    # The TRC written for OpenSim's IK holds the fitted markers only, not the dropped one.
+    trc_labels = (out / TRC_FILE).read_text().splitlines()[3].split("\t")
+    assert "LTIB" not in trc_labels and "RTIB" in trc_labels

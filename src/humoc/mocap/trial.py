@@ -15,7 +15,8 @@ A gap in a marker trajectory is NaN, never zeros.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import TYPE_CHECKING
 
@@ -99,6 +100,16 @@ class MarkerTrajectories:
     def __getitem__(self, label: str) -> np.ndarray:
         """The (n_frames, 3) trajectory of one marker."""
         return self.positions_m[:, self.index(label), :]
+
+    def without(self, labels: Iterable[str]) -> MarkerTrajectories:
+        """The same trajectories less the markers named in ``labels`` (unknown names ignored)."""
+        drop = set(labels)
+        keep = [i for i, label in enumerate(self.labels) if label not in drop]
+        return replace(
+            self,
+            labels=tuple(self.labels[i] for i in keep),
+            positions_m=self.positions_m[:, keep, :],
+        )
 
 
 @dataclass(frozen=True)

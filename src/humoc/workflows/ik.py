@@ -228,7 +228,7 @@ def ik_folder(
         reporter.result(f"warning: {name} at a bound in {100 * fraction:.0f} % of the frames")
     out.mkdir(parents=True, exist_ok=True)
     write_ik_folder(out, result, model)
-    write_trc(out / TRC_FILE, markers)
+    write_trc(out / TRC_FILE, markers.without(result.excluded_markers))
 
     detected = detect_gait_events(trial)
     comparisons = compare_with_file_events(detected, trial.events)

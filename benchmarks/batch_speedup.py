@@ -22,6 +22,7 @@ batch actually got (at most the worker count; less when other jobs share the mac
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import resource
@@ -56,6 +57,7 @@ def _cohort(root: Path) -> Path:
         subject.mkdir(parents=True)
         (subject / "walk.c3d").symlink_to(DATA / "btk_PiG_Motion-FlatFoot-Full.c3d")
         (subject / "static.c3d").symlink_to(DATA / "btk_PiG_Calibration-FlatFoot-Full.c3d")
+    (root / "cohort.json").write_text(json.dumps({"defaults": {"sex": "female"}}))
     return root
 
 

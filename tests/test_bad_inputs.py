@@ -115,7 +115,10 @@ def test_batch_records_each_defect_and_refuses_an_empty_cohort(corpus, tmp_path,
             copies[name] = cohort / f"{path.stem}_{path.suffix[1:]}{path.suffix}"
             shutil.copy(path, copies[name])
     trc = {"mass_kg": 60.0, "height_m": 1.7}
-    settings = {"trials": {copies[n].name: trc for n in copies if n.endswith(".trc")}}
+    settings = {
+        "defaults": {"sex": "female"},  # no file here stores it
+        "trials": {copies[n].name: trc for n in copies if n.endswith(".trc")},
+    }
     (cohort / "cohort.json").write_text(json.dumps(settings))
     out = tmp_path / "out"
     # through a running scheduler this time (test_batch.py starts its own local cluster)

@@ -160,6 +160,7 @@ def cohort(tmp_path_factory):
     (root / "S04").mkdir()
     (root / "S04" / "walk.c3d").write_bytes(PIG.read_bytes()[:400_000])  # a cut copy
     settings = {
+        "defaults": {"sex": "female"},  # no file here stores it
         "subjects": {"S02": {"mass_kg": 75.0, "height_m": 1.80}},  # the files store none
         "trials": {"S03/walk": {"frames": "0:200"}},
     }

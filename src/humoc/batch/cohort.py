@@ -22,7 +22,8 @@ Layout (``COHORT_DIR``; names are case-insensitive where a rule reads them)::
 * **Forces** of a TRC: ``<stem>.mot``, ``<stem>_grf.mot`` or ``<stem>_forces.mot`` (or
   ``.sto``) beside it, or the only ``.mot`` of a folder with a single TRC trial.
 * **Mass, height** [kg, m]: the cohort file's, else the trial's (C3D ``PROCESSING``), else
-  the static trial's. ``sex`` (for the de Leva tables) defaults to female.
+  the static trial's. **Sex** (which de Leva table scales the segments): the cohort file's,
+  else the trial's; a trial with neither fails, asking for a ``sex`` entry.
 
 ``cohort.json``: ``{"defaults": {...}, "subjects": {"S01": {...}}, "trials": {"S01/walk1":
 {...}}}``, each entry with any of ``subject, mass_kg, height_m, sex, static, forces, frames``
@@ -65,7 +66,7 @@ class TrialSpec:
     forces: Path | None = None
     mass_kg: float | None = None
     height_m: float | None = None
-    sex: str = "female"
+    sex: str | None = None
     frames: tuple[int | None, int | None] | None = None
     problem: str | None = None
 
@@ -290,7 +291,7 @@ def discover_cohort(root: str | Path, exclude: str | Path | None = None) -> list
                 forces=forces,
                 mass_kg=merged.get("mass_kg"),
                 height_m=merged.get("height_m"),
-                sex=merged.get("sex", "female"),
+                sex=merged.get("sex"),
                 frames=merged.get("frames"),
                 problem=problem,
             )

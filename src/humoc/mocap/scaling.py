@@ -517,9 +517,11 @@ def standing_frame(trial: Trial) -> int:
     pelvis = [k for k, label in enumerate(trial.markers.labels) if label in _PELVIS_LABELS]
     if not pelvis:
         return int(np.flatnonzero(full)[0])
-    with np.errstate(all="ignore"):
-        height = np.nanmean(positions[:, pelvis, 2], axis=1)
-    height = np.where(full & np.isfinite(height), height, -np.inf)
+    pelvis_z = positions[:, pelvis, 2]
+    seen = np.isfinite(pelvis_z)
+    count = seen.sum(axis=1)
+    height = np.where(seen, pelvis_z, 0.0).sum(axis=1) / np.maximum(count, 1)
+    height = np.where(full & (count > 0), height, -np.inf)
     return int(np.argmax(height))
 
 

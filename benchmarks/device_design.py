@@ -111,7 +111,7 @@ CASES = [
 
 
 def check_rollator(rows: list[dict]) -> list[str]:
-    """The issue's checks on the rollator cases that ran: a line per check, FAIL on a miss."""
+    """The acceptance checks on the rollator cases that ran: a line per check, FAIL on a miss."""
     cases = {row["case"]: row for row in rows if "checks" in row}
     lines = []
 

@@ -75,8 +75,13 @@ def trial(name: str):
 
 
 def pelvis_centre(markers) -> np.ndarray:
+    """Mean of the recorded ASIS markers per frame; NaN in frames where neither is recorded."""
     columns = [markers.index(label) for label in ("LASI", "RASI") if label in markers.labels]
-    return np.nanmean(markers.positions_m[:, columns, :], axis=1)
+    positions = markers.positions_m[:, columns, :]
+    seen = np.isfinite(positions)
+    count = seen.sum(axis=1)
+    total = np.where(seen, positions, 0.0).sum(axis=1)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
 @needs_data

@@ -5,11 +5,27 @@ summary, and ``to_dict()`` of the study's own summary. The files are written by 
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from humoc.ocp import Solution
+
+
+def timed_solve(problem, solver, progress, *, formulation=None, parallel_threads=1, codegen=False):
+    """Solve an :class:`~humoc.ocp.OptimalControlProblem` as it stands, the one solve every
+    study's ``solve`` makes; returns ``(solution, wall_s)``, the wall time [s] covering the
+    transcription and the solve."""
+    started = time.perf_counter()
+    solution = problem.solve(
+        solver,
+        formulation=formulation,
+        parallel_threads=parallel_threads,
+        codegen=codegen,
+        progress=progress,
+    )
+    return solution, time.perf_counter() - started
 
 
 @dataclass(frozen=True)

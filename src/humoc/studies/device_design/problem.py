@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 
 import casadi as ca
@@ -32,6 +31,7 @@ from humoc.studies.device_design.scenarios import (
     _identifier,
     _selector,
 )
+from humoc.studies.result import timed_solve
 
 #: The solver :meth:`DeviceDesign.solve` uses unless given one.
 DEFAULT_SOLVER = Ipopt(tolerance=1e-8, max_iterations=1000)
@@ -207,11 +207,11 @@ class DeviceDesign:
         :data:`DEFAULT_SOLVER`); ``progress`` receives a :class:`~humoc.ocp.SolverProgress`
         per iteration; ``parallel_threads`` and ``codegen`` as for
         :meth:`humoc.ocp.OptimalControlProblem.solve`."""
-        started = time.perf_counter()
-        solution = self.problem.solve(
+        solution, wall_s = timed_solve(
+            self.problem,
             solver or DEFAULT_SOLVER,
+            progress,
             parallel_threads=parallel_threads,
             codegen=codegen,
-            progress=progress,
         )
-        return self.result_type(self, solution, time.perf_counter() - started)
+        return self.result_type(self, solution, wall_s)

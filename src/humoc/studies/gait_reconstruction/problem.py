@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -59,6 +58,7 @@ from humoc.studies.gait_reconstruction.stages import (
     build_stages,
 )
 from humoc.studies.gait_reconstruction.validation import LOADED_N, _assign_plates
+from humoc.studies.result import timed_solve
 
 TRANSLATION_WEIGHT = 40.0
 TORQUE_REGULARISATION = 1e-6
@@ -563,15 +563,15 @@ class GaitReconstruction:
             parallel_threads: threads evaluating the node functions.
             codegen: compile the node derivatives to C, cached (:mod:`humoc.ocp.codegen`).
         """
-        started = time.perf_counter()
-        solution = self.problem.solve(
+        solution, wall_s = timed_solve(
+            self.problem,
             solver or DEFAULT_SOLVER,
+            progress,
             formulation=self.settings.formulation,
             parallel_threads=parallel_threads,
             codegen=codegen,
-            progress=progress,
         )
-        return ReconstructionResult(self, solution, time.perf_counter() - started)
+        return ReconstructionResult(self, solution, wall_s)
 
 
 def _with_torque_limit(model: HumanModel, limit: float) -> HumanModel:

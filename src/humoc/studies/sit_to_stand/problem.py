@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -26,6 +25,7 @@ from humoc.ocp import (
     guess,
 )
 from humoc.options import choice
+from humoc.studies.result import timed_solve
 from humoc.studies.sit_to_stand.cases import (
     BODY_JOINTS,
     CHAIR_FRICTION,
@@ -359,15 +359,15 @@ class SitToStand:
         :data:`DEFAULT_SOLVER`); ``progress`` receives a :class:`~humoc.ocp.SolverProgress`
         per iteration; ``parallel_threads`` and ``codegen`` as for
         :meth:`humoc.ocp.OptimalControlProblem.solve`."""
-        start = time.perf_counter()
-        solution = self.problem.solve(
+        solution, wall_s = timed_solve(
+            self.problem,
             solver or DEFAULT_SOLVER,
+            progress,
             formulation=self.settings.formulation,
             parallel_threads=parallel_threads,
             codegen=codegen,
-            progress=progress,
         )
-        return SitToStandResult(self, solution, time.perf_counter() - start)
+        return SitToStandResult(self, solution, wall_s)
 
 
 def solve_series(

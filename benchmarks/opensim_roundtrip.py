@@ -9,9 +9,14 @@ a process with humoc's) and compares with humoc (``tests/opensim_compare.py``):
   difference in % of the DoF's largest torque) and the pelvis residual forces (% body weight);
 * ``id_tool``: ``InverseDynamicsTool`` on ``reconstruction.mot`` (OpenSim's splines through the
   nodes, differentiated; no filter), the same figures at the nodes;
-* ``ik``: ``InverseKinematicsTool`` on the markers humoc's IK fitted (gaps filled, 6 Hz
-  low-pass, written as a TRC), joints clamped to humoc's IK bounds, pelvis free, against
-  ``ik/ik.mot`` over the reconstructed stride (RMS per rotational DoF, deg).
+* ``ik``: ``InverseKinematicsTool`` run from ``ik/ik_setup.xml`` (humoc's effective marker
+  weights and neutral-pose prior, ``ik/model.osim`` with the joints clamped to humoc's IK
+  bounds, ``ik/markers.trc``) over the trial, against ``ik/ik.mot`` over the reconstructed
+  stride (RMS per rotational DoF, deg); also without its coordinate tasks, with unit marker
+  weights, against humoc's IK of the setup's own problem, with the setup's cost at OpenSim's
+  poses over its minimum;
+* ``ik_setup_problem``: OpenSim's IK solver started at humoc's solution of the setup's
+  problem at 11 frames of the stride (how far it moves: the two tools' objectives agree).
 
     humoc reconstruct WALK.c3d --static STATIC.c3d --sex female --out RECON_DIR
     PYTHONPATH=src .venv/bin/python benchmarks/opensim_roundtrip.py RECON_DIR WALK.c3d
@@ -41,6 +46,9 @@ def main(folder: Path, trial: Path) -> dict:
             ),
             "ik": opensim_compare.inverse_kinematics_figures(
                 Path(results["ik"]).resolve(), trial, Path(scratch) / "ik", stride
+            ),
+            "ik_setup_problem": opensim_compare.setup_problem_check(
+                Path(results["ik"]).resolve(), stride
             ),
         }
 

@@ -6,13 +6,13 @@ compares what OpenSim computes with humoc's numbers (used by ``test_opensim_roun
 from __future__ import annotations
 
 import importlib.util
-import inspect
 import json
 import subprocess
 import sys
 import tempfile
 from functools import cache
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -25,17 +25,15 @@ from humoc.mocap import (
     read_storage,
     write_storage,
 )
-from humoc.mocap.inverse_kinematics import InverseKinematics
+from humoc.mocap.ik_files import MOTION_FILE
+from humoc.mocap.ik_setup import SETUP_FILE
+from humoc.mocap.inverse_kinematics import InverseKinematics, window
 from humoc.mocap.opensim_files import read_trc
-from humoc.mocap.trc_writer import write_trc
+from humoc.mocap.trial import MarkerTrajectories
 from humoc.model import DofKind
 from humoc.ocp.solution import Solution
 
 PROBE = Path(__file__).resolve().with_name("opensim_probe.py")
-#: The weight of humoc's IK prior toward the neutral pose (its default) [m/rad].
-HUMOC_NEUTRAL_WEIGHT_M_PER_RAD = (
-    inspect.signature(InverseKinematics.solve).parameters["neutral_weight_m_per_rad"].default
-)
 GRAVITY = 9.81
 #: The pelvis's six DoFs: unactuated, their OpenSim generalized forces are the residuals.
 PELVIS_FORCES = ("pelvis_transX", "pelvis_transY", "pelvis_transZ")
@@ -171,57 +169,66 @@ def inverse_dynamics_tool_on_nodes(folder: Path, out: Path) -> dict:
     return _torque_figures(names, forces, nodes, response["mass_kg"])
 
 
+def read_ik_setup(path: Path) -> dict:
+    """What an IK setup file (humoc's ``ik_setup.xml``) asks for: the applied marker tasks'
+    weights, the applied coordinate tasks' weights (by name), the time range [s], and the
+    model and marker files (absolute)."""
+    tool = ElementTree.parse(path).getroot().find("InverseKinematicsTool")
+
+    def applied(tag):
+        return {
+            task.get("name"): float(task.find("weight").text)
+            for task in tool.iter(tag)
+            if task.find("apply").text.strip() == "true"
+        }
+
+    return {
+        "marker_weights": applied("IKMarkerTask"),
+        "coordinate_weights": applied("IKCoordinateTask"),
+        "time_range_s": tuple(float(v) for v in tool.find("time_range").text.split()),
+        "model": path.parent / tool.find("model_file").text,
+        "markers": path.parent / tool.find("marker_file").text,
+    }
+
+
 def opensim_inverse_kinematics(
     ik_folder: Path,
-    trial_path: Path,
     out: Path,
-    window_s: tuple[float, float],
-    accuracy: float | None = None,
-    neutral_weight_m_per_rad: float = 0.0,
+    *,
+    without_coordinate_tasks: bool = False,
+    unit_marker_weights: bool = False,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """OpenSim's ``InverseKinematicsTool`` on the markers humoc's IK fits (gaps filled, 6 Hz
-    low-pass: the folder's ``markers.trc``, or written from the trial) with the folder's
-    ``model.osim`` (every marker weight 1, the joints clamped to their ranges as humoc's IK
-    bounds them, the pelvis free; ``accuracy``: the tool's, default OpenSim's 1e-5): time [s]
-    and the coordinates as written (rotations in degrees). ``neutral_weight_m_per_rad`` > 0
-    adds humoc's IK prior toward the neutral pose (the coordinates' default values) on the
-    joint coordinates as coordinate tasks, their weight divided by the number of markers
-    (OpenSim's marker error is a mean over the markers, humoc's a sum)."""
-    markers = low_pass(fill_gaps(load_trial(trial_path).markers), 6.0)
+    """OpenSim's ``InverseKinematicsTool`` run from the folder's ``ik_setup.xml`` as written
+    (humoc's effective marker weights, its neutral-pose prior as coordinate tasks, the trial's
+    time range, ``model.osim`` with the joints clamped to the IK's bounds, ``markers.trc``),
+    optionally with the coordinate tasks off or every marker task at weight 1: time [s] and
+    the coordinates as written (rotations in degrees)."""
     out.mkdir(parents=True, exist_ok=True)
-    trc = ik_folder / "markers.trc"  # humoc ik writes it; the same markers written here else
-    if not trc.is_file():
-        trc = write_trc(out / "markers.trc", markers)
-    model = load_ik_result(ik_folder).model
-    labels = set(read_trc(trc).labels)
-    used = [m.name for m in model.tree.markers if m.name in labels]
     response = run_probe(
         {
-            "task": "inverse_kinematics",
-            "model": str(ik_folder / "model.osim"),
-            "markers": str(trc),
-            "start": float(window_s[0]),
-            "end": float(window_s[1]),
+            "task": "inverse_kinematics_setup",
+            "setup": str(ik_folder / SETUP_FILE),
             "out": str(out / "opensim_ik.mot"),
-            "marker_names": list(markers.labels),
-            "free_joints": ["pelvis", "pelvis_translation"],
-            "accuracy": accuracy,
-            "coordinate_weights": {
-                d.name: neutral_weight_m_per_rad**2 / len(used)
-                for d in model.tree.dofs
-                if neutral_weight_m_per_rad > 0 and not d.name.startswith("pelvis_")
-            },
+            "without_coordinate_tasks": without_coordinate_tasks,
+            "unit_marker_weights": unit_marker_weights,
         }
     )
     motion = read_storage(response["file"])
     return motion.time_s, motion.columns
 
 
+def _trc_markers(path: Path) -> MarkerTrajectories:
+    """A TRC file in metres as humoc's marker trajectories (the data OpenSim's IK reads)."""
+    trc = read_trc(path)
+    if trc.units != "m":
+        raise ValueError(f"{path}: units {trc.units}, expected m")
+    return MarkerTrajectories(trc.labels, trc.positions, trc.rate_hz, float(trc.time_s[0]))
+
+
 def humoc_ik_without_priors(ik_folder: Path, trial_path: Path) -> tuple[np.ndarray, dict]:
     """humoc's IK of the same markers and model with its two priors switched off (no pull
     toward the neutral pose, no smoothing toward the previous frame) and iterated to
-    convergence: OpenSim's IK problem (weighted marker least squares within the bounds).
-    Time [s], angles [deg]."""
+    convergence (robust, as humoc ik). Time [s], angles [deg]."""
     model = load_ik_result(ik_folder).model
     markers = low_pass(fill_gaps(load_trial(trial_path).markers), 6.0)
     result = inverse_kinematics(
@@ -237,6 +244,141 @@ def humoc_ik_without_priors(ik_folder: Path, trial_path: Path) -> tuple[np.ndarr
         d.name: np.degrees(result.q[:, k])
         for k, d in enumerate(model.tree.dofs)
         if d.kind is DofKind.ROTATION
+    }
+
+
+def humoc_ik_of_the_setup(ik_folder: Path, window_s) -> dict:
+    """humoc's IK of the problem ``ik_setup.xml`` states: the setup's constant marker weights,
+    plain least squares, its coordinate tasks as the neutral-pose prior (``s^2 = w_c * sum of
+    the marker weights``), no smoothing, iterated to convergence, on ``markers.trc`` over
+    ``window_s``. Returns the setup (:func:`read_ik_setup`), the solver, the markers of the
+    window, the result and ``s`` [m/rad]."""
+    setup = read_ik_setup(ik_folder / SETUP_FILE)
+    model = load_ik_result(ik_folder).model
+    results = json.loads((ik_folder / "results.json").read_text())
+    weights = {m.name: setup["marker_weights"].get(m.name, 0.0) for m in model.tree.markers}
+    total = sum(setup["marker_weights"].values())
+    coordinate = set(setup["coordinate_weights"].values())
+    if len(coordinate) != 1:
+        raise ValueError("the setup's coordinate tasks have different weights")
+    neutral = float(np.sqrt(coordinate.pop() * total))
+    markers = _trc_markers(setup["markers"])
+    inside = np.flatnonzero(
+        (markers.time_s >= window_s[0] - 1e-9) & (markers.time_s <= window_s[1] + 1e-9)
+    )
+    markers = window(markers, slice(int(inside[0]), int(inside[-1]) + 1))
+    solver = InverseKinematics(
+        model, markers.labels, weights=weights, joint_range=results["joint_range"]
+    )
+    result = solver.solve(
+        markers,
+        robust=None,
+        smoothing_m_per_rad=0.0,
+        neutral_weight_m_per_rad=neutral,
+        max_iterations=200,
+        tolerance=1e-12,
+        step_tolerance=1e-10,
+    )
+    return {
+        "setup": setup,
+        "solver": solver,
+        "markers": markers,
+        "result": result,
+        "neutral_weight_m_per_rad": neutral,
+    }
+
+
+def setup_problem_check(ik_folder: Path, window_s, count: int = 11) -> dict:
+    """Whether ``ik_setup.xml`` states the problem humoc solves: humoc's IK of it
+    (:func:`humoc_ik_of_the_setup`), then OpenSim's IK solver started at ``count`` of those
+    poses spread over the window. Where both minimise the same function, OpenSim stays where
+    humoc ended. Returns the largest change OpenSim makes to a rotational coordinate [deg]
+    and a translation [m], the largest difference of a squared marker distance between the
+    two tools at OpenSim's poses [m^2], the neutral weight [m/rad], and humoc's and OpenSim's
+    cost per frame in humoc's form at their poses."""
+    solved = humoc_ik_of_the_setup(ik_folder, window_s)
+    setup, solver, humoc = solved["setup"], solved["solver"], solved["result"]
+    neutral = solved["neutral_weight_m_per_rad"]
+    model = solver.model
+    picked = np.unique(np.linspace(0, humoc.n_frames - 1, count).round().astype(int))
+    response = run_probe(
+        {
+            "task": "inverse_kinematics_assemble",
+            "model": str(setup["model"]),
+            "markers": str(setup["markers"]),
+            "time": humoc.time_s[picked].tolist(),
+            "start_q": humoc.q[picked].tolist(),
+            "marker_weights": setup["marker_weights"],
+            "coordinate_weights": setup["coordinate_weights"],
+            "accuracy": 1e-9,
+        }
+    )
+    if tuple(response["coordinates"]) != model.dof_names:
+        raise ValueError("the model's coordinates are not humoc's DoFs")
+    opensim = np.asarray(response["q"])
+    change = opensim - humoc.q[picked]
+    rotations = np.array([d.kind is DofKind.ROTATION for d in model.tree.dofs])
+    positions = solved["markers"].positions_m[:, solver.label_columns]
+    joints = np.array([not name.startswith("pelvis_") for name in model.dof_names])
+    squared_gap, costs = 0.0, []
+    for row, k in enumerate(picked):
+        theirs = response["squared_marker_errors"][row]
+        for q, kind in ((humoc.q[k], "humoc"), (opensim[row], "opensim")):
+            squared = np.sum((solver.kinematics.positions(q) - positions[k]) ** 2, axis=1)
+            prior = neutral**2 * np.sum((q - solver.neutral)[joints] ** 2)
+            costs.append((kind, float(solver.weights @ squared + prior)))
+            if kind == "opensim":
+                ours = dict(zip(solver.marker_names, squared, strict=True))
+                squared_gap = max(squared_gap, max(abs(ours[n] - v) for n, v in theirs.items()))
+    return {
+        "frames": int(picked.size),
+        "neutral_weight_m_per_rad": neutral,
+        "max_rotation_change_deg": float(np.degrees(np.abs(change[:, rotations]).max())),
+        "max_translation_change_m": float(np.abs(change[:, ~rotations]).max()),
+        "max_squared_marker_gap_m2": float(squared_gap),
+        "humoc_cost": [c for kind, c in costs if kind == "humoc"],
+        "opensim_cost": [c for kind, c in costs if kind == "opensim"],
+    }
+
+
+def _setup_cost(solved: dict, q: np.ndarray, frame: int) -> float:
+    """The cost of the setup's problem in humoc's form (sum of weighted squared marker
+    distances plus the neutral-pose prior) [m^2] at pose ``q`` in frame ``frame`` of the
+    window."""
+    solver = solved["solver"]
+    positions = solved["markers"].positions_m[frame, solver.label_columns]
+    squared = np.sum((solver.kinematics.positions(q) - positions) ** 2, axis=1)
+    joints = np.array([not name.startswith("pelvis_") for name in solver.model.dof_names])
+    prior = np.sum((q - solver.neutral)[joints] ** 2)
+    return float(solver.weights @ squared + solved["neutral_weight_m_per_rad"] ** 2 * prior)
+
+
+def tool_cost_excess(solved: dict, opensim: tuple[np.ndarray, dict]) -> dict:
+    """Frame by frame over the window of ``solved`` (:func:`humoc_ik_of_the_setup`), the
+    setup's cost at the poses of OpenSim's tool (``opensim``: time, columns in degrees and
+    metres) over its minimum (humoc's poses), in % of the minimum: median and largest, and at
+    the frame where a rotational DoF differs most, which DoF, by how much [deg], and the
+    excess there."""
+    result = solved["result"]
+    names = result.dof_names
+    rotation = np.array(["_rot" in n for n in names])
+    excess, worst = [], (0.0, "", 0.0, 0.0)
+    for k, t in enumerate(result.time_s):
+        row = int(np.argmin(np.abs(opensim[0] - t)))
+        values = np.array([opensim[1][n][row] for n in names])
+        q = np.where(rotation, np.radians(values), values)
+        minimum = _setup_cost(solved, result.q[k], k)
+        excess.append(100.0 * (_setup_cost(solved, q, k) - minimum) / minimum)
+        gap = np.degrees(np.abs(q - result.q[k]))[rotation]
+        if gap.max() > worst[0]:
+            worst = (float(gap.max()), names[int(np.flatnonzero(rotation)[gap.argmax()])], t, k)
+    return {
+        "median_percent": float(np.median(excess)),
+        "max_percent": float(np.max(excess)),
+        "worst_dof": worst[1],
+        "worst_difference_deg": worst[0],
+        "worst_time_s": float(worst[2]),
+        "excess_at_worst_percent": float(excess[worst[3]]),
     }
 
 
@@ -263,20 +405,30 @@ def angle_errors(
 
 
 def inverse_kinematics_figures(ik_folder: Path, trial_path: Path, out: Path, window_s) -> dict:
-    """OpenSim's IK (:func:`opensim_inverse_kinematics`) against humoc's ``ik.mot``: as it is,
-    and with humoc's neutral-pose prior at its default weight; and, as it is, against humoc's
-    IK without priors (:func:`humoc_ik_without_priors`)."""
-    opensim = opensim_inverse_kinematics(ik_folder, trial_path, out / "plain", window_s)
-    neutral = opensim_inverse_kinematics(
-        ik_folder, trial_path, out / "neutral", window_s, None, HUMOC_NEUTRAL_WEIGHT_M_PER_RAD
-    )
-    written = read_storage(ik_folder / "ik.mot")
+    """OpenSim's IK from the folder's ``ik_setup.xml`` (:func:`opensim_inverse_kinematics`)
+    over the whole trial, compared with humoc's ``ik.mot`` over ``window_s``: as written, with
+    its coordinate tasks off (no neutral-pose prior), with unit marker weights (the fit of every
+    kept marker alike); as written against humoc's IK of the setup's own problem
+    (:func:`humoc_ik_of_the_setup`: what is left is OpenSim's solver); and, without the
+    coordinate tasks, against humoc's IK without priors (:func:`humoc_ik_without_priors`)."""
+    written = read_storage(ik_folder / MOTION_FILE)
     humoc = (written.time_s, written.columns)
+    setup = opensim_inverse_kinematics(ik_folder, out / "setup")
+    plain = opensim_inverse_kinematics(ik_folder, out / "plain", without_coordinate_tasks=True)
+    unit = opensim_inverse_kinematics(ik_folder, out / "unit", unit_marker_weights=True)
+    solved = humoc_ik_of_the_setup(ik_folder, window_s)
+    fit = solved["result"]
+    rotations = [k for k, d in enumerate(fit.dof_names) if "_rot" in d]
+    same = (fit.time_s, {fit.dof_names[k]: np.degrees(fit.q[:, k]) for k in rotations})
     return {
-        "against_ik_mot": angle_errors(humoc, opensim, window_s),
-        "with_neutral_prior_against_ik_mot": angle_errors(humoc, neutral, window_s),
-        "against_ik_without_priors": angle_errors(
-            humoc_ik_without_priors(ik_folder, trial_path), opensim, window_s
+        "tool_cost_excess": tool_cost_excess(solved, setup),
+        "ik_mot_against_humoc_of_the_setup": angle_errors(same, humoc, window_s),
+        "setup_against_ik_mot": angle_errors(humoc, setup, window_s),
+        "setup_against_humoc_of_the_setup": angle_errors(same, setup, window_s),
+        "without_prior_against_ik_mot": angle_errors(humoc, plain, window_s),
+        "unit_weights_against_ik_mot": angle_errors(humoc, unit, window_s),
+        "without_prior_against_ik_without_priors": angle_errors(
+            humoc_ik_without_priors(ik_folder, trial_path), plain, window_s
         ),
     }
 

@@ -14,17 +14,20 @@ opensim, with ``python opensim_probe.py REQUEST.json RESPONSE.json``. A request 
 * ``{"task": "inverse_dynamics_tool", "model", "coordinates": MOT, "external_loads": XML,
   "start", "end", "filter_hz", "out": DIR}`` -> the ``.sto`` written by
   ``InverseDynamicsTool`` (its splines and filter);
-* ``{"task": "inverse_kinematics", "model", "markers": TRC, "start", "end", "out": MOT,
-  "marker_names", "free_joints", "coordinate_weights", "accuracy"}`` -> the ``.mot`` written
-  by ``InverseKinematicsTool`` (every model marker among ``marker_names``, weight 1; the
-  coordinates of joints not in ``free_joints`` clamped to their ranges; optional coordinate
-  tasks toward the default values).
+* ``{"task": "inverse_kinematics_setup", "setup": XML, "out": MOT,
+  "without_coordinate_tasks", "unit_marker_weights"}`` -> the ``.mot`` written by
+  ``InverseKinematicsTool`` run from a setup file (humoc's ``ik_setup.xml``), optionally with
+  its coordinate tasks off or its marker tasks at weight 1;
+* ``{"task": "inverse_kinematics_assemble", "model", "markers": TRC, "time", "start_q",
+  "marker_weights", "coordinate_weights", "accuracy"}`` -> per frame the pose that
+  ``InverseKinematicsSolver`` assembles from ``start_q`` and its squared marker distances.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import opensim
@@ -124,54 +127,80 @@ def inverse_dynamics_tool(request: dict) -> dict:
     return {"file": request["out"] + "/inverse_dynamics.sto", "mass_kg": mass}
 
 
-def inverse_kinematics(request: dict) -> dict:
-    model = opensim.Model(request["model"])
-    free = set(request.get("free_joints") or [])
-    coordinates = model.getCoordinateSet()
-    for k in range(coordinates.getSize()):
-        coordinate = coordinates.get(k)
-        coordinate.setDefaultClamped(coordinate.getJoint().getName() not in free)
-    tool = opensim.InverseKinematicsTool()
-    tool.setModel(model)
-    tool.setMarkerDataFileName(request["markers"])
-    tool.setStartTime(float(request["start"]))
-    tool.setEndTime(float(request["end"]))
-    tool.setOutputMotionFileName(request["out"])
+def inverse_kinematics_setup(request: dict) -> dict:
+    """``InverseKinematicsTool`` run from a setup file as the GUI and ``opensim-cmd`` run it
+    (its file names relative to its folder), writing its motion to ``out`` instead;
+    ``without_coordinate_tasks``: the setup's coordinate tasks off; ``unit_marker_weights``:
+    every applied marker task at weight 1."""
+    setup = Path(request["setup"]).resolve()
+    out = Path(request["out"]).resolve()
+    tool = opensim.InverseKinematicsTool(str(setup))
+    # its file names relative to its folder, as the GUI and opensim-cmd take them
+    tool.set_model_file(str(setup.parent / tool.get_model_file()))
+    tool.setMarkerDataFileName(str(setup.parent / tool.getMarkerDataFileName()))
     tasks = tool.getIKTaskSet()
-    names = set(request.get("marker_names") or [])
-    markers = model.getMarkerSet()
-    for k in range(markers.getSize()):
-        name = markers.get(k).getName()
-        if names and name not in names:
-            continue
-        task = opensim.IKMarkerTask()
-        task.setName(name)
-        task.setWeight(1.0)
-        task.setApply(True)
-        tasks.cloneAndAppend(task)
-    # optional coordinate tasks pulling coordinates toward their default values, weight per
-    # name (Simbody's marker goal is the weighted *mean* of the squared distances, so a
-    # weight w here stands for w * (sum of the marker weights) in a sum of squares)
-    for name, weight in (request.get("coordinate_weights") or {}).items():
-        task = opensim.IKCoordinateTask()
-        task.setName(name)
-        task.setWeight(float(weight))
-        task.setValueType(opensim.IKCoordinateTask.DefaultValue)
-        task.setApply(True)
-        tasks.cloneAndAppend(task)
-    if request.get("accuracy"):
-        tool.set_accuracy(float(request["accuracy"]))
+    for k in range(tasks.getSize()):
+        task = tasks.get(k)
+        if task.getConcreteClassName() == "IKCoordinateTask":
+            if request.get("without_coordinate_tasks"):
+                task.setApply(False)
+        elif request.get("unit_marker_weights") and task.getApply():
+            task.setWeight(1.0)
+    tool.setResultsDir(str(out.parent))
+    tool.setOutputMotionFileName(str(out))
     tool.set_report_errors(False)
     if not tool.run():
         raise RuntimeError("InverseKinematicsTool failed")
-    return {"file": request["out"]}
+    return {"file": str(out)}
+
+
+def inverse_kinematics_assemble(request: dict) -> dict:
+    """``InverseKinematicsSolver.assemble`` at each of the times ``time``, started from the
+    pose ``start_q`` of that frame (coordinates in coordinate-set order, rad or m): marker
+    weights ``marker_weights`` ({name: w}), coordinate tasks toward the default values
+    ``coordinate_weights`` ({name: w}), the coordinates clamped as the model file says.
+    Returns the coordinates per frame and the squared distance of each marker in use [m^2]."""
+    model = opensim.Model(request["model"])
+    coordinates = model.getCoordinateSet()
+    state = model.initSystem()
+    weight_set = opensim.SetMarkerWeights()
+    for name, weight in request["marker_weights"].items():
+        weight_set.cloneAndAppend(opensim.MarkerWeight(name, float(weight)))
+    reference = opensim.MarkersReference(request["markers"], weight_set)
+    tasks = opensim.SimTKArrayCoordinateReference()
+    for name, weight in (request.get("coordinate_weights") or {}).items():
+        task = opensim.CoordinateReference(
+            name, opensim.Constant(coordinates.get(name).getDefaultValue())
+        )
+        task.setWeight(float(weight))
+        tasks.push_back(task)
+    solver = opensim.InverseKinematicsSolver(model, reference, tasks, float("inf"))
+    solver.setAccuracy(float(request.get("accuracy") or 1e-5))
+    names = [coordinates.get(k).getName() for k in range(coordinates.getSize())]
+    poses, errors = [], []
+    for t, start in zip(request["time"], request["start_q"], strict=True):
+        state.setTime(float(t))
+        for k, name in enumerate(names):
+            coordinates.get(name).setValue(state, float(start[k]), False)
+        solver.assemble(state)
+        poses.append([coordinates.get(name).getValue(state) for name in names])
+        squared = opensim.SimTKArrayDouble()
+        solver.computeCurrentSquaredMarkerErrors(squared)
+        errors.append(
+            {
+                solver.getMarkerNameForIndex(i): squared.getElt(i)
+                for i in range(solver.getNumMarkersInUse())
+            }
+        )
+    return {"coordinates": names, "q": poses, "squared_marker_errors": errors}
 
 
 TASKS = {
     "kinematics": kinematics,
     "inverse_dynamics": inverse_dynamics,
     "inverse_dynamics_tool": inverse_dynamics_tool,
-    "inverse_kinematics": inverse_kinematics,
+    "inverse_kinematics_setup": inverse_kinematics_setup,
+    "inverse_kinematics_assemble": inverse_kinematics_assemble,
 }
 
 

@@ -12,6 +12,7 @@ Plug-in-Gait walk the acceptance bands of docs/opensim.md (2 % of each joint's p
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import types
 from pathlib import Path
@@ -22,8 +23,12 @@ import pytest
 
 from humoc.anthropometry import PROSTHETIC_SHANKS, preset
 from humoc.dynamics import ModelFunctions
+from humoc.errors import InputError
 from humoc.mocap import Side, read_storage
 from humoc.mocap.external_loads import AppliedLoad, write_external_loads
+from humoc.mocap.ik_robust import DEFAULT_ROBUST, RobustReport, robust_weights
+from humoc.mocap.ik_setup import effective_marker_weights, ik_setup_text
+from humoc.mocap.inverse_kinematics import NEUTRAL_WEIGHT_M_PER_RAD, InverseKinematicsResult
 from humoc.mocap.opensim_files import ground_reaction_columns, read_trc
 from humoc.mocap.trc_writer import write_trc
 from humoc.mocap.trial import MarkerTrajectories
@@ -39,7 +44,9 @@ from opensim_compare import (
     inverse_dynamics_tool,
     inverse_kinematics_figures,
     opensim_unavailable,
+    read_ik_setup,
     run_probe,
+    setup_problem_check,
 )
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
@@ -113,6 +120,78 @@ def test_rigid_joints_become_weld_joints(gait):
     welded = {j.get("name") for j in root.iter("WeldJoint")}
     assert {"head_weld", "upper_arm_right_weld", "forearm_left_weld"} <= welded
     assert len(root.findall(".//Coordinate")) == variant.nq == 23
+
+
+def test_ik_model_clamps_its_joints(gait):
+    """An IK model's joint coordinates are ranged by the IK's bounds and clamped, their
+    default value 0 moved into them; the other coordinates keep the model's ranges."""
+    clamp = {"knee_right_rotY": (0.0, 2.36), "hip_left_rotY": (-2.09, 0.52)}
+    root = ElementTree.fromstring(osim_text(gait.tree, clamp=clamp))
+    for coordinate in root.iter("Coordinate"):
+        name = coordinate.get("name")
+        low, high = (float(v) for v in coordinate.find("range").text.split())
+        clamped = coordinate.find("clamped").text == "true"
+        assert clamped == (name in clamp), name
+        expected = clamp.get(name, gait.tree.dofs[gait.dof_names.index(name)].position_bounds)
+        assert (low, high) == pytest.approx(expected), name
+        assert float(coordinate.find("default_value").text) == min(max(0.0, low), high)
+    with pytest.raises(ValueError, match="no DoF"):
+        osim_text(gait.tree, clamp={"wrist_rotY": (0.0, 1.0)})
+    with pytest.raises(ValueError, match="above"):
+        osim_text(gait.tree, clamp={"knee_right_rotY": (1.0, 0.0)})
+
+
+def test_effective_marker_weights_average_the_loss():
+    """A marker's effective weight is its weight times the mean of the robust loss's weight
+    of its residuals over its present frames; a dropped marker's is 0; plain least squares
+    keeps the weights."""
+    residuals = np.array(
+        [[0.0, 0.03, 0.10], [0.0, 0.06, 0.10], [0.0, np.nan, 0.10], [0.0, 0.03, 0.10]]
+    )
+    result = InverseKinematicsResult(
+        time_s=np.arange(4) / 100.0,
+        q=np.zeros((4, 1)),
+        dof_names=("x",),
+        marker_names=("A", "B", "C"),
+        residuals_m=residuals,
+        iterations=np.ones(4, dtype=int),
+        excluded_markers=("C",),
+        robust=RobustReport(DEFAULT_ROBUST),
+    )
+    weights = effective_marker_weights(result, {"B": 2.0})
+    # Cauchy at 3 cm: 1/2 at a residual of 3 cm, 1/5 at 6 cm
+    assert weights == pytest.approx({"A": 1.0, "B": 2.0 * (0.5 + 0.2 + 0.5) / 3, "C": 0.0})
+    np.testing.assert_allclose(robust_weights(np.array([0.03, 0.06]), DEFAULT_ROBUST), [0.5, 0.2])
+    plain = dataclasses.replace(result, robust=None, excluded_markers=())
+    assert effective_marker_weights(plain, {"B": 2.0}) == {"A": 1.0, "B": 2.0, "C": 1.0}
+
+
+def test_ik_setup_holds_the_weights_and_the_prior():
+    """The setup's marker tasks carry the weights (task off at 0), its coordinate tasks pull
+    the joint coordinates toward their default values at s^2 / (sum of the marker weights),
+    its files and time range are the IK folder's."""
+    weights = {"LASI": 1.0, "LELB": 0.25, "LWRA": 0.0}
+    text = ik_setup_text(weights, ("hip_right_rotY", "knee_right_rotY"), 0.02, (1.47, 4.61))
+    tool = ElementTree.fromstring(text.split("\n", 1)[1]).find("InverseKinematicsTool")
+    markers = {
+        t.get("name"): (t.find("apply").text, float(t.find("weight").text))
+        for t in tool.iter("IKMarkerTask")
+    }
+    assert markers == {"LASI": ("true", 1.0), "LELB": ("true", 0.25), "LWRA": ("false", 0.0)}
+    coordinates = list(tool.iter("IKCoordinateTask"))
+    assert [c.get("name") for c in coordinates] == ["hip_right_rotY", "knee_right_rotY"]
+    for task in coordinates:
+        assert float(task.find("weight").text) == pytest.approx(0.02**2 / 1.25, rel=1e-15)
+        assert task.find("value_type").text == "default_value"
+    assert tool.find("time_range").text == "1.47 4.61"
+    assert tool.find("model_file").text == "model.osim"
+    assert tool.find("marker_file").text == "markers.trc"
+    without = ik_setup_text(weights, ("hip_right_rotY",), 0.0, (1.47, 4.61))
+    assert "IKCoordinateTask" not in without
+    with pytest.raises(InputError, match="positive weight"):
+        ik_setup_text({"LASI": 0.0}, (), 0.02, (0.0, 1.0))
+    with pytest.raises(InputError, match="empty"):
+        ik_setup_text(weights, (), 0.02, (1.0, 1.0))
 
 
 def test_external_loads_read_back_by_humoc(tmp_path):
@@ -363,35 +442,64 @@ def test_opensim_inverse_dynamics_tool_on_the_reconstruction(pig_reconstruction,
 
 @needs_opensim
 @pytest.mark.slow
-def test_opensim_inverse_kinematics_on_the_recording(pig_reconstruction, tmp_path):
-    """InverseKinematicsTool with the exported IK model on the recording, over the stride
-    (docs/opensim.md): with humoc's neutral-pose prior as coordinate tasks, within 2 deg RMS
-    of humoc's ik.mot on every rotational DoF but those of an arm whose marker humoc's robust
-    IK dropped (3.5 deg there); without the prior, within 2.3 deg on the same DoFs but the
-    feet's roll about their long axes (which Plug-in-Gait's foot markers hardly see); and
-    within 2.5 deg of humoc's IK without priors on the same DoFs."""
+def test_ik_setup_states_humocs_problem(pig_reconstruction):
+    """The exported ik_setup.xml is humoc's IK problem in OpenSim's terms: humoc's IK of the
+    setup's problem (its constant weights and neutral-pose prior, no smoothing) ends where
+    OpenSim's IK solver, started there, stays (found: 3e-9 deg), with the same marker
+    distances."""
     results = json.loads((pig_reconstruction / "results.json").read_text())
-    ik = inverse_kinematics_figures(
-        Path(results["ik"]), WALK, tmp_path / "ik", tuple(results["stride_s"])
+    ik_folder = Path(results["ik"])
+    setup = read_ik_setup(ik_folder / "ik_setup.xml")
+    dropped = json.loads((ik_folder / "results.json").read_text())["markers_dropped"]
+    assert dropped and not set(dropped) & set(setup["marker_weights"])  # LWRA's task is off
+    assert len(setup["marker_weights"]) == 34
+    assert setup["time_range_s"] == pytest.approx(
+        read_storage(ik_folder / "ik.mot").time_s[[0, -1]]
     )
-    # An arm whose marker humoc's robust IK dropped (the Plug-in-Gait walk's LWRA) keeps fewer
-    # markers than OpenSim's plain least squares weighs the same way: its DoFs get a wider band.
-    dropped = json.loads((Path(results["ik"]) / "results.json").read_text())["markers_dropped"]
+    check = setup_problem_check(ik_folder, tuple(results["stride_s"]))
+    assert check["frames"] == 11
+    assert check["neutral_weight_m_per_rad"] == pytest.approx(NEUTRAL_WEIGHT_M_PER_RAD, rel=1e-9)
+    assert check["max_rotation_change_deg"] < 1e-5, check
+    assert check["max_translation_change_m"] < 1e-7, check
+    assert check["max_squared_marker_gap_m2"] < 1e-9, check
+    np.testing.assert_allclose(check["opensim_cost"], check["humoc_cost"], rtol=1e-9)
+
+
+@needs_opensim
+@pytest.mark.slow
+def test_opensim_inverse_kinematics_on_the_recording(pig_reconstruction, tmp_path):
+    """InverseKinematicsTool run from the exported ik_setup.xml (humoc's effective marker
+    weights, its neutral-pose prior as coordinate tasks, model.osim's joints clamped to
+    humoc's IK bounds) over the recording, against humoc's ik.mot over the stride
+    (docs/opensim.md): within 2 deg RMS on every rotational DoF (found: 1.49 deg at worst, the
+    left foot's roll). Without the coordinate tasks, the same outside the DoFs the markers
+    hardly see (the feet's roll, and the axial rotation of an arm whose wrist marker humoc
+    dropped)."""
+    results = json.loads((pig_reconstruction / "results.json").read_text())
+    ik_folder = Path(results["ik"])
+    ik = inverse_kinematics_figures(ik_folder, WALK, tmp_path / "ik", tuple(results["stride_s"]))
+    setup = ik["setup_against_ik_mot"]
+    assert len(setup["joint_rms_deg"]) == 31
+    # found 1.49 deg (ankle_left_rotX) and 0.57 deg over all; the acceptance is 2 deg
+    assert setup["worst_deg"] < 1.7, setup["joint_rms_deg"]
+    assert setup["all_rms_deg"] < 0.7, setup["joint_rms_deg"]
+    # What is left of it is OpenSim's solver on the setup's own problem (found 1.63 deg at
+    # worst), which stops a little above the minimum (found: median 0.06 %, at most 0.31 %)
+    same = ik["setup_against_humoc_of_the_setup"]
+    assert same["worst_deg"] < 1.9, same["joint_rms_deg"]
+    excess = ik["tool_cost_excess"]
+    assert 0.0 <= excess["median_percent"] < 0.1, excess
+    assert excess["max_percent"] < 0.5, excess
+    # The weights matter: with every kept marker at weight 1, the left arm's axial rotation
+    # is 3.0 deg off (found)
+    unit = ik["unit_weights_against_ik_mot"]["joint_rms_deg"]
+    assert unit["shoulder_left_rotZ"] > 2.5, unit
+    dropped = json.loads((ik_folder / "results.json").read_text())["markers_dropped"]
     sides = {"left" if name.startswith("L") else "right" for name in dropped}
-    arm = {
-        f"{joint}_{side}_{axis}"
-        for joint in ("shoulder", "elbow")
-        for side in sides
-        for axis in ("rotX", "rotY", "rotZ")
-    }
-    prior = ik["with_neutral_prior_against_ik_mot"]["joint_rms_deg"]
-    assert max(v for k, v in prior.items() if k not in arm) < 2.0, str(prior)
-    assert max([v for k, v in prior.items() if k in arm], default=0.0) < 3.5, str(prior)
-    kept = [v for k, v in prior.items() if k not in arm]
-    assert np.sqrt(np.mean(np.square(kept))) < 1.0, str(prior)
-    plain = ik["against_ik_mot"]["joint_rms_deg"]
-    rolls = {"ankle_right_rotX", "ankle_left_rotX"}
-    # Without the prior, against humoc's robust IK: 2.09 deg at worst (the right hip's flexion).
-    assert max(v for k, v in plain.items() if k not in rolls | arm) < 2.3, str(plain)
-    free = ik["against_ik_without_priors"]["joint_rms_deg"]
-    assert max(v for k, v in free.items() if k not in rolls | arm) < 2.5, str(free)
+    unseen = {"ankle_right_rotX", "ankle_left_rotX"} | {f"shoulder_{s}_rotZ" for s in sides}
+    plain = ik["without_prior_against_ik_mot"]["joint_rms_deg"]
+    # found 1.67 deg at worst outside those (ankle_left_rotY)
+    assert max(v for k, v in plain.items() if k not in unseen) < 1.9, str(plain)
+    free = ik["without_prior_against_ik_without_priors"]["joint_rms_deg"]
+    # found 1.14 deg (ankle_right_rotY)
+    assert max(v for k, v in free.items() if k not in unseen) < 1.4, str(free)

@@ -11,7 +11,8 @@ Files (all SI unless stated):
   present (like the thesis's Tables 5.1/5.2), then a row ``all`` over every fitted marker and
   frame (markers the robust IK dropped have their own row, not in ``all``).
 * ``model.bioMod``: the scaled model for biorbd; ``model.osim``: the same for OpenSim
-  (:mod:`humoc.model.osim`); ``model.json``: the same model as data
+  (:mod:`humoc.model.osim`; written by ``humoc ik``, its joint coordinates clamped to the
+  IK's bounds); ``model.json``: the same model as data
   (segments, DoFs with bounds, markers, contact points, subject, proportions), which
   :func:`load_ik_result` turns back into a :class:`humoc.model.HumanModel`.
 """
@@ -21,6 +22,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,8 +72,16 @@ def _in_file_units(result: InverseKinematicsResult, model: HumanModel) -> dict[s
     return columns
 
 
-def write_ik_folder(folder: str | Path, result: InverseKinematicsResult, model: HumanModel):
-    """Write ik.mot, ik_marker_residuals.sto, ik_residuals.csv, model.bioMod and model.json."""
+def write_ik_folder(
+    folder: str | Path,
+    result: InverseKinematicsResult,
+    model: HumanModel,
+    *,
+    clamp: Mapping[str, tuple[float, float]] | None = None,
+):
+    """Write ik.mot, ik_marker_residuals.sto, ik_residuals.csv, model.bioMod, model.osim and
+    model.json; ``clamp``: the IK's bounds of the joint DoFs, which model.osim's coordinates
+    are then clamped to (:func:`humoc.model.osim.osim_text`)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     write_storage(
@@ -101,7 +111,7 @@ def write_ik_folder(folder: str | Path, result: InverseKinematicsResult, model: 
             ["all", f"{values.mean():.6g}", f"{values.std():.6g}", f"{values.max():.6g}", ""]
         )
     write_biomod(model.tree, folder / BIOMOD_FILE, title=model.name)
-    write_osim(model.tree, folder / OSIM_FILE, model.name)
+    write_osim(model.tree, folder / OSIM_FILE, model.name, clamp)
     (folder / MODEL_FILE).write_text(json.dumps(model_to_dict(model), indent=1) + "\n")
     return folder
 

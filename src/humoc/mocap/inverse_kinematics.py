@@ -69,6 +69,11 @@ ANATOMICAL_RANGES_RAD: Mapping[str, tuple[float, float]] = {
     "middle_trunk_rotY": (-0.5, 1.0),
 }
 
+#: The default weights of the two priors of :meth:`InverseKinematics.solve` [m/rad]: toward
+#: the neutral pose, and toward the previous frame.
+NEUTRAL_WEIGHT_M_PER_RAD = 0.02
+SMOOTHING_M_PER_RAD = 0.03
+
 #: Marker group placed by Plug-in-Gait on the pelvis; used to start the first frame.
 _ROOT = "pelvis"
 
@@ -454,8 +459,8 @@ class InverseKinematics:
         first_frame_iterations: int = 200,
         tolerance: float = 1e-2,
         step_tolerance: float = 1e-4,
-        smoothing_m_per_rad: float = 0.03,
-        neutral_weight_m_per_rad: float = 0.02,
+        smoothing_m_per_rad: float = SMOOTHING_M_PER_RAD,
+        neutral_weight_m_per_rad: float = NEUTRAL_WEIGHT_M_PER_RAD,
         static_weight_m_per_rad: float = 0.0,
         robust: RobustSettings | None = None,
     ) -> InverseKinematicsResult:

@@ -18,8 +18,10 @@ the same tree. What maps to what:
   ``WeldJoint`` (``<segment>_weld``); the root (parent ``None``) hangs from ``ground``;
 * each DoF is a ``Coordinate`` named as the DoF (the columns of humoc's ``.mot`` files),
   ranged by its position bounds [rad or m], not clamped, its default value 0 moved into the
-  range; the model's coordinate set lists them in humoc's order of generalized coordinates
-  (Simbody's own mobility order may differ: address coordinates by name);
+  range (an inverse-kinematics model instead ranges and clamps its joint coordinates by the
+  IK's bounds, ``clamp``, so that OpenSim's IK keeps them where humoc's IK does); the model's
+  coordinate set lists them in humoc's order of generalized coordinates (Simbody's own
+  mobility order may differ: address coordinates by name);
 * every marker and every contact point is a ``Marker`` on its segment's body (contact points
   keep their names, e.g. ``heel_right``); no contact force elements are written: the
   reconstructed ground forces travel as external loads (``humoc.mocap.external_loads``);
@@ -28,6 +30,7 @@ the same tree. What maps to what:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -70,8 +73,8 @@ def joint_name(segment: Segment) -> str:
     return f"{segment.name}_joint"
 
 
-def _default_value(dof: DegreeOfFreedom) -> float:
-    low, high = dof.position_bounds
+def _default_value(bounds: tuple[float, float]) -> float:
+    low, high = bounds
     return min(max(0.0, low), high)
 
 
@@ -132,18 +135,26 @@ def _check_axes(segment: Segment) -> None:
         )
 
 
-def _custom_joint(joint_set, name: str, segment: Segment, dofs: tuple[DegreeOfFreedom, ...]):
+def _custom_joint(
+    joint_set,
+    name: str,
+    segment: Segment,
+    dofs: tuple[DegreeOfFreedom, ...],
+    clamp: Mapping[str, tuple[float, float]],
+):
     """A CustomJoint moving ``segment`` by ``dofs`` (all rotations, or all translations: OpenSim
-    lists a CustomJoint's rotations before its translations, humoc the other way round)."""
+    lists a CustomJoint's rotations before its translations, humoc the other way round); the
+    coordinates in ``clamp`` ranged by and clamped to its bounds."""
     joint = _child(joint_set, "CustomJoint", name=name)
     _joint_frames(joint, segment)
     coordinates = _child(joint, "coordinates")
     for dof in dofs:
         coordinate = _child(coordinates, "Coordinate", name=dof.name)
-        _child(coordinate, "default_value", _fmt(_default_value(dof)))
+        bounds = tuple(clamp.get(dof.name, dof.position_bounds))
+        _child(coordinate, "default_value", _fmt(_default_value(bounds)))
         _child(coordinate, "default_speed_value", "0")
-        _child(coordinate, "range", _vector(dof.position_bounds))
-        _child(coordinate, "clamped", "false")
+        _child(coordinate, "range", _vector(bounds))
+        _child(coordinate, "clamped", "true" if dof.name in clamp else "false")
         _child(coordinate, "locked", "false")
     _spatial_transform(joint, dofs)
 
@@ -181,15 +192,15 @@ def _split(segment: Segment) -> tuple[Segment, ...]:
     return frame, rotating
 
 
-def _joint(joint_set: ElementTree.Element, segment: Segment) -> None:
+def _joint(joint_set: ElementTree.Element, segment: Segment, clamp) -> None:
     if not segment.dofs:
         _joint_frames(_child(joint_set, "WeldJoint", name=joint_name(segment)), segment)
     elif segment.name.endswith(TRANSLATION_SUFFIX):
         _custom_joint(
-            joint_set, f"{joint_name(segment)}{TRANSLATION_SUFFIX}", segment, segment.dofs
+            joint_set, f"{joint_name(segment)}{TRANSLATION_SUFFIX}", segment, segment.dofs, clamp
         )
     else:
-        _custom_joint(joint_set, joint_name(segment), segment, segment.dofs)
+        _custom_joint(joint_set, joint_name(segment), segment, segment.dofs, clamp)
 
 
 def inertia_ellipsoid_radii(segment: Segment) -> tuple[float, float, float]:
@@ -228,14 +239,29 @@ def _check_orderable(tree: SegmentTree) -> None:
         raise ValueError("a segment lists a rotation before a translation")
 
 
-def osim_text(tree: SegmentTree, name: str = "humoc") -> str:
-    """The ``.osim`` XML of ``tree`` (format in the module doc).
+def osim_text(
+    tree: SegmentTree,
+    name: str = "humoc",
+    clamp: Mapping[str, tuple[float, float]] | None = None,
+) -> str:
+    """The ``.osim`` XML of ``tree`` (format in the module doc). ``clamp``: bounds [rad or m]
+    by DoF name for coordinates to be ranged by them and clamped (an inverse-kinematics
+    model: OpenSim's IK then keeps them within the bounds, as humoc's IK does), their default
+    value 0 moved into them.
 
     Raises:
         ValueError: a joint with an axis used twice for rotations or for translations, or more
-            than three rotations (no single CustomJoint holds it).
+            than three rotations (no single CustomJoint holds it); a ``clamp`` name that is no
+            DoF of the tree, or bounds with the lower above the upper.
     """
     _check_orderable(tree)
+    clamp = dict(clamp or {})
+    unknown = sorted(set(clamp) - set(tree.dof_names))
+    if unknown:
+        raise ValueError(f"clamp names no DoF of the tree: {', '.join(unknown)}")
+    for dof, (low, high) in clamp.items():
+        if not low <= high:
+            raise ValueError(f"clamp bounds of {dof}: lower {low} above upper {high}")
     document = ElementTree.Element("OpenSimDocument", Version=DOCUMENT_VERSION)
     model = _child(document, "Model", name=name)
     _child(model, "gravity", _vector(tree.gravity))
@@ -255,7 +281,7 @@ def osim_text(tree: SegmentTree, name: str = "humoc") -> str:
         _child(body, "inertia", _vector((*segment.inertia, 0.0, 0.0, 0.0)))
     joints = _child(_child(model, "JointSet", name="jointset"), "objects")
     for segment in split:
-        _joint(joints, segment)
+        _joint(joints, segment, clamp)
     markers = _child(_child(model, "MarkerSet", name="markerset"), "objects")
     for point in (*tree.markers, *tree.contact_points):
         marker = _child(markers, "Marker", name=point.name)
@@ -267,11 +293,17 @@ def osim_text(tree: SegmentTree, name: str = "humoc") -> str:
     return '<?xml version="1.0" encoding="UTF-8" ?>\n' + body_text + "\n"
 
 
-def write_osim(tree: SegmentTree, path: str | Path, name: str = "humoc") -> Path:
-    """Write ``tree`` as an OpenSim model to ``path`` (parent folders are created)."""
+def write_osim(
+    tree: SegmentTree,
+    path: str | Path,
+    name: str = "humoc",
+    clamp: Mapping[str, tuple[float, float]] | None = None,
+) -> Path:
+    """Write ``tree`` as an OpenSim model to ``path`` (parent folders are created);
+    ``clamp`` as in :func:`osim_text`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(osim_text(tree, _model_name(name)), encoding="utf-8")
+    path.write_text(osim_text(tree, _model_name(name), clamp), encoding="utf-8")
     return path
 
 

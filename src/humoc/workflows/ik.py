@@ -7,8 +7,10 @@ height (given, in the file, from the plates or the markers:
 from a frame of the walk when there is none: :func:`humoc.mocap.scaling.scale_model_from_walk`);
 fill short gaps and low-pass the markers; inverse kinematics of every frame; gait events from
 the force plates and the kinematics, compared with the file's; write the IK folder
-(:mod:`humoc.mocap.ik_files`: ``ik.mot`` in degrees, residuals in m, ``model.bioMod``),
-``events.csv`` (times in s) and ``results.json``.
+(:mod:`humoc.mocap.ik_files`: ``ik.mot`` in degrees, residuals in m, ``model.bioMod``,
+``model.osim``), the fitted markers as ``markers.trc`` with ``ik_setup.xml``, OpenSim's IK
+of the same problem (:mod:`humoc.mocap.ik_setup`), ``events.csv`` (times in s) and
+``results.json``.
 """
 
 from __future__ import annotations
@@ -31,9 +33,11 @@ from humoc.mocap import (
     low_pass,
 )
 from humoc.mocap.body_size import body_size
-from humoc.mocap.ik_files import write_ik_folder
+from humoc.mocap.ik_files import OSIM_FILE, write_ik_folder
 from humoc.mocap.ik_robust import DEFAULT_ROBUST
+from humoc.mocap.ik_setup import SETUP_FILE, effective_marker_weights, write_ik_setup
 from humoc.mocap.inverse_kinematics import (
+    NEUTRAL_WEIGHT_M_PER_RAD,
     InverseKinematics,
     JointRange,
     absent_marker_weights,
@@ -227,8 +231,10 @@ def ik_folder(
     for name, fraction in result.bound_warnings().items():
         reporter.result(f"warning: {name} at a bound in {100 * fraction:.0f} % of the frames")
     out.mkdir(parents=True, exist_ok=True)
-    write_ik_folder(out, result, model)
-    write_trc(out / TRC_FILE, markers.without(result.excluded_markers))
+    write_ik_folder(out, result, model, clamp=_joint_bounds(solver))
+    fitted = markers.without(result.excluded_markers)
+    write_trc(out / TRC_FILE, fitted)
+    _write_opensim_setup(out, result, solver, fitted.labels)
 
     detected = detect_gait_events(trial)
     comparisons = compare_with_file_events(detected, trial.events)
@@ -267,6 +273,35 @@ def ik_folder(
     )
     reporter.progress(f"wrote {path}")
     return summary
+
+
+def _joint_bounds(solver: InverseKinematics) -> dict[str, tuple[float, float]]:
+    """The IK's bounds of the joint DoFs (not the free pelvis), by DoF name."""
+    root = set(solver.root_dofs.tolist())
+    return {
+        name: (float(solver.bounds[k, 0]), float(solver.bounds[k, 1]))
+        for k, name in enumerate(solver.model.dof_names)
+        if k not in root
+    }
+
+
+def _write_opensim_setup(out: Path, result, solver: InverseKinematics, labels) -> Path:
+    """``ik_setup.xml``: OpenSim's IK of the problem the IK solved (:mod:`humoc.mocap.ik_setup`)
+    on ``markers.trc`` with ``model.osim``; the model's markers in the TRC that the IK did not
+    fit are written with their task off."""
+    base = dict(zip(solver.marker_names, solver.weights, strict=True))
+    weights = effective_marker_weights(result, base)
+    names = {m.name for m in solver.model.tree.markers}
+    weights.update({label: 0.0 for label in labels if label in names and label not in weights})
+    return write_ik_setup(
+        out / SETUP_FILE,
+        weights,
+        list(_joint_bounds(solver)),
+        NEUTRAL_WEIGHT_M_PER_RAD,
+        (float(result.time_s[0]), float(result.time_s[-1])),
+        model_file=OSIM_FILE,
+        marker_file=TRC_FILE,
+    )
 
 
 def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:

@@ -471,7 +471,7 @@ def test_opensim_inverse_kinematics_on_the_recording(pig_reconstruction, tmp_pat
     """InverseKinematicsTool run from the exported ik_setup.xml (humoc's effective marker
     weights, its neutral-pose prior as coordinate tasks, model.osim's joints clamped to
     humoc's IK bounds) over the recording, against humoc's ik.mot over the stride
-    (docs/opensim.md): within 2 deg RMS on every rotational DoF (found: 1.49 deg at worst, the
+    (docs/opensim.md): within 2 deg RMS on every rotational DoF (found: 1.50 deg at worst, the
     left foot's roll). Without the coordinate tasks, the same outside the DoFs the markers
     hardly see (the feet's roll, and the axial rotation of an arm whose wrist marker humoc
     dropped)."""
@@ -480,11 +480,11 @@ def test_opensim_inverse_kinematics_on_the_recording(pig_reconstruction, tmp_pat
     ik = inverse_kinematics_figures(ik_folder, WALK, tmp_path / "ik", tuple(results["stride_s"]))
     setup = ik["setup_against_ik_mot"]
     assert len(setup["joint_rms_deg"]) == 31
-    # found 1.49 deg (ankle_left_rotX) and 0.57 deg over all; the acceptance is 2 deg
+    # found 1.50 deg (ankle_left_rotX) and 0.57 deg over all; the acceptance is 2 deg
     assert setup["worst_deg"] < 1.7, setup["joint_rms_deg"]
     assert setup["all_rms_deg"] < 0.7, setup["joint_rms_deg"]
-    # What is left of it is OpenSim's solver on the setup's own problem (found 1.63 deg at
-    # worst), which stops a little above the minimum (found: median 0.06 %, at most 0.31 %)
+    # What is left of it is OpenSim's solver on the setup's own problem (found 1.64 deg at
+    # worst), which stops a little above the minimum (found: median 0.05 %, at most 0.31 %)
     same = ik["setup_against_humoc_of_the_setup"]
     assert same["worst_deg"] < 1.9, same["joint_rms_deg"]
     excess = ik["tool_cost_excess"]
@@ -498,8 +498,8 @@ def test_opensim_inverse_kinematics_on_the_recording(pig_reconstruction, tmp_pat
     sides = {"left" if name.startswith("L") else "right" for name in dropped}
     unseen = {"ankle_right_rotX", "ankle_left_rotX"} | {f"shoulder_{s}_rotZ" for s in sides}
     plain = ik["without_prior_against_ik_mot"]["joint_rms_deg"]
-    # found 1.67 deg at worst outside those (ankle_left_rotY)
+    # found 1.68 deg at worst outside those (ankle_left_rotY)
     assert max(v for k, v in plain.items() if k not in unseen) < 1.9, str(plain)
     free = ik["without_prior_against_ik_without_priors"]["joint_rms_deg"]
-    # found 1.14 deg (ankle_right_rotY)
+    # found 1.13 deg (ankle_right_rotY)
     assert max(v for k, v in free.items() if k not in unseen) < 1.4, str(free)

@@ -27,7 +27,31 @@ SUBJECTS = [
     for sex in Sex
     for group in AgeGroup
     for height, mass in ((1.50, 48.0), (1.72, 70.0), (1.95, 110.0))
+    if (sex, group) != (Sex.UNSPECIFIED, AgeGroup.ELDERLY)
 ]
+
+
+def test_unspecified_sex_takes_the_mean_of_de_levas_tables():
+    """Every fraction of the unspecified table is the mean of the female and male ones: at the
+    same height and mass, each segment's mass is the mean of the two sexes' (up to the
+    renormalisation of (2.37), 1e-4), its length the mean of theirs, its COM and radii in
+    between."""
+    tables = {sex: segment_table(Subject(sex, 1.70, 65.0)) for sex in Sex}
+    female, male, neutral = tables[Sex.FEMALE], tables[Sex.MALE], tables[Sex.UNSPECIFIED]
+    for name in neutral.segments:
+        f, m, u = female[name], male[name], neutral[name]
+        assert u.mass_kg == pytest.approx(0.5 * (f.mass_kg + m.mass_kg), rel=1e-4)
+        assert u.length_m == pytest.approx(0.5 * (f.length_m + m.length_m), rel=1e-12)
+        low, high = sorted((f.com_m / f.length_m, m.com_m / m.length_m))
+        assert low - 1e-12 <= u.com_m / u.length_m <= high + 1e-12
+    assert neutral.total_mass_kg == pytest.approx(65.0, rel=1e-12)
+    assert female["pelvis"].length_m != male["pelvis"].length_m  # the mean is not trivial
+
+
+def test_the_elderly_regression_refuses_an_unspecified_sex():
+    with pytest.raises(InputError, match="Table 2.1") as error:
+        segment_table(Subject("unspecified", 1.65, 60.0, "elderly"))
+    assert "female or male" in error.value.fix
 
 
 @pytest.mark.parametrize("subject", SUBJECTS, ids=str)

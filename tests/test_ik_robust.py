@@ -190,6 +190,7 @@ def test_ik_step_names_the_dropped_marker(walk, tmp_path, capsys):
     assert entry["marker"] == "LTIB" and 0.3 < entry["median_residual_m"] < 0.4
     assert stored["marker_rms_m"] < 0.01
     assert stored["bound_warnings"] == {}
+    assert (stored["body"]["sex"], stored["body"]["sex_source"]) == ("male", "given")
     back = load_ik_result(out).result  # what humoc reconstruct reads of the folder
     assert back.excluded_markers == ("LTIB",)
     assert np.nanmean(back.rms_m) == pytest.approx(stored["marker_rms_m"], rel=1e-3)

@@ -26,6 +26,7 @@ from humoc.mocap.scaling import (
     joint_centres,
     scale_model,
     scale_model_from_walk,
+    sex_note,
     subject_of,
 )
 from humoc.mocap.synthetic import write_synthetic_trial
@@ -356,14 +357,16 @@ def test_height_from_the_static_markers_of_the_synthetic_subject(synthetic_files
     assert estimate.value == pytest.approx(static.height_m, rel=0.04)
 
 
-def test_sex_is_required_where_the_file_does_not_store_it(tmp_path, synthetic_files):
+def test_a_sex_neither_given_nor_stored_is_unspecified_and_said(tmp_path, synthetic_files):
     walk = load_trial(synthetic_files["walk"])
     assert walk.sex in ("female", "male")  # the synthetic C3D stores it
     assert subject_of(walk, None, None, None).sex == walk.sex
+    assert sex_note(subject_of(walk, None, None, None)) is None
+    assert subject_of(walk, None, None, "male").sex == "male"
     plain = load_trial(write_trc(tmp_path / "plain.trc", list(PIG_LOWER), _frames(PIG_LOWER, 5)))
-    with pytest.raises(InputError, match="sex") as error:
-        subject_of(plain, 70.0, 1.75, None)
-    assert "--sex female or --sex male" in error.value.fix
+    subject = subject_of(plain, 70.0, 1.75, None)
+    assert subject.sex == "unspecified"
+    assert "--sex female or --sex male" in sex_note(subject)
 
 
 # ---------------------------------------------------------------- walking check, scaling

@@ -136,3 +136,37 @@ DE_LEVA: dict[Sex, DeLevaReference] = {
         },
     ),
 }
+
+
+def _sex_averaged(first: DeLevaReference, second: DeLevaReference) -> DeLevaReference:
+    """humoc's table for a subject of unspecified sex: every fraction (segment length and foot
+    height per body height, mass, COM and radii fractions) the mean of the two tables', on
+    the mean reference height and mass. The mass fractions still sum to the same total."""
+    height = 0.5 * (first.body_height_m + second.body_height_m)
+
+    def per_height(value_a: float, value_b: float) -> float:
+        return 0.5 * (value_a / first.body_height_m + value_b / second.body_height_m) * height
+
+    segments = {}
+    for name, a in first.segments.items():
+        b = second.segments[name]
+        segments[name] = DeLevaSegment(
+            length_m=per_height(a.length_m, b.length_m),
+            mass_fraction=0.5 * (a.mass_fraction + b.mass_fraction),
+            com_fraction_from_origin=0.5
+            * (a.com_fraction_from_origin + b.com_fraction_from_origin),
+            origin=a.origin,
+            other_end=a.other_end,
+            radii_fractions=tuple(
+                0.5 * (x + y) for x, y in zip(a.radii_fractions, b.radii_fractions, strict=True)
+            ),
+        )
+    return DeLevaReference(
+        body_height_m=height,
+        body_mass_kg=0.5 * (first.body_mass_kg + second.body_mass_kg),
+        foot_height_m=per_height(first.foot_height_m, second.foot_height_m),
+        segments=segments,
+    )
+
+
+DE_LEVA[Sex.UNSPECIFIED] = _sex_averaged(DE_LEVA[Sex.FEMALE], DE_LEVA[Sex.MALE])

@@ -263,8 +263,18 @@ class SegmentTable:
 
 
 def coefficients_for(subject: Subject) -> AgeingCoefficients:
-    """Table 2.1 coefficients for an elderly subject, ones for an adult."""
+    """Table 2.1 coefficients for an elderly subject, ones for an adult.
+
+    Raises:
+        InputError: an elderly subject of unspecified sex.
+    """
     if subject.age_group is AgeGroup.ELDERLY:
+        if subject.sex not in ELDERLY_COEFFICIENTS:
+            raise InputError(
+                "sex",
+                "the elderly regression (Table 2.1) has female and male coefficients only",
+                "give the subject's sex (female or male)",
+            )
         return ELDERLY_COEFFICIENTS[subject.sex]
     return ADULT_COEFFICIENTS
 

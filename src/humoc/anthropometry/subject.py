@@ -10,8 +10,14 @@ from humoc.errors import InputError
 
 
 class Sex(StrEnum):
+    """Which of de Leva's tables scales the segments. ``UNSPECIFIED``: the subject's sex is not
+    known; the segments then follow the mean of the female and male tables
+    (:data:`humoc.anthropometry.de_leva.DE_LEVA`), and the elderly regression, which has
+    coefficients for each sex only, refuses it."""
+
     FEMALE = "female"
     MALE = "male"
+    UNSPECIFIED = "unspecified"
 
 
 class AgeGroup(StrEnum):
@@ -31,9 +37,16 @@ def parse_sex(value: str | Sex, field: str = "sex") -> Sex:
     if isinstance(value, Sex):
         return value
     text = str(value).strip().lower()
-    aliases = {"f": Sex.FEMALE, "female": Sex.FEMALE, "m": Sex.MALE, "male": Sex.MALE}
+    aliases = {
+        "f": Sex.FEMALE,
+        "female": Sex.FEMALE,
+        "m": Sex.MALE,
+        "male": Sex.MALE,
+        "unspecified": Sex.UNSPECIFIED,
+        "unknown": Sex.UNSPECIFIED,
+    }
     if text not in aliases:
-        raise InputError(field, f"unknown sex {value!r}", "use 'female' or 'male'")
+        raise InputError(field, f"unknown sex {value!r}", "use 'female', 'male' or 'unspecified'")
     return aliases[text]
 
 

@@ -23,7 +23,7 @@ Layout (``COHORT_DIR``; names are case-insensitive where a rule reads them)::
   ``.sto``) beside it, or the only ``.mot`` of a folder with a single TRC trial.
 * **Mass, height** [kg, m]: the cohort file's, else the trial's (C3D ``PROCESSING``), else
   the static trial's. **Sex** (which de Leva table scales the segments): the cohort file's,
-  else the trial's; a trial with neither fails, asking for a ``sex`` entry.
+  else the trial's; with neither, ``unspecified`` (the mean of de Leva's two tables, reported).
 
 ``cohort.json``: ``{"defaults": {...}, "subjects": {"S01": {...}}, "trials": {"S01/walk1":
 {...}}}``, each entry with any of ``subject, mass_kg, height_m, sex, static, forces, frames``

@@ -50,7 +50,7 @@ def add_subject(parser: argparse.ArgumentParser) -> None:
         choices=sorted(PRESETS),
         help="a named subject: " + ", ".join(PRESETS),
     )
-    group.add_argument("--sex", help="female or male")
+    group.add_argument("--sex", help="female, male or unspecified (the mean of both tables)")
     group.add_argument("--height", type=float, metavar="M", help="body height [m]")
     group.add_argument("--mass", type=float, metavar="KG", help="body mass [kg]")
     group.add_argument(

@@ -36,7 +36,9 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "--height", type=float, metavar="M", help="body height (default: the file's, else markers')"
     )
     parser.add_argument(
-        "--sex", choices=("female", "male"), help="de Leva table (default: the file's)"
+        "--sex",
+        choices=("female", "male", "unspecified"),
+        help="de Leva table (default: the file's, else the mean of both, reported)",
     )
     parser.add_argument(
         "--marker-map", metavar="FILE", help="JSON/CSV renaming of labels, or a bundled map name"

@@ -49,7 +49,11 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument("--ik", type=Path, metavar="DIR", help="use this humoc ik folder")
     parser.add_argument("--mass", type=float, metavar="KG", help="body mass (default: file's)")
     parser.add_argument("--height", type=float, metavar="M", help="body height (default: file's)")
-    parser.add_argument("--sex", choices=("female", "male"), help="default: the file's")
+    parser.add_argument(
+        "--sex",
+        choices=("female", "male", "unspecified"),
+        help="de Leva table (default: the file's, else the mean of both, reported)",
+    )
     parser.add_argument("--marker-map", metavar="FILE", help="label renaming (see humoc ik)")
     parser.add_argument("--marker-set", metavar="NAME|FILE", help="marker set (see humoc ik)")
     parser.add_argument(

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from humoc.anthropometry import SegmentParameters, Subject, segment_table
+from humoc.anthropometry import SegmentParameters, Sex, Subject, segment_table
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap.inverse_kinematics import InverseKinematics, InverseKinematicsResult
@@ -177,16 +177,12 @@ def static_pose(trial: Trial) -> dict[str, np.ndarray]:
 def subject_of(
     trial: Trial, mass_kg: float | None, height_m: float | None, sex: str | None, name: str = ""
 ) -> Subject:
-    """The subject from the given values or the trial's; InputError naming the file if none
-    (the sex too: de Leva's female and male tables differ)."""
+    """The subject from the given values or the trial's; InputError naming the file when
+    neither gives the mass or the height. A sex neither given nor stored is
+    :attr:`Sex.UNSPECIFIED` (the mean of de Leva's tables; :func:`sex_note` says so)."""
     sex = sex if sex is not None else trial.sex
     if sex is None:
-        raise InputError(
-            "sex",
-            "the trial does not store the subject's sex and none was given",
-            "give --sex female or --sex male (it selects de Leva's segment tables)",
-            trial.source,
-        )
+        sex = Sex.UNSPECIFIED
     mass = mass_kg if mass_kg is not None else trial.mass_kg
     height = height_m if height_m is not None else trial.height_m
     for field_name, value, flag in (("mass", mass, "--mass KG"), ("height", height, "--height M")):
@@ -198,6 +194,17 @@ def subject_of(
                 trial.source,
             )
     return Subject(sex=sex, height_m=height, mass_kg=mass, name=name)
+
+
+def sex_note(subject: Subject) -> str | None:
+    """What to tell the user when the subject's sex is not known, else None."""
+    if subject.sex is not Sex.UNSPECIFIED:
+        return None
+    return (
+        "sex: unspecified (neither given nor stored in the file): segment masses and lengths "
+        "from the mean of de Leva's female and male tables; give --sex female or --sex male "
+        "to use the subject's"
+    )
 
 
 def _unit(vector: np.ndarray) -> np.ndarray:
@@ -316,8 +323,8 @@ def scale_model(
     Args:
         static: the static trial, labels renamed to the model's marker names.
         mass_kg, height_m: the subject's; default the trial's (``Trial.mass_kg``/``height_m``).
-        sex: selects de Leva's female or male tables for the masses and default lengths;
-            required (None takes ``static.sex``, an InputError when the file has none).
+        sex: selects de Leva's female or male tables for the masses and default lengths
+            (None takes ``static.sex``, :attr:`Sex.UNSPECIFIED` when the file has none).
         measurements: knee and ankle widths; default from the C3D file when it stores them,
             else anthropometric defaults.
         attach: trial labels the model has no marker for, mapped to the segment they are on

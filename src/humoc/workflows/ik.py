@@ -21,6 +21,7 @@ from typing import Literal
 
 import numpy as np
 
+from humoc.anthropometry.subject import Sex, parse_sex
 from humoc.errors import InputError
 from humoc.mocap import (
     PLUG_IN_GAIT,
@@ -42,7 +43,7 @@ from humoc.mocap.inverse_kinematics import (
     window,
 )
 from humoc.mocap.loading import loading_notes
-from humoc.mocap.scaling import scale_model, scale_model_from_walk, subject_of
+from humoc.mocap.scaling import scale_model, scale_model_from_walk, sex_note, subject_of
 from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind, build_gait_model
 from humoc.options import choice
@@ -94,8 +95,9 @@ class IKSettings:
     Attributes:
         mass_kg: body mass [kg] (default: the file's, else what the plates weigh).
         height_m: body height [m] (default: the file's, else from the markers).
-        sex: ``"female"`` or ``"male"``: which de Leva table scales the segment masses;
-            None takes the file's (an InputError when it stores none).
+        sex: ``"female"``, ``"male"`` or ``"unspecified"``: which de Leva table scales
+            the segment masses; None takes the file's, else unspecified (the mean of the
+            two tables, reported).
         marker_map: a marker set (a bundled set's name or a JSON definition,
             :mod:`humoc.mocap.marker_definitions`), or a JSON/CSV file renaming the trial's
             labels, or a bundled map's name; None recognises the set from the labels.
@@ -125,8 +127,8 @@ class IKSettings:
         joint_range = choice(JointRange, self.joint_range, "--range", also=(AUTO_RANGE,))
         object.__setattr__(self, "joint_range", joint_range)
         object.__setattr__(self, "body", choice(IKBody, self.body, "--body"))
-        if self.sex not in (None, "female", "male"):
-            raise InputError("--sex", f"unknown sex {self.sex!r}", "use female or male")
+        if self.sex is not None:
+            object.__setattr__(self, "sex", str(parse_sex(self.sex, "--sex")))
         if not self.cutoff_hz >= 0:
             raise InputError("--cutoff", f"must be 0 or positive, got {self.cutoff_hz}")
 
@@ -172,6 +174,9 @@ def ik_folder(
         )
     )
     subject = subject_of(static_trial or trial, mass_kg, height_m, sex or trial.sex)
+    unspecified = sex_note(subject)
+    if unspecified:
+        reporter.result(f"warning: {unspecified}")
     weights = lower_body_weights(build_gait_model(subject)) if lower else None
     reporter.progress(f"scaling from {static or 'the walk (no static trial)'} ...")
     scale = scale_model if static_trial is not None else scale_model_from_walk
@@ -257,6 +262,10 @@ def ik_folder(
     if widened:
         summary["joint_range_widened_for"] = widened
     summary["body"] = size.to_dict()
+    summary["body"]["sex"] = str(subject.sex)
+    summary["body"]["sex_source"] = (
+        "given" if sex else "file" if subject.sex is not Sex.UNSPECIFIED else "unspecified"
+    )
     summary["marker_set"] = None if trial.marker_set is None else trial.marker_set.to_dict()
     summary["loading_notes"] = loading_notes(trial) + loading_notes(static_trial)
     path = write_results(out, NAME, summary)

@@ -27,12 +27,12 @@ from humoc.errors import InputError
 from humoc.mocap import Side, read_storage
 from humoc.mocap.external_loads import AppliedLoad, write_external_loads
 from humoc.mocap.ik_robust import DEFAULT_ROBUST, RobustReport, robust_weights
-from humoc.mocap.ik_setup import effective_marker_weights, ik_setup_text
+from humoc.mocap.ik_setup import effective_marker_weights, ik_setup_text, write_ik_setup
 from humoc.mocap.inverse_kinematics import NEUTRAL_WEIGHT_M_PER_RAD, InverseKinematicsResult
 from humoc.mocap.opensim_files import ground_reaction_columns, read_trc
 from humoc.mocap.trc_writer import write_trc
 from humoc.mocap.trial import MarkerTrajectories
-from humoc.model import build_gait_model, build_sts_model, prosthetic_variant
+from humoc.model import DofKind, build_gait_model, build_sts_model, prosthetic_variant
 from humoc.model.osim import TRANSLATION_SUFFIX, osim_text, write_osim
 from humoc.ocp.solution import PhaseSolution, Solution
 from humoc.studies.gait_reconstruction import ReconstructionResult
@@ -190,8 +190,10 @@ def test_ik_setup_holds_the_weights_and_the_prior():
     assert "IKCoordinateTask" not in without
     with pytest.raises(InputError, match="positive weight"):
         ik_setup_text({"LASI": 0.0}, (), 0.02, (0.0, 1.0))
-    with pytest.raises(InputError, match="empty"):
-        ik_setup_text(weights, (), 0.02, (1.0, 1.0))
+    with pytest.raises(InputError, match="ends before"):
+        ik_setup_text(weights, (), 0.02, (1.0, 0.99))
+    single = ElementTree.fromstring(ik_setup_text(weights, (), 0.02, (1.0, 1.0)).split("\n", 1)[1])
+    assert single.find(".//time_range").text == "1.0 1.0"  # one frame
 
 
 def test_external_loads_read_back_by_humoc(tmp_path):
@@ -399,6 +401,67 @@ def test_opensim_applies_the_exported_loads_as_humoc(gait, tmp_path):
         }
     )
     np.testing.assert_allclose(response["forces"], humoc, atol=1e-6 * np.abs(humoc).max())
+
+
+def _ik_folder_of_poses(model, poses, folder, weights, shift=None) -> Path:
+    """An IK folder OpenSim can run: model.osim (the joints clamped to their bounds),
+    markers.trc placed by the model at ``poses`` (n, nq) at 100 Hz (``shift``: marker name
+    and displacement [m] added to it) and ik_setup.xml with ``weights`` and no prior."""
+    functions = ModelFunctions(model)
+    names = [m.name for m in model.tree.markers]
+    columns = [functions.point_index(n) for n in names]
+    positions = np.stack([np.asarray(functions.marker_positions(q))[:, columns].T for q in poses])
+    if shift is not None:
+        positions[:, names.index(shift[0])] += shift[1]
+    folder.mkdir()
+    write_trc(folder / "markers.trc", MarkerTrajectories(tuple(names), positions, 100.0, 0.0))
+    joints = {d.name: d.position_bounds for d in model.tree.dofs if not d.name.startswith("pelvis")}
+    write_osim(model.tree, folder / "model.osim", model.name, clamp=joints)
+    time = (0.0, (len(poses) - 1) / 100.0)
+    write_ik_setup(folder / "ik_setup.xml", {n: weights.get(n, 1.0) for n in names}, [], 0.0, time)
+    return folder
+
+
+@needs_opensim
+def test_ik_setup_runs_in_opensim_from_its_folder(gait, tmp_path):
+    """OpenSim's IK tool run from a written setup (its model and markers named relative to
+    its folder) on markers the model itself placed finds the poses that placed them, to
+    OpenSim's own convergence (found: 2.2 deg at worst, in the feet's, hips' and arms' axial
+    rotations, where its solver stops early; humoc's IK of the same TRC: 5e-4 deg); a marker
+    whose task is off changes nothing however far it is moved, one at weight 1 pulls the
+    fit."""
+    low, high = np.array([d.position_bounds for d in gait.tree.dofs]).T
+    middle = np.clip(0.0, low, high)
+    middle[gait.dof_names.index("pelvis_transZ")] = 0.9
+    amplitude = np.random.default_rng(7).uniform(-0.15, 0.15, gait.nq)
+    time = np.arange(5) / 100.0
+    poses = middle + amplitude * np.sin(4.0 * np.pi * time)[:, None]
+    poses = np.clip(poses, low + 0.05, high - 0.05)
+    moved = ("LWRA", np.array([0.1, 0.0, 0.0]))
+    runs = {}
+    for name, weights, shift in (
+        ("exact", {"LWRA": 0.0}, None),
+        ("moved, task off", {"LWRA": 0.0}, moved),
+        ("moved, weight 1", {}, moved),
+    ):
+        folder = _ik_folder_of_poses(gait, poses, tmp_path / name, weights, shift)
+        response = run_probe(
+            {
+                "task": "inverse_kinematics_setup",
+                "setup": str(folder / "ik_setup.xml"),
+                "out": str(tmp_path / f"{name}.mot"),
+            }
+        )
+        motion = read_storage(response["file"])
+        np.testing.assert_allclose(motion.time_s, time, atol=1e-9)
+        runs[name] = np.column_stack([motion.columns[d] for d in gait.dof_names])
+    rotation = np.array([d.kind is DofKind.ROTATION for d in gait.tree.dofs])
+    truth = np.where(rotation, np.degrees(poses), poses)
+    error = np.abs(runs["exact"] - truth)
+    assert error[:, rotation].max() < 2.5  # degrees
+    assert error[:, ~rotation].max() < 1e-3  # metres
+    np.testing.assert_allclose(runs["moved, task off"], runs["exact"], atol=1e-9)
+    assert np.abs(runs["moved, weight 1"] - runs["exact"])[:, rotation].max() > 1.0
 
 
 # --- the Plug-in-Gait walk: reconstruction, then OpenSim's ID and IK ------------------------

@@ -89,8 +89,8 @@ def ik_setup_text(
     relative to the setup's folder.
 
     Raises:
-        InputError: no marker with a positive weight, a negative or non-finite weight, an
-            empty time range.
+        InputError: no marker with a positive weight, a negative or non-finite weight, a
+            time range that ends before it starts (a single frame is start = end).
     """
     values = np.array(list(marker_weights.values()), dtype=float)
     if values.size == 0 or not np.all(np.isfinite(values)) or np.any(values < 0):
@@ -98,8 +98,8 @@ def ik_setup_text(
     total = float(values.sum())
     if total <= 0:
         raise InputError("marker weights", "no marker has a positive weight")
-    if not time_range_s[1] > time_range_s[0]:
-        raise InputError("time range", f"{time_range_s} is empty")
+    if not (np.all(np.isfinite(time_range_s)) and time_range_s[1] >= time_range_s[0]):
+        raise InputError("time range", f"{time_range_s} ends before it starts")
     if not (np.isfinite(neutral_weight_m_per_rad) and neutral_weight_m_per_rad >= 0):
         raise InputError("neutral weight", f"must be 0 or positive, got {neutral_weight_m_per_rad}")
     document = ElementTree.Element("OpenSimDocument", Version=DOCUMENT_VERSION)
@@ -133,8 +133,25 @@ def ik_setup_text(
     )
 
 
-def write_ik_setup(path: str | Path, *args, **kwargs) -> Path:
-    """Write :func:`ik_setup_text` (same arguments) to ``path``; returns the path."""
+def write_ik_setup(
+    path: str | Path,
+    marker_weights: Mapping[str, float],
+    joint_coordinates: Sequence[str],
+    neutral_weight_m_per_rad: float,
+    time_range_s: tuple[float, float],
+    *,
+    model_file: str = "model.osim",
+    marker_file: str = "markers.trc",
+) -> Path:
+    """Write :func:`ik_setup_text` of the same arguments to ``path``; returns the path."""
     path = Path(path)
-    path.write_text(ik_setup_text(*args, **kwargs) + "\n")
+    text = ik_setup_text(
+        marker_weights,
+        joint_coordinates,
+        neutral_weight_m_per_rad,
+        time_range_s,
+        model_file=model_file,
+        marker_file=marker_file,
+    )
+    path.write_text(text + "\n")
     return path

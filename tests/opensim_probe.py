@@ -128,14 +128,14 @@ def inverse_dynamics_tool(request: dict) -> dict:
 
 
 def inverse_kinematics_setup(request: dict) -> dict:
-    """``InverseKinematicsTool`` run from a setup file as the GUI and ``opensim-cmd`` run it
-    (its file names relative to its folder), writing its motion to ``out`` instead;
+    """``InverseKinematicsTool`` run from a setup file (its model and marker file names taken
+    relative to its folder), writing its motion to ``out`` instead;
     ``without_coordinate_tasks``: the setup's coordinate tasks off; ``unit_marker_weights``:
     every applied marker task at weight 1."""
     setup = Path(request["setup"]).resolve()
     out = Path(request["out"]).resolve()
     tool = opensim.InverseKinematicsTool(str(setup))
-    # its file names relative to its folder, as the GUI and opensim-cmd take them
+    # the file names relative to the setup's folder, whatever the working folder
     tool.set_model_file(str(setup.parent / tool.get_model_file()))
     tool.setMarkerDataFileName(str(setup.parent / tool.getMarkerDataFileName()))
     tasks = tool.getIKTaskSet()

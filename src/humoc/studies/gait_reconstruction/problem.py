@@ -46,6 +46,13 @@ from humoc.studies.gait_reconstruction.foot_contacts import (
     forefoot_contact_axes,
     hallux_at_metatarsals,
 )
+from humoc.studies.gait_reconstruction.foot_slip import contact_slip
+from humoc.studies.gait_reconstruction.heel_contact import (
+    TAKES_LOAD_OF_HEEL_STRIKE,
+    HeelContact,
+    fit_heel_strike_points,
+    heel_windows,
+)
 from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
@@ -99,11 +106,13 @@ class ReconstructionSettings:
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
     forefoot_contact: ForefootContact = ForefootContact.HINGE  # SOLE: the thesis's
+    heel_contact: HeelContact = HeelContact.ANKLE  # FITTED: the heel-strike point
 
     def __post_init__(self):
         for name, kind in (
             ("sequence", StageSequence),
             ("forefoot_contact", ForefootContact),
+            ("heel_contact", HeelContact),
             ("formulation", Formulation),
         ):
             value = choice(kind, getattr(self, name), name.replace("_", " "))
@@ -197,6 +206,16 @@ class GaitReconstruction:
             }
         else:
             forefoot = {"forefoot": forefoot_contact_axes(self.functions, Side.RIGHT)}
+        self.heel_strike_points: dict[str, dict] = {}
+        if self.settings.heel_contact is HeelContact.FITTED:
+            self.model, self.heel_strike_points = fit_heel_strike_points(
+                self.model,
+                self.ik_q,
+                self.ik_time_s,
+                heel_windows(self.stride_event_sets, self.stride_contact_times_s),
+            )
+            self.functions = ModelFunctions(self.model)
+            forefoot["heel"] = (("heelstrike", "xyz"),)
         self.stages = ()
         for index, (e, times) in enumerate(
             zip(self.stride_event_sets, self.stride_contact_times_s, strict=True)
@@ -215,6 +234,8 @@ class GaitReconstruction:
                 )
             self.stages += stages
         self.start_s = first
+        #: how far the IK moves each contact point where the stages hold it still
+        self.ik_contact_slip = contact_slip(self.functions, self.ik_time_s, self.ik_q, self.stages)
         self.reference = Reference.fit(
             self.ik_time_s,
             self.ik_q,
@@ -504,7 +525,8 @@ class GaitReconstruction:
             kept = {c.point for c in stage.contacts() if not c.point.endswith(f"_{a}")}
         for contact in stage.contacts():
             kind, _, side = contact.point.rpartition("_")
-            hinge = f"{HINGE_OF[kind]}_{side}" if kind in HINGE_OF else None
+            taker = HINGE_OF.get(kind) or TAKES_LOAD_OF_HEEL_STRIKE.get(kind)
+            hinge = f"{taker}_{side}" if taker else None
             if contact.point not in kept and hinge not in kept:  # a hinge takes a sole's load
                 add(lambda n, p=contact.point: n.contact_force(p, "z"), 0.0, 0.0)
         if after is not None and after.spec.impact:

@@ -10,6 +10,7 @@ import numpy as np
 from humoc.mocap import GaitEvent, Side
 from humoc.ocp import Solution
 from humoc.ocp.interval_errors import IntervalErrors, errors_summary, problem_interval_errors
+from humoc.studies.gait_reconstruction.foot_slip import slip_summary
 from humoc.studies.gait_reconstruction.stages import _axis
 from humoc.studies.result import StudyResult
 
@@ -175,6 +176,12 @@ class ReconstructionResult(StudyResult):
             "contact_point_shifts_m": study.contact_shifts_m,
             "forefoot_contact": study.settings.forefoot_contact,
             "forefoot_hinges": study.hinges,
+            "heel_contact": study.settings.heel_contact,
+            "heel_strike_points": study.heel_strike_points,
+            "ik_contact_slip": {
+                **slip_summary(study.ik_contact_slip),
+                "spans": [span.as_dict() for span in study.ik_contact_slip],
+            },
             "bounds": {
                 "torque_limit_nm": study.settings.torque_limit_nm,
                 "velocity_limit": float(max(abs(b) for d in dofs for b in d.velocity_bounds)),

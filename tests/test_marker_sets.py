@@ -16,7 +16,13 @@ import pytest
 from humoc.cli.main import EXIT_BAD_INPUT, main
 from humoc.errors import InputError
 from humoc.mocap import ForcePlateRecord, load_trial
-from humoc.mocap.body_size import body_size, check_walking, height_from_markers, mass_from_plates
+from humoc.mocap.body_size import (
+    body_size,
+    check_walking,
+    height_from_markers,
+    mass_from_plates,
+    mass_from_supported_frames,
+)
 from humoc.mocap.inverse_kinematics import InverseKinematics
 from humoc.mocap.labels import merge_duplicates, normalise_label
 from humoc.mocap.marker_definitions import bundled_marker_sets, resolve_markers
@@ -317,11 +323,16 @@ def synthetic_files(tmp_path_factory):
 
 
 def test_body_mass_from_the_plates_of_a_synthetic_walk_within_one_percent(synthetic_files):
+    """Both estimators of a walk weigh the generating mass within 1 %: the stride impulse
+    (chosen: three clean plate stances) and the plate-supported frames (its fallback)."""
     walk = load_trial(synthetic_files["walk"])
     estimate = mass_from_plates(walk)
-    assert estimate is not None and estimate.method.startswith("plate-supported")
+    assert estimate is not None and estimate.method.startswith("stride impulse")
     assert estimate.value == pytest.approx(walk.mass_kg, rel=0.01)
-    assert estimate.frames > 50
+    supported = mass_from_supported_frames(walk)
+    assert supported.method.startswith("plate-supported")
+    assert supported.value == pytest.approx(walk.mass_kg, rel=0.01)
+    assert supported.frames > 50
     stripped = dataclasses.replace(walk, mass_kg=None, mass_source=None)
     size = body_size(stripped, None, None, 1.75)
     assert size.mass_source == "force plates" and size.height_source == "given"
@@ -449,7 +460,8 @@ def test_the_lab_recordings_are_recognised(name):
     [
         ("labs/c3dorg_vicon_cgm24_walk.c3d", 0.02),
         ("gait_multistride/btk_FunctionalWalk.c3d", 0.02),
-        ("gait_multistride/btk_FunctionalStatic.c3d", 0.01),
+        # FP3 reads -10.7 N unloaded; with that offset removed the plates weigh 60.7 kg
+        ("gait_multistride/btk_FunctionalStatic.c3d", 0.015),
         ("gait_fullbody/btk_PiG_Calibration-FlatFoot-Full.c3d", 0.03),
         ("gait_fullbody/btk_PiG_Motion-FlatFoot-Full.c3d", 0.05),
         ("gait_multistride/c3dparser_RCH.08.c3d", 0.05),

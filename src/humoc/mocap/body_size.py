@@ -6,6 +6,18 @@ that a walking trial is one.
 * *Quiet standing*: the longest stretch of at least :data:`QUIET_WINDOW_S` in which the summed
   vertical plate force varies by less than :data:`QUIET_VARIATION` (coefficient of variation)
   and exceeds 200 N: m = mean(F_z) / g, spread = std(F_z) / g.
+* Otherwise the *stride impulse* of a walk (:func:`mass_from_stride_impulse`): over one stride
+  of steady walking the vertical momentum returns to its value, so the vertical impulse of
+  the ground on both feet is m g T (T the stride time). One whole stance of each foot, each a
+  clean strike on its plate (heel strike to toe off inside the recording, the foot's heel and
+  toe markers within the margin of the plate's corners, the other foot not on that plate:
+  :mod:`humoc.mocap.plate_geometry`), together carry that impulse, so
+  m = (J_left + J_right) / (g T) for each pair of such stances of opposite feet taken one
+  after the other. T is the mean of the strides (heel strike to heel strike and toe off to
+  toe off of the same foot, both events from the plates or both from the kinematics) that
+  begin or end at those stances' events, after dropping those
+  more than :data:`STRIDE_TOLERANCE` from their median (spurious kinematic events); m is the
+  mean over pairs, the spread the standard deviation of m over every pair and stride taken.
 * Otherwise *plate-supported frames* of a walk: the frames in which every foot is either in
   swing or on a force plate (stance from the gait events of :func:`detect_gait_events`, on a
   plate from :func:`plate_contacts`). There the plates measure the whole support, so
@@ -23,15 +35,24 @@ stand in for it (``"walk markers"``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from humoc.errors import InputError
-from humoc.mocap.events import detect_gait_events, plate_contacts
+from humoc.mocap.events import (
+    DEFAULT_THRESHOLD_N,
+    MERGE_WINDOW_S,
+    detect_gait_events,
+    force_plate_events,
+    kinematic_events,
+    plate_contacts,
+)
 from humoc.mocap.gaps import fill_gaps, low_pass
+from humoc.mocap.plate_geometry import StrikeCheck, check_strike
 from humoc.mocap.plates import resample_force_plate
-from humoc.mocap.trial import EventKind, Side, Trial
+from humoc.mocap.trial import EventKind, GaitEvent, Side, Trial
 from humoc.model import STANDARD_GRAVITY_M_S2
 
 QUIET_WINDOW_S = 0.5
@@ -40,6 +61,15 @@ QUIET_VARIATION = 0.02
 MIN_SUPPORTED_FRAMES = 10
 #: A walking trial's pelvis must travel at least this far [m] (half a stride).
 MIN_WALK_DISTANCE_M = 0.5
+#: Strides farther than this fraction from the median of those found are dropped.
+STRIDE_TOLERANCE = 0.2
+#: A stance longer than this fraction of the stride is no single foot's (two feet in turn).
+MAX_STANCE_FRACTION = 0.8
+#: Events closer than this [s] to a stance's own are not the next stride's.
+_MIN_STRIDE_S = 0.25
+#: The impulse is integrated this far [s] beyond a contact's threshold crossings.
+_IMPULSE_PAD_S = 0.02
+_PREFIX = {Side.LEFT: "L", Side.RIGHT: "R"}
 _PELVIS = ("LASI", "RASI", "LPSI", "RPSI", "SACR")
 _HEIGHT_RATIOS = ((("LFHD", "RFHD", "LBHD", "RBHD"), 0.96, "head"), (("C7",), 0.87, "C7"))
 _ASIS_RATIO = 0.58
@@ -54,6 +84,7 @@ class BodySizeEstimate:
     source: str  # "force plates" or "static markers"
     method: str
     frames: int
+    details: tuple[str, ...] = ()
 
     def describe(self, unit: str) -> str:
         return (
@@ -68,6 +99,7 @@ class BodySizeEstimate:
             "source": self.source,
             "method": self.method,
             "frames": self.frames,
+            "details": list(self.details),
         }
 
 
@@ -140,8 +172,196 @@ def _supported(trial: Trial) -> np.ndarray:
     return covered
 
 
+@dataclass(frozen=True)
+class PlateStance:
+    """One foot's whole stance on one plate (heel strike to toe off inside the recording).
+
+    ``impulse_ns`` is the vertical impulse [N s] of the plate over the contact; ``check`` the
+    clean-strike check (:func:`humoc.mocap.plate_geometry.check_strike`) of the foot's heel
+    and toe markers; ``reason`` why the stance does not count for the stride impulse, else
+    None.
+    """
+
+    plate: str
+    foot: Side
+    start_s: float
+    end_s: float
+    impulse_ns: float
+    check: StrikeCheck
+    reason: str | None
+
+
+def _stance_mask(events: Sequence[GaitEvent], side: Side, time: np.ndarray) -> np.ndarray:
+    """Frames in which one foot is in stance by its events (before its first event: stance if
+    that is a toe off; after its last: stance if that is a heel strike)."""
+    own = sorted((e.time_s, e.kind) for e in events if e.side is side)
+    mask = np.zeros(len(time), bool)
+    if not own:
+        return mask
+    start = -np.inf if own[0][1] is EventKind.TOE_OFF else None
+    for t, kind in own:
+        if kind is EventKind.HEEL_STRIKE:
+            start = t if start is None else start
+        elif start is not None:
+            mask |= (time >= start) & (time <= t)
+            start = None
+    if start is not None:
+        mask |= time >= start
+    return mask
+
+
+def _foot_points(trial: Trial, side: Side, frames: np.ndarray) -> dict[str, np.ndarray]:
+    markers = trial.markers
+    labels = [f"{_PREFIX[side]}{name}" for name in ("HEE", "TOE")]
+    return {label: markers[label][frames] for label in labels if label in markers.labels}
+
+
+def plate_stances(trial: Trial, events: Sequence[GaitEvent]) -> list[PlateStance]:
+    """Every foot contact on a plate that is a whole stance, with its impulse and its
+    clean-strike check (margin
+    :data:`humoc.mocap.plate_geometry.CLEAN_STRIKE_MARGIN_M`); sorted by time."""
+    plates = {plate.name: plate for plate in trial.force_plates}
+    time = trial.markers.time_s
+    stance = {side: _stance_mask(events, side, time) for side in Side}
+    stances = []
+    for contact in plate_contacts(trial):
+        if contact.foot is None or not (contact.starts_in_recording and contact.ends_in_recording):
+            continue
+        plate = plates[contact.plate]
+        window = (plate.time_s >= contact.start_s - _IMPULSE_PAD_S) & (
+            plate.time_s <= contact.end_s + _IMPULSE_PAD_S
+        )
+        step = float(np.median(np.diff(plate.time_s)))
+        impulse = float(np.sum(np.clip(np.nan_to_num(plate.force_n[window, 2]), 0, None)) * step)
+        frames = np.flatnonzero((time >= contact.start_s) & (time <= contact.end_s))
+        other = Side.RIGHT if contact.foot is Side.LEFT else Side.LEFT
+        unloaded = [
+            (p.corners_m, np.interp(time[frames], p.time_s, p.force_n[:, 2]) < DEFAULT_THRESHOLD_N)
+            for p in trial.force_plates
+            if p.name != plate.name
+        ]
+        check = check_strike(
+            plate.corners_m,
+            _foot_points(trial, contact.foot, frames),
+            _foot_points(trial, other, frames),
+            stance[other][frames],
+            plate.name,
+            unloaded_plates=unloaded,
+        )
+        stances.append(
+            PlateStance(
+                contact.plate,
+                contact.foot,
+                contact.start_s,
+                contact.end_s,
+                impulse,
+                check,
+                check.reason,
+            )
+        )
+    return stances
+
+
+def _strides(sources: Sequence[Sequence[GaitEvent]], stance: PlateStance) -> list[float]:
+    """The strides of the stance's foot that begin or end at its heel strike or toe off, each
+    between two events of one source (plates or kinematics: their timings differ by a
+    source-specific bias that cancels within one source only)."""
+    strides = []
+    for kind, at in ((EventKind.HEEL_STRIKE, stance.start_s), (EventKind.TOE_OFF, stance.end_s)):
+        for events in sources:
+            times = sorted(e.time_s for e in events if e.side is stance.foot and e.kind is kind)
+            near = [t for t in times if abs(t - at) < MERGE_WINDOW_S]
+            if not near:
+                continue
+            anchor = min(near, key=lambda t: abs(t - at))
+            before = [t for t in times if t < anchor - _MIN_STRIDE_S]
+            after = [t for t in times if t > anchor + _MIN_STRIDE_S]
+            if before:
+                strides.append(anchor - before[-1])
+            if after:
+                strides.append(after[0] - anchor)
+    return strides
+
+
+def _event_sources(trial: Trial) -> tuple[tuple[GaitEvent, ...], ...]:
+    try:
+        kinematic = kinematic_events(trial)
+    except InputError:  # no pelvis markers: the plates' events only
+        kinematic = ()
+    return force_plate_events(trial), kinematic
+
+
+def mass_from_stride_impulse(
+    trial: Trial, events: Sequence[GaitEvent] | None = None
+) -> BodySizeEstimate | None:
+    """Body mass from the vertical impulse of one whole, clean stance of each foot over the
+    stride time (module doc), or None when the plates hold no such pair of stances.
+
+    ``events`` default to :func:`detect_gait_events` of the trial."""
+    if not trial.force_plates:
+        return None
+    events = detect_gait_events(trial) if events is None else tuple(events)
+    stances = plate_stances(trial, events)
+    sources = _event_sources(trial)
+    strides = [s for stance in stances for s in _strides(sources, stance)]
+    if not strides:
+        return None
+    typical = float(np.median(strides))
+    kept = [s for s in strides if abs(s - typical) <= STRIDE_TOLERANCE * typical]
+    details = []
+    usable = []
+    for stance in stances:
+        reason = stance.reason
+        if reason is None and stance.end_s - stance.start_s > MAX_STANCE_FRACTION * typical:
+            reason = (
+                f"{stance.end_s - stance.start_s:.2f} s of contact, over "
+                f"{MAX_STANCE_FRACTION:.0%} of the {typical:.2f} s stride (two feet in turn)"
+            )
+        label = f"{stance.foot} foot on {stance.plate} {stance.start_s:.3f}-{stance.end_s:.3f} s"
+        if reason is None:
+            usable.append(stance)
+            details.append(f"{label}: {stance.impulse_ns:.1f} N s")
+        else:
+            details.append(f"{label}: not used, {reason}")
+    values, pairs = [], []
+    for first, second in zip(usable[:-1], usable[1:], strict=True):
+        if first.foot is second.foot:
+            continue
+        own = [
+            s
+            for s in _strides(sources, first) + _strides(sources, second)
+            if abs(s - typical) <= STRIDE_TOLERANCE * typical
+        ]
+        if not own:
+            continue
+        impulse = first.impulse_ns + second.impulse_ns
+        pairs.append(impulse / (STANDARD_GRAVITY_M_S2 * float(np.mean(own))))
+        values += [impulse / (STANDARD_GRAVITY_M_S2 * s) for s in own]
+    if not pairs:
+        return None
+    frames = int(
+        sum(
+            np.sum((trial.markers.time_s >= s.start_s) & (trial.markers.time_s <= s.end_s))
+            for s in usable
+        )
+    )
+    details.append(
+        f"stride {np.mean(kept):.3f} s (mean of {len(kept)} of {len(strides)} strides within "
+        f"{STRIDE_TOLERANCE:.0%} of their median); {len(pairs)} pair(s) of stances"
+    )
+    return BodySizeEstimate(
+        float(np.mean(pairs)),
+        float(np.std(values)),
+        "force plates",
+        f"stride impulse ({len(pairs)} pair(s) of clean plate stances)",
+        frames,
+        tuple(details),
+    )
+
+
 def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
-    """The body mass the plates weigh (module doc), or None when they cannot tell."""
+    """The body mass the plates weigh (module doc): quiet standing, else the stride impulse,
+    else the plate-supported frames; None when they cannot tell."""
     total = _plate_force(trial)
     if total is None:
         return None
@@ -151,8 +371,15 @@ def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
         return BodySizeEstimate(
             float(values.mean()), float(values.std()), "force plates", "quiet standing", len(frames)
         )
+    return mass_from_stride_impulse(trial) or mass_from_supported_frames(trial)
+
+
+def mass_from_supported_frames(trial: Trial) -> BodySizeEstimate | None:
+    """Body mass from the walk's plate-supported frames, F_z = m (g + a_z) (module doc), or
+    None with fewer than :data:`MIN_SUPPORTED_FRAMES` of them."""
+    total = _plate_force(trial)
     acceleration = _pelvis_acceleration(trial)
-    if acceleration is None:
+    if total is None or acceleration is None:
         return None
     use = _supported(trial) & np.isfinite(total) & np.isfinite(acceleration) & (total > 50.0)
     if use.sum() < MIN_SUPPORTED_FRAMES:

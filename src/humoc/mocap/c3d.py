@@ -15,7 +15,11 @@ What is read, and how it is converted (internal frame: :mod:`humoc.mocap.trial`)
   on the subject (vertical component positive when loaded), so it is kept with its sign;
   ``Tz`` is the free moment, ``center_of_pressure`` the centre of pressure (NaN where the
   vertical force is below :data:`COP_THRESHOLD_N`), ``corners`` the plate's corners; all
-  rotated with the markers and converted N mm -> N m, mm -> m.
+  rotated with the markers and converted N mm -> N m, mm -> m. A plate that reads a steady
+  non-zero force while unloaded (:func:`humoc.mocap.plates.unloaded_samples`; files whose
+  ``FORCE_PLATFORM:ZERO`` was not applied) has that offset removed from its force and from
+  its moment about the plate centre, and its centre of pressure and free moment recomputed
+  from them; offsets over :data:`OFFSET_NOTE_N` are named in ``Trial.notes``.
 * **Events** ``EVENT:TIMES`` (2 x n [minutes; seconds], or flattened [min, sec, ...]) with
   ``EVENT:LABELS`` "Foot Strike"/"Foot Off" and ``EVENT:CONTEXTS`` "Left"/"Right" become
   :class:`GaitEvent` (source "file"); t = 60 min + sec, on the absolute clock.
@@ -41,6 +45,7 @@ from humoc.mocap.marker_sets import (
     is_position_output,
     strip_prefix,
 )
+from humoc.mocap.plates import unloaded_samples
 from humoc.mocap.trial import (
     EventKind,
     ForcePlateRecord,
@@ -52,6 +57,8 @@ from humoc.mocap.trial import (
 
 #: Vertical force [N] below which the centre of pressure is undefined (set to NaN).
 COP_THRESHOLD_N = 20.0
+#: A plate's zero offset over this [N] (vertical) is reported in the trial's notes.
+OFFSET_NOTE_N = 5.0
 
 _OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
 _LENGTH_SCALE = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
@@ -239,10 +246,12 @@ def read_c3d(path: str | Path, marker_map: MarkerMap | Mapping | str | Path | No
             outputs[bare[i]] = values
 
     analog_rate = header["analogs"]["frame_rate"] or rate
-    plates = tuple(
+    records = [
         _plate(index, raw, frame, first_time, float(analog_rate))
         for index, raw in enumerate(plates_raw)
-    )
+    ]
+    plates = tuple(record for record, _ in records)
+    notes = [*notes, *(note for _, note in records if note)]
     mass, height = read_subject(parameters)
     return Trial(
         source=source,
@@ -319,6 +328,8 @@ def _check_data_section(path: Path, words: dict, parameters: Mapping, source: st
 
 
 def _plate(index: int, raw: Mapping, frame, first_time: float, analog_rate: float):
+    """One plate's record; its zero offset removed (:func:`_zeroed`). Returns the record
+    and a note when the offset was over :data:`OFFSET_NOTE_N`."""
     position_scale = _LENGTH_SCALE.get(str(raw.get("unit_position", "mm")).lower(), 1e-3)
     moment_scale = 1e-3 if str(raw.get("unit_moment", "Nmm")).lower() == "nmm" else 1.0
     force = to_internal(np.asarray(raw["force"], dtype=float).T, frame, scale=1.0)
@@ -326,14 +337,50 @@ def _plate(index: int, raw: Mapping, frame, first_time: float, analog_rate: floa
         np.asarray(raw["center_of_pressure"], dtype=float).T, frame, scale=position_scale
     )
     free_moment = to_internal(np.asarray(raw["Tz"], dtype=float).T, frame, scale=moment_scale)
-    centre[force[:, 2] < COP_THRESHOLD_N] = np.nan
     corners = to_internal(np.asarray(raw["corners"], dtype=float).T, frame, scale=position_scale)
+    name = f"FP{index + 1}"
+    note = None
+    unloaded = unloaded_samples(force[:, 2], analog_rate)
+    if unloaded is not None and "moment" in raw and np.isfinite(corners).all():
+        moment = to_internal(np.asarray(raw["moment"], dtype=float).T, frame, scale=moment_scale)
+        offset = np.nanmean(force[unloaded], axis=0)
+        force, centre, free_moment = _zeroed(force, moment, corners, unloaded)
+        if abs(offset[2]) > OFFSET_NOTE_N:
+            note = (
+                f"force plate {name} reads {offset[2]:.1f} N vertical (and "
+                f"{np.hypot(offset[0], offset[1]):.1f} N horizontal) while unloaded "
+                f"({unloaded.sum() / analog_rate:.1f} s): that zero offset was removed from "
+                "its forces and moments"
+            )
+    centre[force[:, 2] < COP_THRESHOLD_N] = np.nan
     n = force.shape[0]
-    return ForcePlateRecord(
-        name=f"FP{index + 1}",
+    record = ForcePlateRecord(
+        name=name,
         time_s=first_time + np.arange(n) / analog_rate,
         force_n=force,
         centre_of_pressure_m=centre,
         free_moment_nm=free_moment,
         corners_m=corners,
     )
+    return record, note
+
+
+def _zeroed(force, moment, corners, unloaded):
+    """Force, centre of pressure and free moment after removing the mean of the unloaded
+    samples from the force and from the moment about the plate's centre (the corners' mean;
+    ezc3d's convention), the plate's top horizontal (internal frame, z up):
+    r = (-M_y / F_z, M_x / F_z), free moment M_z - (r_x F_y - r_y F_x)."""
+    force = force - np.nanmean(force[unloaded], axis=0)
+    moment = moment - np.nanmean(moment[unloaded], axis=0)
+    plate_centre = corners.mean(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rx = -moment[:, 1] / force[:, 2]
+        ry = moment[:, 0] / force[:, 2]
+    centre = np.column_stack([plate_centre[0] + rx, plate_centre[1] + ry])
+    centre = np.column_stack([centre, np.full(len(force), plate_centre[2])])
+    free = np.zeros_like(force)
+    free[:, 2] = moment[:, 2] - (rx * force[:, 1] - ry * force[:, 0])
+    low = ~np.isfinite(centre).all(axis=1) | (np.abs(force[:, 2]) < 1e-9)
+    centre[low] = np.nan
+    free[low] = 0.0
+    return force, centre, free

@@ -56,3 +56,46 @@ def resample_force_plate(plate: ForcePlateRecord, time_s: np.ndarray) -> ForcePl
         centre_of_pressure_m=centre,
         free_moment_nm=moment,
     )
+
+
+#: A 50 ms block of a plate's vertical force whose standard deviation is under this [N] is
+#: quiet (no foot moving on the plate).
+UNLOADED_NOISE_N = 3.0
+#: The quiet blocks within this [N] of the lowest quiet level are the unloaded plate.
+UNLOADED_BAND_N = 5.0
+#: A lowest quiet level farther than this [N] from zero is a load (a subject standing on the
+#: plate throughout), not an offset.
+MAX_OFFSET_N = 150.0
+#: At least this long [s] of unloaded samples is needed to measure an offset.
+MIN_UNLOADED_S = 0.2
+
+
+def unloaded_samples(vertical_n: np.ndarray, rate_hz: float) -> np.ndarray | None:
+    """The samples in which nothing stands on a plate, from its vertical force alone, or None
+    when the record does not show them.
+
+    The record is cut in 50 ms blocks; the quiet ones (standard deviation under
+    :data:`UNLOADED_NOISE_N`) within :data:`UNLOADED_BAND_N` of the lowest quiet mean are the
+    unloaded plate, provided that level is within :data:`MAX_OFFSET_N` of zero and they last
+    :data:`MIN_UNLOADED_S` or more. Their mean is the plate's zero offset, which a reader
+    removes where the file's ``FORCE_PLATFORM:ZERO`` was not applied.
+    """
+    values = np.asarray(vertical_n, dtype=float)
+    block = max(int(round(0.05 * rate_hz)), 2)
+    n_blocks = len(values) // block
+    if n_blocks == 0:
+        return None
+    blocks = values[: n_blocks * block].reshape(n_blocks, block)
+    finite = np.isfinite(blocks).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        quiet = finite & (np.std(blocks, axis=1) < UNLOADED_NOISE_N)
+    if not quiet.any():
+        return None
+    means = blocks.mean(axis=1)
+    level = float(means[quiet].min())
+    unloaded_blocks = quiet & (np.abs(means - level) < UNLOADED_BAND_N)
+    if abs(level) > MAX_OFFSET_N or unloaded_blocks.sum() * block < MIN_UNLOADED_S * rate_hz:
+        return None
+    mask = np.zeros(len(values), dtype=bool)
+    mask[: n_blocks * block] = np.repeat(unloaded_blocks, block)
+    return mask

@@ -188,6 +188,7 @@ def run_recording(recording: Recording, out: Path) -> dict:
                 "mass_kg": (ik.get("model") or {}).get("subject", {}).get("mass_kg"),
                 "height_m": (ik.get("model") or {}).get("subject", {}).get("height_m"),
                 "mass_source": (ik.get("body") or {}).get("mass_source"),
+                "mass_estimate": (ik.get("body") or {}).get("mass_estimate"),
                 "height_source": (ik.get("body") or {}).get("height_source"),
             }
         )
@@ -223,8 +224,27 @@ def _feet(validation: dict) -> dict:
     """Per covered foot: the vertical peaks (model / plate), their times, the covered span."""
     feet = {}
     for foot, entry in (validation.get("feet") or {}).items():
+        strikes = [
+            {
+                k: s.get(k)
+                for k in (
+                    "plate",
+                    "loaded_s",
+                    "clean",
+                    "farthest_outside_m",
+                    "farthest_point",
+                    "other_foot_inside_m",
+                    "reason",
+                )
+            }
+            for s in entry.get("strikes", [])
+        ]
         if not entry.get("available"):
-            feet[foot] = {"reason": entry.get("reason")}
+            feet[foot] = {
+                "reason": entry.get("reason"),
+                "strikes": strikes,
+                "z_if_counted": entry.get("z_if_counted"),
+            }
             continue
         z = entry.get("z", {})
         feet[foot] = {
@@ -236,6 +256,8 @@ def _feet(validation: dict) -> dict:
             "peak_model_s": z.get("peak_model_s"),
             "peak_measured_s": z.get("peak_measured_s"),
             "cop_rmse_m": entry.get("cop_rmse_m"),
+            "strikes": strikes,
+            "left_out": entry.get("left_out"),
         }
     return feet
 
@@ -263,7 +285,22 @@ def _commit() -> str:
 def _mass(row: dict) -> str:
     if row.get("mass_kg") is None:
         return ""
+    estimate = row.get("mass_estimate") or {}
+    if estimate.get("method"):
+        method = estimate["method"].split(" (")[0]
+        return f"{row['mass_kg']:.1f} ± {estimate['spread']:.1f} (plates: {method})"
     return f"{row['mass_kg']:.1f} ({row.get('mass_source') or '?'})"
+
+
+def _not_covered(row: dict) -> str:
+    """The feet the plates touch but do not cover cleanly, with why."""
+    parts = []
+    for foot, entry in sorted((row.get("feet") or {}).items()):
+        if entry.get("reason") and entry.get("strikes"):
+            parts.append(f"{foot[0].upper()}: {entry['reason']}")
+        elif entry.get("left_out"):
+            parts.append(f"{foot[0].upper()} (part left out): {entry['left_out']}")
+    return "; ".join(parts).replace("|", "/") or "-"
 
 
 def _cm(value) -> str:
@@ -275,9 +312,9 @@ def table(rows: list[dict]) -> str:
     head = (
         "| file | vendor | given | mass kg (source) | marker set | markers used / dropped |"
         " IK RMS cm | events | result | iterations | wall s | joint RMS vs IK deg | vertical r |"
-        " vertical RMSE % BW |"
+        " vertical RMSE % BW | not covered (clean-strike check) |"
     )
-    lines = [head, "|" + "---|" * 14]
+    lines = [head, "|" + "---|" * 15]
     for row in rows:
         dropped = ", ".join(row.get("markers_dropped", [])) or "none"
         used = f"{row['markers_used']} / {dropped}" if "markers_used" in row else ""
@@ -303,6 +340,7 @@ def table(rows: list[dict]) -> str:
                     "" if joint is None else f"{joint:.2f}",
                     r,
                     rmse,
+                    _not_covered(row),
                 ]
             )
             + " |"

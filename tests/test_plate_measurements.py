@@ -6,6 +6,7 @@ Every trial here is built by the test itself (in memory, or the synthetic C3D it
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -26,6 +27,8 @@ from humoc.mocap.c3d import _zeroed
 from humoc.mocap.events import detect_gait_events
 from humoc.mocap.plate_geometry import check_strike, signed_distance_to_plate
 from humoc.mocap.plates import unloaded_samples
+from humoc.mocap.trial import Side
+from humoc.studies.gait_reconstruction.validation import grf_validation, strike_checks
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap"
 G = 9.81
@@ -233,3 +236,100 @@ def test_the_codamotion_plates_zero_offsets_are_removed_and_named():
     assert any("FP3 reads -70.8 N vertical" in note for note in trial.notes)
     for plate in trial.force_plates:
         assert abs(np.median(plate.force_n[:, 2])) < 1.0, plate.name
+
+
+# ---------------------------------------------------------------- the reconstruction's feet
+
+POINTS = ("heel_right", "meta5_right", "hallux_right", "heel_left", "meta5_left", "hallux_left")
+
+
+class _Positions:
+    """Stands in for the CasADi ``marker_positions`` function: q -> the points of
+    :data:`POINTS`, which the fake study stores per frame (q is the frame index)."""
+
+    def __init__(self, points):
+        self.points = points  # (n, n_points, 3)
+
+    def map(self, n):
+        def evaluate(q_columns):
+            frames = np.asarray(q_columns, dtype=int).ravel()
+            return np.transpose(self.points[frames], (2, 0, 1)).reshape(3, -1)
+
+        return evaluate
+
+
+def _study(hallux_off_m=0.0, left_on_plate=False):
+    """One second at 100 Hz: the right foot flat on FP1 (heel 0.8, hallux 1.05 m along x) while
+    FP1 is loaded (0.2-0.8 s); the left foot swings over FP1 fast and low at 0.3-0.4 s, or,
+    with ``left_on_plate``, stands on FP1's corner from 0.6 s."""
+    t = np.arange(100) / 100.0
+    points = np.zeros((t.size, len(POINTS), 3))
+    points[:, 0] = [0.8, 0.0, 0.0]
+    points[:, 1] = [0.98, -0.04, 0.0]
+    points[:, 2] = [1.05 + (0.15 + hallux_off_m if hallux_off_m else 0.0), 0.02, 0.0]
+    left_x = np.interp(t, [0.0, 0.3, 0.4, 1.0], [0.2, 0.5, 1.5, 1.8])  # 10 m/s over FP1
+    for k, dx in ((3, 0.0), (4, 0.18), (5, 0.25)):
+        points[:, k] = np.column_stack([left_x + dx, np.full_like(t, 0.15), 0.01 + 0 * t])
+    if left_on_plate:
+        points[60:, 3:, :] = [1.15, 0.15, 0.0]
+    corners = np.array([[1.2, 0.2, 0], [0.7, 0.2, 0], [0.7, -0.2, 0], [1.2, -0.2, 0]])
+    force = np.zeros((t.size, 3))
+    loaded = (t >= 0.2) & (t <= 0.8)
+    force[loaded, 2] = 700 * np.sin(np.pi * (t[loaded] - 0.2) / 0.6) + 30
+    cop = np.full((t.size, 3), np.nan)
+    cop[loaded] = [0.95, 0.0, 0.0]
+    plate = ForcePlateRecord("FP1", t, force, cop, np.zeros_like(force), corners, None)
+    functions = SimpleNamespace(marker_positions=_Positions(points), point_index=POINTS.index)
+    tree = SimpleNamespace(
+        contact_points=tuple(SimpleNamespace(name=name) for name in POINTS),
+        gravity_m_s2=9.81,
+        total_mass_kg=70.0,
+    )
+    study = SimpleNamespace(
+        functions=functions,
+        model=SimpleNamespace(tree=tree),
+        ik_time_s=t,
+        ik_q=np.arange(t.size, dtype=float)[:, None],
+    )
+    model_force = {side: np.zeros((t.size, 3)) for side in (Side.LEFT, Side.RIGHT)}
+    model_force[Side.RIGHT][:, 2] = 0.95 * force[:, 2]
+    result = SimpleNamespace(
+        study=study,
+        time_s=t,
+        foot_forces_n=lambda: model_force,
+        foot_centre_of_pressure_m=lambda: {s: np.full((t.size, 3), np.nan) for s in model_force},
+    )
+    return result, (plate,)
+
+
+def test_a_clean_strike_is_compared_and_a_swinging_foot_over_the_plate_does_not_spoil_it():
+    result, plates = _study()
+    validation = grf_validation(result, plates)
+    right = validation["feet"]["right"]
+    assert right["available"] and right["nodes"] == 61
+    (strike,) = right["strikes"]
+    assert strike["clean"] and strike["plate"] == "FP1"
+    assert strike["farthest_outside_m"] == pytest.approx(-0.1)  # the heel, 0.1 m inside
+    # the left foot passes over FP1 only in swing (fast): where it touches it is 30 cm beyond
+    assert strike["other_foot_inside_m"] == pytest.approx(-0.305)
+    assert validation["vertical_r"]["right"] == pytest.approx(1.0)
+    assert validation["feet"]["left"]["available"] is False
+
+
+def test_a_foot_partly_off_its_plate_is_reported_not_covered_with_how_far_off():
+    result, plates = _study(hallux_off_m=0.03)
+    validation = grf_validation(result, plates)
+    right = validation["feet"]["right"]
+    assert not right["available"] and "right" not in validation["vertical_r"]
+    assert right["reason"].startswith("no clean strike: foot partly off FP1")
+    assert "hallux_right lay 3.0 cm outside" in right["reason"]
+    assert right["strikes"][0]["farthest_outside_m"] == pytest.approx(0.03)
+    assert right["z_if_counted"]["r"] == pytest.approx(1.0)  # what it would have scored
+
+
+def test_the_other_foot_standing_on_the_plate_makes_the_strike_unclean():
+    result, plates = _study(left_on_plate=True)
+    strikes = strike_checks(result.study, plates, {"FP1": Side.RIGHT}, 0.0, 1.0)
+    assert len(strikes) == 1 and not strikes[0]["clean"]
+    assert "other foot was on FP1" in strikes[0]["reason"]
+    assert strikes[0]["other_foot_inside_m"] == pytest.approx(0.05)

@@ -5,6 +5,7 @@ Every trial here is built by the test itself (in memory, or the synthetic C3D it
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -180,6 +181,19 @@ def test_a_foot_partly_off_its_plate_is_not_weighed_and_says_how_far_off():
     # two clean stances of one foot make no pair: the walk's other estimate takes over
     assert mass_from_stride_impulse(trial) is None
     assert not mass_from_plates(trial).method.startswith("stride impulse")
+
+
+def test_stances_while_the_pelvis_stays_put_are_not_weighed_as_a_stride():
+    """The same plate forces with the pelvis standing still (a sit-to-stand, stepping on the
+    spot): no stride, so no stride impulse."""
+    trial = _walk(65.0)
+    positions = trial.markers.positions_m.copy()
+    positions[:, :4, 0] = positions[:1, :4, 0]  # the four pelvis markers
+    still = dataclasses.replace(
+        trial, markers=dataclasses.replace(trial.markers, positions_m=positions)
+    )
+    assert mass_from_stride_impulse(trial) is not None
+    assert mass_from_stride_impulse(still) is None
 
 
 def test_the_synthetic_walk_weighs_its_generating_mass_by_the_stride_impulse(tmp_path):

@@ -12,12 +12,15 @@ that a walking trial is one.
   clean strike on its plate (heel strike to toe off inside the recording, the foot's heel and
   toe markers within the margin of the plate's corners, the other foot not on that plate:
   :mod:`humoc.mocap.plate_geometry`), together carry that impulse, so
-  m = (J_left + J_right) / (g T) for each pair of such stances of opposite feet taken one
-  after the other. T is the mean of the strides (heel strike to heel strike and toe off to
-  toe off of the same foot, both events from the plates or both from the kinematics) that
-  begin or end at those stances' events, after dropping those
-  more than :data:`STRIDE_TOLERANCE` from their median (spurious kinematic events); m is the
-  mean over pairs, the spread the standard deviation of m over every pair and stride taken.
+  m = (J_left + J_right) / (g T) for each pair of such stances of opposite feet that are two
+  steps of one stride (the second begins :data:`STEP_FRACTION` of a stride after the first)
+  while the pelvis moves at :data:`MIN_WALKING_SPEED_M_S` or more. T is the mean of the
+  strides (heel strike to heel strike and toe off to toe off of the same foot, both events
+  from the plates or both from the kinematics) that begin or end at those stances' events,
+  after dropping those more than :data:`STRIDE_TOLERANCE` from their median (spurious
+  kinematic events); m is the mean over pairs, the spread the standard deviation of m over
+  every pair and stride taken. Stances that are not clean are named, with the reason, in
+  ``BodySizeEstimate.details``.
 * Otherwise *plate-supported frames* of a walk: the frames in which every foot is either in
   swing or on a force plate (stance from the gait events of :func:`detect_gait_events`, on a
   plate from :func:`plate_contacts`). There the plates measure the whole support, so
@@ -65,6 +68,10 @@ MIN_WALK_DISTANCE_M = 0.5
 STRIDE_TOLERANCE = 0.2
 #: A stance longer than this fraction of the stride is no single foot's (two feet in turn).
 MAX_STANCE_FRACTION = 0.8
+#: Two stances of a pair must begin this far apart, as fractions of the stride (one step).
+STEP_FRACTION = (0.25, 0.75)
+#: The pelvis must move at least this fast [m/s] (median over the pair) for the stride impulse.
+MIN_WALKING_SPEED_M_S = 0.3
 #: Events closer than this [s] to a stance's own are not the next stride's.
 _MIN_STRIDE_S = 0.25
 #: The impulse is integrated this far [s] beyond a contact's threshold crossings.
@@ -148,6 +155,24 @@ def _pelvis_acceleration(trial: Trial) -> np.ndarray | None:
     z = np.nanmean(markers.positions_m[:, [markers.index(p) for p in present], 2], axis=1)
     dt = 1.0 / markers.rate_hz
     return np.gradient(np.gradient(z, dt), dt)
+
+
+def _pelvis_speed(trial: Trial) -> np.ndarray | None:
+    """Horizontal speed [m/s] of the pelvis markers' mean at the marker frames."""
+    present = [label for label in _PELVIS if label in trial.markers.labels]
+    if not present or trial.markers.n_frames < 3:
+        return None
+    markers = low_pass(fill_gaps(trial.markers), 6.0)
+    columns = [markers.index(p) for p in present]
+    centre = _mean_xy(markers.positions_m[:, columns, :2])
+    return np.linalg.norm(np.gradient(centre, 1.0 / markers.rate_hz, axis=0), axis=1)
+
+
+def _mean_xy(values: np.ndarray) -> np.ndarray:
+    """Mean over axis 1 of (n, m, 2) finite values (NaN where none), without warnings."""
+    count = np.isfinite(values).all(axis=2).sum(axis=1)[:, None]
+    total = np.nansum(values, axis=1)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
 def _supported(trial: Trial) -> np.ndarray:
@@ -324,9 +349,16 @@ def mass_from_stride_impulse(
         else:
             details.append(f"{label}: not used, {reason}")
     values, pairs = [], []
+    speed = _pelvis_speed(trial)
     for first, second in zip(usable[:-1], usable[1:], strict=True):
-        if first.foot is second.foot:
-            continue
+        step = second.start_s - first.start_s
+        if first.foot is second.foot or not (
+            STEP_FRACTION[0] * typical <= step <= STEP_FRACTION[1] * typical
+        ):
+            continue  # not two steps of one stride
+        span = (trial.markers.time_s >= first.start_s) & (trial.markers.time_s <= second.end_s)
+        if speed is None or not np.nanmedian(speed[span]) > MIN_WALKING_SPEED_M_S:
+            continue  # not walking (standing up, turning on the spot)
         own = [
             s
             for s in _strides(sources, first) + _strides(sources, second)

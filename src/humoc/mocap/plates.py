@@ -77,7 +77,8 @@ def unloaded_samples(vertical_n: np.ndarray, rate_hz: float) -> np.ndarray | Non
     The record is cut in 50 ms blocks; the quiet ones (standard deviation under
     :data:`UNLOADED_NOISE_N`) within :data:`UNLOADED_BAND_N` of the lowest quiet mean are the
     unloaded plate, provided that level is within :data:`MAX_OFFSET_N` of zero and they last
-    :data:`MIN_UNLOADED_S` or more. Their mean is the plate's zero offset, which a reader
+    :data:`MIN_UNLOADED_S` or more, less the block on each side of a loaded stretch (where a
+    contact's first or last newtons may lie). Their mean is the plate's zero offset, which a reader
     removes where the file's ``FORCE_PLATFORM:ZERO`` was not applied.
     """
     values = np.asarray(vertical_n, dtype=float)
@@ -94,6 +95,8 @@ def unloaded_samples(vertical_n: np.ndarray, rate_hz: float) -> np.ndarray | Non
     means = blocks.mean(axis=1)
     level = float(means[quiet].min())
     unloaded_blocks = quiet & (np.abs(means - level) < UNLOADED_BAND_N)
+    padded = np.concatenate([[True], unloaded_blocks, [True]])
+    unloaded_blocks &= padded[:-2] & padded[2:]  # not next to a loaded block
     if abs(level) > MAX_OFFSET_N or unloaded_blocks.sum() * block < MIN_UNLOADED_S * rate_hz:
         return None
     mask = np.zeros(len(values), dtype=bool)

@@ -287,7 +287,7 @@ def _mass(row: dict) -> str:
         return ""
     estimate = row.get("mass_estimate") or {}
     if estimate.get("method"):
-        method = estimate["method"].split(" (")[0]
+        method = estimate["method"].split(",")[0].split(" (")[0]
         return f"{row['mass_kg']:.1f} ± {estimate['spread']:.1f} (plates: {method})"
     return f"{row['mass_kg']:.1f} ({row.get('mass_source') or '?'})"
 

@@ -385,7 +385,7 @@ def mass_from_stride_impulse(
         float(np.mean(pairs)),
         float(np.std(values)),
         "force plates",
-        f"stride impulse ({len(pairs)} pair(s) of clean plate stances)",
+        f"stride impulse, {len(pairs)} pair{'s' if len(pairs) > 1 else ''} of clean plate stances",
         frames,
         tuple(details),
     )

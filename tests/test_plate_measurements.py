@@ -22,6 +22,7 @@ from humoc.mocap import (
 from humoc.mocap.body_size import (
     mass_from_plates,
     mass_from_stride_impulse,
+    mass_from_supported_frames,
     plate_stances,
 )
 from humoc.mocap.c3d import _zeroed
@@ -194,6 +195,18 @@ def test_stances_while_the_pelvis_stays_put_are_not_weighed_as_a_stride():
     )
     assert mass_from_stride_impulse(trial) is not None
     assert mass_from_stride_impulse(still) is None
+
+
+def test_plate_supported_frames_whose_masses_scatter_give_no_mass():
+    """A pelvis whose vertical motion does not follow the plates' force (here shaken at 3 Hz,
+    0.1 m: 35 m/s^2) is no stand-in for the centre of mass: no mass rather than a wrong one."""
+    trial = _walk(65.0)
+    positions = trial.markers.positions_m.copy()
+    positions[:, :4, 2] += 0.1 * np.sin(2 * np.pi * 3.0 * trial.markers.time_s)[:, None]
+    shaken = dataclasses.replace(
+        trial, markers=dataclasses.replace(trial.markers, positions_m=positions)
+    )
+    assert mass_from_supported_frames(shaken) is None
 
 
 def test_the_synthetic_walk_weighs_its_generating_mass_by_the_stride_impulse(tmp_path):

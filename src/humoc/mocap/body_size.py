@@ -27,7 +27,8 @@ that a walking trial is one.
   F_z = m (g + a_z) with a_z the vertical acceleration of the pelvis markers' mean (low-passed
   at 6 Hz; the pelvis stands for the centre of mass): m is the least-squares fit
   sum F_z (g + a_z) / sum (g + a_z)^2, the spread the standard deviation of the per-frame
-  values F_z / (g + a_z).
+  values F_z / (g + a_z). A spread over :data:`MAX_SUPPORTED_SPREAD` of the mass gives no
+  mass (the pelvis does not stand for the centre of mass there).
 
 **Height from a static trial** (:func:`height_from_markers`): the median height above the
 floor (z = 0) of the head markers / 0.96, else C7 / 0.87, else the ASIS / 0.58 (ratios of the
@@ -62,6 +63,9 @@ QUIET_WINDOW_S = 0.5
 QUIET_VARIATION = 0.02
 #: Fewer plate-supported frames than this give no mass.
 MIN_SUPPORTED_FRAMES = 10
+#: Plate-supported frames whose per-frame masses scatter by more than this fraction of the
+#: mass give none (the pelvis is then no stand-in for the centre of mass; docs/mocap.md).
+MAX_SUPPORTED_SPREAD = 0.3
 #: A walking trial's pelvis must travel at least this far [m] (half a stride).
 MIN_WALK_DISTANCE_M = 0.5
 #: Strides farther than this fraction from the median of those found are dropped.
@@ -408,7 +412,9 @@ def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
 
 def mass_from_supported_frames(trial: Trial) -> BodySizeEstimate | None:
     """Body mass from the walk's plate-supported frames, F_z = m (g + a_z) (module doc), or
-    None with fewer than :data:`MIN_SUPPORTED_FRAMES` of them."""
+    None with fewer than :data:`MIN_SUPPORTED_FRAMES` of them, or when the per-frame values
+    scatter by more than :data:`MAX_SUPPORTED_SPREAD` of the mass (the pelvis then does not
+    stand for the centre of mass: a sit-to-stand, not a walk)."""
     total = _plate_force(trial)
     acceleration = _pelvis_acceleration(trial)
     if total is None or acceleration is None:
@@ -419,6 +425,8 @@ def mass_from_supported_frames(trial: Trial) -> BodySizeEstimate | None:
     load = STANDARD_GRAVITY_M_S2 + acceleration[use]
     mass = float(np.sum(total[use] * load) / np.sum(load * load))
     per_frame = total[use] / load
+    if np.std(per_frame) > MAX_SUPPORTED_SPREAD * mass:
+        return None
     return BodySizeEstimate(
         mass,
         float(np.std(per_frame)),

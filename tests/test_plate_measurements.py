@@ -181,7 +181,9 @@ def test_a_foot_partly_off_its_plate_is_not_weighed_and_says_how_far_off():
     assert all(s.reason is None for s in stances if s.foot.value == "left")
     # two clean stances of one foot make no pair: the walk's other estimate takes over
     assert mass_from_stride_impulse(trial) is None
-    assert not mass_from_plates(trial).method.startswith("stride impulse")
+    fallback = mass_from_plates(trial)
+    assert not fallback.method.startswith("stride impulse")
+    assert "lay 4.0 cm outside" in fallback.details[0]  # says why the stride impulse was not used
 
 
 def test_stances_while_the_pelvis_stays_put_are_not_weighed_as_a_stride():

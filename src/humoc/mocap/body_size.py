@@ -327,14 +327,22 @@ def mass_from_stride_impulse(
     stride time (module doc), or None when the plates hold no such pair of stances.
 
     ``events`` default to :func:`detect_gait_events` of the trial."""
+    return _stride_impulse(trial, events)[0]
+
+
+def _stride_impulse(
+    trial: Trial, events: Sequence[GaitEvent] | None = None
+) -> tuple[BodySizeEstimate | None, tuple[str, ...]]:
+    """The stride-impulse estimate, and the stances it looked at (with why each was not
+    used) also when it gives none."""
     if not trial.force_plates:
-        return None
+        return None, ()
     events = detect_gait_events(trial) if events is None else tuple(events)
     stances = plate_stances(trial, events)
     sources = _event_sources(trial)
     strides = [s for stance in stances for s in _strides(sources, stance)]
     if not strides:
-        return None
+        return None, ()
     typical = float(np.median(strides))
     kept = [s for s in strides if abs(s - typical) <= STRIDE_TOLERANCE * typical]
     details = []
@@ -361,7 +369,8 @@ def mass_from_stride_impulse(
         ):
             continue  # not two steps of one stride
         span = (trial.markers.time_s >= first.start_s) & (trial.markers.time_s <= second.end_s)
-        if speed is None or not np.nanmedian(speed[span]) > MIN_WALKING_SPEED_M_S:
+        moving = np.array([]) if speed is None else speed[span][np.isfinite(speed[span])]
+        if not moving.size or np.median(moving) <= MIN_WALKING_SPEED_M_S:
             continue  # not walking (standing up, turning on the spot)
         own = [
             s
@@ -374,7 +383,8 @@ def mass_from_stride_impulse(
         pairs.append(impulse / (STANDARD_GRAVITY_M_S2 * float(np.mean(own))))
         values += [impulse / (STANDARD_GRAVITY_M_S2 * s) for s in own]
     if not pairs:
-        return None
+        details.append("no two clean stances of opposite feet a step apart while walking")
+        return None, tuple(details)
     frames = int(
         sum(
             np.sum((trial.markers.time_s >= s.start_s) & (trial.markers.time_s <= s.end_s))
@@ -385,7 +395,7 @@ def mass_from_stride_impulse(
         f"stride {np.mean(kept):.3f} s (mean of {len(kept)} of {len(strides)} strides within "
         f"{STRIDE_TOLERANCE:.0%} of their median); {len(pairs)} pair(s) of stances"
     )
-    return BodySizeEstimate(
+    estimate = BodySizeEstimate(
         float(np.mean(pairs)),
         float(np.std(values)),
         "force plates",
@@ -393,6 +403,7 @@ def mass_from_stride_impulse(
         frames,
         tuple(details),
     )
+    return estimate, estimate.details
 
 
 def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
@@ -407,7 +418,13 @@ def mass_from_plates(trial: Trial) -> BodySizeEstimate | None:
         return BodySizeEstimate(
             float(values.mean()), float(values.std()), "force plates", "quiet standing", len(frames)
         )
-    return mass_from_stride_impulse(trial) or mass_from_supported_frames(trial)
+    stride, looked_at = _stride_impulse(trial)
+    if stride is not None:
+        return stride
+    supported = mass_from_supported_frames(trial)
+    if supported is not None and looked_at:
+        supported = replace(supported, details=("stride impulse: " + "; ".join(looked_at),))
+    return supported
 
 
 def mass_from_supported_frames(trial: Trial) -> BodySizeEstimate | None:

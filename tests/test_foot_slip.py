@@ -1,6 +1,7 @@
 """How far the IK moves the contact points the reconstruction holds still (foot_slip), and
-the heel-strike point fitted behind the heel (heel_contact), on synthetic motions of the gait
-model whose answer is known."""
+the heel-strike point fitted behind the heel (heel_contact) and kinematic heel strikes moved
+to the IK touchdown (ik_timing), on synthetic motions of the gait model whose answer is
+known."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import pytest
 from humoc.anthropometry import Subject
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
-from humoc.mocap import Side
+from humoc.mocap import EventKind, GaitEvent, Side
 from humoc.model import build_gait_model
 from humoc.studies.gait_reconstruction import ReconstructionSettings
 from humoc.studies.gait_reconstruction.foot_slip import contact_slip, contact_spans, slip_summary
@@ -19,12 +20,14 @@ from humoc.studies.gait_reconstruction.heel_contact import (
     fit_heel_strike_points,
     still_point_along,
 )
+from humoc.studies.gait_reconstruction.ik_timing import ik_touchdowns
 from humoc.studies.gait_reconstruction.stages import Stage, StageSpec
 
 R, L = Side.RIGHT, Side.LEFT
 MODEL = build_gait_model(Subject("female", 1.7, 60.0))
 FUNCTIONS = ModelFunctions(MODEL)
 DOFS = [d.name for d in MODEL.tree.dofs]
+FOOT = ("heel", "hallux", "meta5")
 
 
 def _stage(name, support, start, end):
@@ -162,3 +165,29 @@ def test_heel_contact_option_is_checked():
     assert ReconstructionSettings(heel_contact="fitted").heel_contact == "fitted"
     with pytest.raises(InputError, match="heel contact"):
         ReconstructionSettings(heel_contact="toes")
+
+
+def test_kinematic_heel_strike_moved_to_the_ik_touchdown():
+    """The right foot's lowest contact point comes down at 0.5 m/s from 5.2 cm and reaches
+    1 cm at 0.084 s (frame 0.09 s at 10 ms): a kinematic heel strike at 0.04 s moves there
+    (source "ik"), a plate heel strike and a toe off stay, and a kinematic heel strike with
+    no touchdown within 0.15 s (the left foot, which stays up) stays."""
+    t = np.linspace(0.0, 0.3, 31)
+    q = np.zeros((t.size, MODEL.nq))
+    positions = np.asarray(FUNCTIONS.marker_positions(q[0])).reshape(3, -1)
+    lowest = min(positions[2, FUNCTIONS.point_index(f"{p}_right")] for p in FOOT)
+    q[:, _pelvis("z")] = 0.052 - 0.5 * t - lowest
+    q[:, DOFS.index("hip_left_rotY")] = np.radians(-30.0)  # the left foot off the floor
+    events = (
+        GaitEvent(EventKind.HEEL_STRIKE, R, 0.04, "kinematics"),
+        GaitEvent(EventKind.HEEL_STRIKE, R, 0.05, "force_plate"),
+        GaitEvent(EventKind.TOE_OFF, R, 0.06, "kinematics"),
+        GaitEvent(EventKind.HEEL_STRIKE, L, 0.1, "kinematics"),
+    )
+    moved, moves = ik_touchdowns(FUNCTIONS, q, t, events)
+    assert moves == {"right 0.040": pytest.approx(0.05, abs=1e-9)}
+    assert moved[:2] == events[1:3]  # sorted by time
+    assert moved[2] == GaitEvent(EventKind.HEEL_STRIKE, R, pytest.approx(0.09), "ik")
+    assert moved[3] == events[3]
+    with pytest.raises(InputError, match="heel strike timing"):
+        ReconstructionSettings(heel_strike_timing="plates")

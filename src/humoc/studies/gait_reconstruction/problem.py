@@ -53,6 +53,7 @@ from humoc.studies.gait_reconstruction.heel_contact import (
     fit_heel_strike_points,
     heel_windows,
 )
+from humoc.studies.gait_reconstruction.ik_timing import HeelStrikeTiming, ik_touchdowns
 from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
@@ -107,12 +108,14 @@ class ReconstructionSettings:
     hallux_at_metatarsals: bool = True
     forefoot_contact: ForefootContact = ForefootContact.HINGE  # SOLE: the thesis's
     heel_contact: HeelContact = HeelContact.ANKLE  # FITTED: the heel-strike point
+    heel_strike_timing: HeelStrikeTiming = HeelStrikeTiming.EVENTS
 
     def __post_init__(self):
         for name, kind in (
             ("sequence", StageSequence),
             ("forefoot_contact", ForefootContact),
             ("heel_contact", HeelContact),
+            ("heel_strike_timing", HeelStrikeTiming),
             ("formulation", Formulation),
         ):
             value = choice(kind, getattr(self, name), name.replace("_", " "))
@@ -179,6 +182,13 @@ class GaitReconstruction:
             )
         self.model = _with_torque_limit(model, self.settings.torque_limit_nm)
         self.functions = ModelFunctions(self.model)
+        self.heel_strike_moves_s: dict[str, float] = {}
+        if self.settings.heel_strike_timing is HeelStrikeTiming.IK_CONTACT:
+            events, self.heel_strike_moves_s = ik_touchdowns(
+                self.functions, self.ik_q, self.ik_time_s, events
+            )
+            self.stride_event_sets = consecutive_strides(events, strides, first, source)
+            self.events = self.stride_event_sets[0]
         self.stride_contact_times_s = [
             contact_times(self.functions, self.ik_q, self.ik_time_s, e)
             for e in self.stride_event_sets

@@ -178,6 +178,8 @@ class ReconstructionResult(StudyResult):
             "forefoot_hinges": study.hinges,
             "heel_contact": study.settings.heel_contact,
             "heel_strike_points": study.heel_strike_points,
+            "heel_strike_timing": study.settings.heel_strike_timing,
+            "heel_strike_moves_s": study.heel_strike_moves_s,
             "ik_contact_slip": {
                 **slip_summary(study.ik_contact_slip),
                 "spans": [span.as_dict() for span in study.ik_contact_slip],

@@ -5,10 +5,13 @@ known."""
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 import pytest
 
 from humoc.anthropometry import Subject
+from humoc.cli.reconstruct import add_parser, settings_from
 from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap import EventKind, GaitEvent, Side
@@ -191,3 +194,19 @@ def test_kinematic_heel_strike_moved_to_the_ik_touchdown():
     assert moved[3] == events[3]
     with pytest.raises(InputError, match="heel strike timing"):
         ReconstructionSettings(heel_strike_timing="plates")
+
+
+def test_options_from_the_command_line():
+    """``--heel-contact`` and ``--heel-strike-timing`` reach the problem's settings; the
+    defaults are the thesis's heel point and the detected events."""
+    parser = argparse.ArgumentParser()
+    add_parser(parser.add_subparsers())
+    args = parser.parse_args(["reconstruct", "walk.c3d", "--out", "out"])
+    problem = settings_from(args).problem
+    assert (problem.heel_contact, problem.heel_strike_timing) == ("ankle", "events")
+    args = parser.parse_args(
+        ["reconstruct", "walk.c3d", "--out", "out", "--heel-contact", "fitted"]
+        + ["--heel-strike-timing", "ik-contact"]
+    )
+    problem = settings_from(args).problem
+    assert (problem.heel_contact, problem.heel_strike_timing) == ("fitted", "ik-contact")

@@ -15,6 +15,8 @@ from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
     FOREFOOT_CONTACTS,
     SEQUENCES,
+    HeelContact,
+    HeelStrikeTiming,
     ReconstructionSettings,
 )
 from humoc.workflows import WORKFLOWS, reconstruction
@@ -99,6 +101,22 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "the floor); sole: on its hallux and Meta5 points at the metatarsal heads (the thesis)",
     )
     parser.add_argument(
+        "--heel-contact",
+        choices=[str(c) for c in HeelContact],
+        default=str(ReconstructionSettings.heel_contact),
+        help="what the foot stands on from heel strike to foot flat: ankle (default): the heel "
+        "point below the ankle; fitted: a point behind it that the inverse kinematics keeps "
+        "most still then (docs/reconstruction.md, 'Why walks deviate from IK')",
+    )
+    parser.add_argument(
+        "--heel-strike-timing",
+        choices=[str(c) for c in HeelStrikeTiming],
+        default=str(ReconstructionSettings.heel_strike_timing),
+        help="events (default): heel strikes as detected; ik-contact: kinematic heel strikes "
+        "moved to where the inverse kinematics' foot touches the floor (plate and file events "
+        "kept)",
+    )
+    parser.add_argument(
         "--torque-limit",
         type=float,
         default=DEFAULT_TORQUE_LIMIT_NM,
@@ -144,6 +162,8 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
     problem = ReconstructionSettings(
         sequence=args.sequence,
         forefoot_contact=args.forefoot,
+        heel_contact=args.heel_contact,
+        heel_strike_timing=args.heel_strike_timing,
         torque_limit_nm=args.torque_limit,
         marker_weight=args.marker_weight,
         grf_weight=args.grf_weight,

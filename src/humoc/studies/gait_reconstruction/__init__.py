@@ -11,6 +11,8 @@ stages, the choices the thesis does not state and their effect on the recorded w
 
 Modules: :mod:`.stages` (Fig. 5.2's stages and sequences), :mod:`.events` (stride events,
 heel off and foot flat), :mod:`.foot_contacts` (contact points and forefoot hinges),
+:mod:`.heel_contact` (the heel-strike point), :mod:`.ik_timing` (heel strikes at the IK's
+touchdown), :mod:`.foot_slip` (how far the IK moves the points the stages hold still),
 :mod:`.reference` (the IK as a function of time), :mod:`.problem` (settings and study),
 :mod:`.result`, :mod:`.validation` (plates, stability measures), :mod:`.files` (the result
 folder's files).
@@ -36,6 +38,13 @@ from humoc.studies.gait_reconstruction.foot_contacts import (
     hallux_at_metatarsals,
     still_point,
 )
+from humoc.studies.gait_reconstruction.foot_slip import ContactSpan, contact_slip
+from humoc.studies.gait_reconstruction.heel_contact import (
+    HEEL_STRIKE_X_RANGE_M,
+    HeelContact,
+    fit_heel_strike_points,
+)
+from humoc.studies.gait_reconstruction.ik_timing import HeelStrikeTiming, ik_touchdowns
 from humoc.studies.gait_reconstruction.problem import (
     ACCELERATION_REGULARISATION,
     DEFAULT_TORQUE_LIMIT_NM,
@@ -80,6 +89,13 @@ __all__ = [
     "FORCE_RATE_REGULARISATION",
     "FORCE_REGULARISATION",
     "FOREFOOT_CONTACTS",
+    "HEEL_STRIKE_X_RANGE_M",
+    "ContactSpan",
+    "HeelContact",
+    "HeelStrikeTiming",
+    "contact_slip",
+    "fit_heel_strike_points",
+    "ik_touchdowns",
     "HINGE_OF",
     "HINGE_X_RANGE_M",
     "HINGE_Z_RANGE_M",

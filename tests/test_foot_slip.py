@@ -17,7 +17,12 @@ from humoc.errors import InputError
 from humoc.mocap import EventKind, GaitEvent, Side
 from humoc.model import build_gait_model
 from humoc.studies.gait_reconstruction import ReconstructionSettings
-from humoc.studies.gait_reconstruction.foot_slip import contact_slip, contact_spans, slip_summary
+from humoc.studies.gait_reconstruction.foot_slip import (
+    contact_slip,
+    contact_spans,
+    slip_line,
+    slip_summary,
+)
 from humoc.studies.gait_reconstruction.heel_contact import (
     HEEL_STRIKE_X_RANGE_M,
     fit_heel_strike_points,
@@ -210,3 +215,16 @@ def test_options_from_the_command_line():
     )
     problem = settings_from(args).problem
     assert (problem.heel_contact, problem.heel_strike_timing) == ("fitted", "ik-contact")
+
+
+def test_console_line_names_the_largest_motions():
+    """The body carried 4 cm forward and 1.2 cm up over 0.4 s: the right heel, held over
+    0-0.3 s, has moved 3 cm and 0.9 cm, the largest of the spans (the first on a tie)."""
+    t = np.linspace(0.0, 0.4, 41)
+    q = np.zeros((t.size, MODEL.nq))
+    q[:, _pelvis("x")] = 0.04 * t / t[-1]
+    q[:, _pelvis("z")] = 0.9 + 0.012 * t / t[-1]
+    line = slip_line(contact_slip(FUNCTIONS, t, q, STAGES))
+    assert "up to 3.0 cm horizontally (heel_right, 0.000-0.300 s)" in line
+    assert "0.9 cm vertically (heel_right, 0.000-0.300 s)" in line
+    assert slip_line([]) == "IK feet: no contact span in the stride"

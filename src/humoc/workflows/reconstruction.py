@@ -43,6 +43,7 @@ from humoc.studies.gait_reconstruction import (
     stability_analysis,
     stride_events,
 )
+from humoc.studies.gait_reconstruction.foot_slip import slip_line
 from humoc.studies.gait_reconstruction.opensim import write_opensim_files
 from humoc.workflows.analysis import results_of, write_gait_parameters, write_orbital_energy
 from humoc.workflows.ik import IKSettings, ik_folder
@@ -286,6 +287,7 @@ def reconstruction_folder(
             events=events,
         )
         label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
+        reporter.progress(f"{label}: {slip_line(study.ik_contact_slip)}")
         reporter.progress(
             f"{label}: {study.start_s:.3f}-{study.end_s:.3f}"
             f" s, {len(study.stages)} phases ({problem.sequence}, forefoot"

@@ -131,3 +131,19 @@ def slip_summary(spans: Sequence[ContactSpan]) -> dict:
         "worst_horizontal_m": max((v["horizontal_m"] for v in points.values()), default=0.0),
         "worst_vertical_m": max((v["vertical_m"] for v in points.values()), default=0.0),
     }
+
+
+def slip_line(spans: Sequence[ContactSpan]) -> str:
+    """One console line: the contact spans with the largest horizontal and vertical IK
+    motion [cm], with their points and times."""
+    if not spans:
+        return "IK feet: no contact span in the stride"
+    horizontal = max(spans, key=lambda s: s.horizontal_m)
+    vertical = max(spans, key=lambda s: s.vertical_m)
+    return (
+        "IK feet where the stages hold them still: up to "
+        f"{100 * horizontal.horizontal_m:.1f} cm horizontally ({horizontal.point}, "
+        f"{horizontal.start_s:.3f}-{horizontal.end_s:.3f} s) and "
+        f"{100 * vertical.vertical_m:.1f} cm vertically ({vertical.point}, "
+        f"{vertical.start_s:.3f}-{vertical.end_s:.3f} s)"
+    )

@@ -7,6 +7,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import casadi as ca
 import numpy as np
@@ -52,10 +53,14 @@ from humoc.studies.gait_reconstruction.stages import (
     HINGE_OF,
     NODE_SPACING_S,
     SEQUENCES,
+    SHARE_DECAY,
+    DoubleSupport,
     ForefootContact,
     StageSequence,
     _axis,
     build_stages,
+    double_supports,
+    trailing_share,
 )
 from humoc.studies.gait_reconstruction.validation import LOADED_N, _assign_plates
 from humoc.studies.result import timed_solve
@@ -69,6 +74,18 @@ ACCELERATION_REGULARISATION = 3e-6
 #: passes smoothly from foot to foot in double support (docs/reconstruction.md).
 FORCE_RATE_REGULARISATION = 0.1
 DEFAULT_TORQUE_LIMIT_NM = 150.0
+
+
+class DoubleSupportRate(StrEnum):
+    """What the force-rate regularisation smooths where both feet touch
+    (``ReconstructionSettings.double_support_force_rate``): ``"feet"`` each foot's ground
+    force, as in single support; ``"total"`` the sum of the two feet's (the body's momentum
+    rate), leaving the hand-over between the feet to the other terms."""
+
+    FEET = "feet"
+    TOTAL = "total"
+
+
 #: The solver :meth:`GaitReconstruction.solve` uses unless given one.
 DEFAULT_SOLVER = Ipopt(max_iterations=500)
 
@@ -92,6 +109,10 @@ class ReconstructionSettings:
     force_regularisation: float = FORCE_REGULARISATION
     acceleration_regularisation: float = ACCELERATION_REGULARISATION
     force_rate_regularisation: float = FORCE_RATE_REGULARISATION
+    double_support_share_weight: float = 0.0  # smooth-transition prior [1/BW^2]
+    double_support_share_decay: float = SHARE_DECAY
+    double_support_node_spacing_s: float | None = None
+    double_support_force_rate: DoubleSupportRate = DoubleSupportRate.FEET
     fixed_stride_duration: bool = True
     marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
     grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
@@ -105,6 +126,7 @@ class ReconstructionSettings:
             ("sequence", StageSequence),
             ("forefoot_contact", ForefootContact),
             ("formulation", Formulation),
+            ("double_support_force_rate", DoubleSupportRate),
         ):
             value = choice(kind, getattr(self, name), name.replace("_", " "))
             object.__setattr__(self, name, value)
@@ -202,7 +224,12 @@ class GaitReconstruction:
             zip(self.stride_event_sets, self.stride_contact_times_s, strict=True)
         ):
             stages = build_stages(
-                e, times, self.settings.sequence, self.settings.node_spacing_s, forefoot
+                e,
+                times,
+                self.settings.sequence,
+                self.settings.node_spacing_s,
+                forefoot,
+                self.settings.double_support_node_spacing_s,
             )
             if index:  # later strides' stages: name_2, name_3, ...
                 stages = tuple(
@@ -319,6 +346,8 @@ class GaitReconstruction:
             self._force_term(problem)
         if s.force_rate_regularisation > 0:
             self._force_rate_terms(problem)
+        if s.double_support_share_weight > 0:
+            self._share_terms(problem)
         self._constraints(problem)
         self._bounds(problem)
         self._initial_guess(problem)
@@ -410,17 +439,22 @@ class GaitReconstruction:
         ``force_rate/<before>-><after>``."""
         weight = self.settings.force_rate_regularisation
         scale = 1.0 / self.body_weight_n
+        both = {st.name for st in self.stages if all(st.support.get(x) for x in Side)}
+        total = self.settings.double_support_force_rate is DoubleSupportRate.TOTAL
 
-        def foot_sum(axes):  # (6, n_axes): rows right x y z, left x y z
+        def foot_sum(axes, summed):  # (6, n_axes): rows right x y z, left x y z
             rows = np.zeros((6, len(axes)))
             for column, (point, axis) in enumerate(axes):
-                side = 0 if point.endswith(f"_{Side.RIGHT}") else 3
+                side = 0 if summed or point.endswith(f"_{Side.RIGHT}") else 3
                 rows[side + _axis(axis), column] = 1.0
             return ca.DM(rows)
 
-        def rate(pair):
-            first = ca.mtimes(foot_sum(pair.first.contact_axes), pair.first.contact_forces)
-            second = ca.mtimes(foot_sum(pair.second.contact_axes), pair.second.contact_forces)
+        def rate(pair):  # with TOTAL, a pair touching a double support: both feet summed
+            summed = total and (pair.first.phase in both or pair.second.phase in both)
+            first = ca.mtimes(foot_sum(pair.first.contact_axes, summed), pair.first.contact_forces)
+            second = ca.mtimes(
+                foot_sum(pair.second.contact_axes, summed), pair.second.contact_forces
+            )
             return scale * (second - first) / ca.sqrt(pair.step)
 
         phases = problem.phases
@@ -437,6 +471,29 @@ class GaitReconstruction:
                     f"force_rate/{before.name}->{phase.name}",
                     PairLeastSquares(rate, PhaseSwitch(before.name, phase.name)),
                     weight,
+                )
+
+    def _share_terms(self, problem: OptimalControlProblem) -> None:
+        """The smooth-transition prior of each double support (:func:`double_supports`):
+        at its every node ``(F_trail - s(tau) (F_trail + F_lead)) / BW``, weight
+        ``double_support_share_weight``, with F the feet's vertical forces (sums over their
+        contact points), ``s`` = :func:`trailing_share` and ``tau`` the node's time as a
+        fraction of the double support's initial span (heel strike to toe off of the events;
+        the solved switches stay within ``EVENT_TOLERANCE_S`` of them). Objectives
+        ``share/<phase>``."""
+        s = self.settings
+        for support in double_supports(self.stages):
+            for index in support.stages:
+                stage = self.stages[index]
+                problem.add_objective(
+                    f"share/{stage.name}",
+                    LeastSquares(
+                        lambda n, d=support: share_residual(
+                            n, d, self.start_s, self.body_weight_n, s.double_support_share_decay
+                        ),
+                        stage.name,
+                    ),
+                    s.double_support_share_weight,
                 )
 
     def _height(self, point: str):
@@ -572,6 +629,31 @@ class GaitReconstruction:
             codegen=codegen,
         )
         return ReconstructionResult(self, solution, wall_s)
+
+
+def share_residual(
+    node, support: DoubleSupport, clock_offset_s: float, body_weight_n: float, decay: float
+):
+    """The smooth-transition residual of a node of a double support, ``(F_trail - s(tau)
+    (F_trail + F_lead)) / BW`` [1], F the vertical forces of the trailing and leading feet
+    (sums over each foot's contact points, told apart by their ``_right`` / ``_left``
+    suffix), ``s`` = :func:`trailing_share` with ``decay``, ``tau = (t - start) / (end -
+    start)`` on the double support's initial span and ``t = node.t + clock_offset_s`` [s]
+    (``node.t`` counts from the problem's start)."""
+
+    def vertical(side):
+        return sum(
+            (
+                node.contact_forces[k]
+                for k, (point, axis) in enumerate(node.contact_axes)
+                if axis == "z" and point.endswith(f"_{side}")
+            ),
+            ca.SX(0),
+        )
+
+    trailing, leading = vertical(support.trailing), vertical(support.leading)
+    tau = (node.t + clock_offset_s - support.start_s) / (support.end_s - support.start_s)
+    return (trailing - trailing_share(tau, decay) * (trailing + leading)) / body_weight_n
 
 
 def _with_torque_limit(model: HumanModel, limit: float) -> HumanModel:

@@ -3,8 +3,13 @@ sequences of stages, and the stages of one recorded stride with their initial ti
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
+
+import casadi as ca
+import numpy as np
 
 from humoc.errors import InputError
 from humoc.mocap import GaitEvent, Side
@@ -42,6 +47,27 @@ DURATION_SLACK = (0.05, 0.5)
 
 #: Target node spacing [s] of the shooting grid.
 NODE_SPACING_S = 0.02
+
+
+#: Time constant of the trailing foot's share in double support, as a fraction of the double
+#: support (:func:`trailing_share`).
+SHARE_DECAY = 0.5
+
+
+def trailing_share(tau, decay: float = SHARE_DECAY):
+    """The trailing foot's share of the two feet's vertical ground force at the fraction
+    ``tau`` of a double support (0 at the leading foot's heel strike, 1 at the trailing foot's
+    toe off), for the smooth-transition prior: an exponential decay with time constant
+    ``decay`` (a fraction of the double support), shifted and scaled to run from 1 at
+    ``tau = 0`` to 0 at ``tau = 1``, ``(exp(-tau/decay) - exp(-1/decay)) / (1 -
+    exp(-1/decay))``. The share falls fastest just after the heel strike (the leading limb's
+    load acceptance) and reaches zero gently at the toe off. Works on floats, arrays and
+    CasADi expressions."""
+    if not decay > 0:
+        raise InputError("double support share decay", f"must be positive, got {decay!r}")
+    floor = math.exp(-1.0 / decay)
+    exp = ca.exp if isinstance(tau, ca.SX | ca.MX | ca.DM) else np.exp
+    return (exp(-tau / decay) - floor) / (1.0 - floor)
 
 
 @dataclass(frozen=True)
@@ -152,6 +178,47 @@ class Stage:
         )
 
 
+@dataclass(frozen=True)
+class DoubleSupport:
+    """A run of consecutive stages with both feet on the floor: their indices in the stage
+    tuple, the trailing foot (on the floor before the run) and the leading one, and the run's
+    initial start and end [s] (the leading foot's heel strike, the trailing foot's toe off)."""
+
+    stages: tuple[int, ...]
+    trailing: Side
+    leading: Side
+    start_s: float
+    end_s: float
+
+
+def double_supports(stages: Sequence[Stage]) -> tuple[DoubleSupport, ...]:
+    """The double supports of a stage sequence: each maximal run of stages in which both feet
+    touch, with the trailing foot the one that touched in the stage before the run (a run at
+    the very start of the sequence has none before it and is skipped)."""
+    both = [all(st.support.get(s) for s in (Side.RIGHT, Side.LEFT)) for st in stages]
+    out, index = [], 0
+    while index < len(stages):
+        if not both[index] or index == 0:
+            index += 1
+            continue
+        run = [index]
+        while run[-1] + 1 < len(stages) and both[run[-1] + 1]:
+            run.append(run[-1] + 1)
+        before = stages[index - 1].support
+        trailing = next(s for s in (Side.RIGHT, Side.LEFT) if before.get(s))
+        out.append(
+            DoubleSupport(
+                tuple(run),
+                trailing,
+                _other(trailing),
+                stages[run[0]].start_s,
+                stages[run[-1]].end_s,
+            )
+        )
+        index = run[-1] + 1
+    return tuple(out)
+
+
 def _duration_bounds(d: float) -> tuple[float, float]:
     slack = max(DURATION_SLACK[0], DURATION_SLACK[1] * d)
     return min(max(MIN_PHASE_S, d - slack), d), d + slack  # d may round below MIN_PHASE_S
@@ -163,9 +230,12 @@ def build_stages(
     sequence: StageSequence | str = StageSequence.THESIS,
     node_spacing_s: float = NODE_SPACING_S,
     forefoot: dict | None = None,
+    double_support_spacing_s: float | None = None,
 ) -> tuple[Stage, ...]:
     """The stages of ``sequence`` (a key of ``SEQUENCES``) with their initial times from the
-    stride's events and the contact times of :func:`contact_times`."""
+    stride's events and the contact times of :func:`contact_times`; each stage has
+    ``round(duration / spacing)`` intervals, at least 2, with ``double_support_spacing_s``
+    (default ``node_spacing_s``) as the spacing of the stages where both feet touch."""
     sequence = choice(StageSequence, sequence, "sequence")
     a = events["toe_off_A"].side
     roles = {"A": a, "B": _other(a)}
@@ -181,7 +251,9 @@ def build_stages(
                 "check the order of the trial's events",
             )
         lower, upper = _duration_bounds(end - start)
-        intervals = max(2, round((end - start) / node_spacing_s))
+        both = all(spec.support.values())
+        spacing = double_support_spacing_s if both and double_support_spacing_s else None
+        intervals = max(2, round((end - start) / (spacing or node_spacing_s)))
         support = {roles[r]: kind for r, kind in spec.support.items()}
         stages.append(Stage(spec, support, start, end, lower, upper, intervals, forefoot or {}))
     return tuple(stages)

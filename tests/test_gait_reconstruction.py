@@ -45,6 +45,7 @@ from humoc.studies.gait_reconstruction import (
     still_point,
     stride_events,
 )
+from humoc.studies.gait_reconstruction.stages import double_supports, trailing_share
 from humoc.workflows.reconstruction import (
     ReconstructionStepSettings,
     observed_model_and_q,
@@ -836,3 +837,82 @@ def test_unknown_prosthesis_is_an_input_error(pig, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--prosthesis" in err and "wooden-leg" in err
     assert all(name in err for name in PROSTHETIC_SHANKS)
+
+
+SHARE = ReconstructionSettings(double_support_share_weight=1.0, double_support_node_spacing_s=0.01)
+
+
+@pytest.fixture(scope="module")
+def shared(pig):
+    """The default formulation with the smooth-transition prior and a 10 ms double-support
+    grid."""
+    return GaitReconstruction(pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"], SHARE)
+
+
+def test_double_supports_of_the_stride(shared):
+    """Two double supports, each the leading foot's heel strike to the trailing foot's toe
+    off of the events (the right foot trails first: the stride starts at the left toe off),
+    each with ``round(duration / 10 ms)`` intervals, the single supports at 20 ms."""
+    events = shared.events
+    supports = double_supports(shared.stages)
+    assert [(d.trailing, d.leading) for d in supports] == [(R, L), (L, R)]
+    assert [d.stages for d in supports] == [(2, 3), (6, 7)]
+    assert supports[0].start_s == pytest.approx(events["heel_strike_A"].time_s)
+    assert supports[0].end_s == pytest.approx(events["toe_off_B"].time_s)
+    assert supports[1].start_s == pytest.approx(events["heel_strike_B"].time_s)
+    assert supports[1].end_s == pytest.approx(events["toe_off_A_end"].time_s)
+    for index, stage in enumerate(shared.stages):
+        spacing = 0.01 if index in (2, 3, 6, 7) else 0.02
+        assert stage.intervals == max(2, round(stage.duration_s / spacing))
+
+
+def test_share_term_is_the_smooth_transition_residual(shared):
+    """The prior's terms at the initial guess against numpy: at every node of a double
+    support (F_trail - s(tau) (F_trail + F_lead))^2 / BW^2, tau from the node's time over
+    the support's span, weighted by the setting; and the gradient of the terms (the
+    durations included, through tau) against central differences along a random
+    direction."""
+    transcription = shared.problem.transcribe()
+    nlp = transcription.nlp
+    names = [k for k in transcription.objective_terms if k.startswith("share/")]
+    assert names == [f"share/{shared.stages[i].name}" for i in (2, 3, 6, 7)]
+    assert all(shared.problem.objectives[k].weight == 1.0 for k in names)
+    terms = ca.Function("terms", [nlp["x"]], [transcription.objective_terms[k] for k in names])
+    got = [np.asarray(v).item() for v in terms(nlp["x0"])]
+    body_weight = 9.81 * shared.model.tree.total_mass_kg
+    phases = {v.phase.name: v for v in transcription.phases}
+    clock = shared.start_s
+    starts = {}
+    for stage in shared.stages:
+        starts[stage.name] = clock
+        clock += stage.duration_s
+    expected = []
+    for support in double_supports(shared.stages):
+        for index in support.stages:
+            name = shared.stages[index].name
+            v = phases[name]
+            forces = transcription.block(f"{name}/contact_forces").initial
+            t = starts[name] + np.linspace(0, v.phase.initial_duration, v.phase.n_nodes)
+            vertical = {
+                side: sum(
+                    forces[row]
+                    for row, (point, axis) in enumerate(v.phase.contact_axes)
+                    if axis == "z" and point.endswith(f"_{side}")
+                )
+                for side in (R, L)
+            }
+            share = trailing_share((t - support.start_s) / (support.end_s - support.start_s))
+            trailing, leading = vertical[support.trailing], vertical[support.leading]
+            residual = (trailing - share * (trailing + leading)) / body_weight
+            expected.append(float(np.sum(residual**2)))
+    assert got == pytest.approx(expected, rel=1e-9)
+    assert sum(got) > 1e-3
+    total = ca.sum1(ca.vertcat(*[transcription.objective_terms[k] for k in names]))
+    gradient = ca.Function("g", [nlp["x"]], [ca.gradient(total, nlp["x"])])
+    value = ca.Function("v", [nlp["x"]], [total])
+    x0 = np.asarray(nlp["x0"]).ravel()
+    direction = np.random.default_rng(5).normal(size=x0.size)
+    h = 1e-6 * np.linalg.norm(x0) / np.linalg.norm(direction)
+    numeric = (float(value(x0 + h * direction)) - float(value(x0 - h * direction))) / (2 * h)
+    analytic = float(np.asarray(gradient(x0)).ravel() @ direction)
+    assert numeric == pytest.approx(analytic, rel=1e-5)

@@ -7,8 +7,10 @@ height (given, in the file, from the plates or the markers:
 from a frame of the walk when there is none: :func:`humoc.mocap.scaling.scale_model_from_walk`);
 fill short gaps and low-pass the markers; inverse kinematics of every frame; gait events from
 the force plates and the kinematics, compared with the file's; write the IK folder
-(:mod:`humoc.mocap.ik_files`: ``ik.mot`` in degrees, residuals in m, ``model.bioMod``),
-``events.csv`` (times in s) and ``results.json``.
+(:mod:`humoc.mocap.ik_files`: ``ik.mot`` in degrees, residuals in m, ``model.bioMod``,
+``model.osim``), the fitted markers as ``markers.trc`` with ``ik_setup.xml``, OpenSim's IK
+of the same problem (:mod:`humoc.mocap.ik_setup`), ``events.csv`` (times in s) and
+``results.json``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import Literal
 
 import numpy as np
 
+from humoc.anthropometry.subject import Sex, parse_sex
 from humoc.errors import InputError
 from humoc.mocap import (
     PLUG_IN_GAIT,
@@ -31,9 +34,11 @@ from humoc.mocap import (
     low_pass,
 )
 from humoc.mocap.body_size import body_size
-from humoc.mocap.ik_files import write_ik_folder
+from humoc.mocap.ik_files import OSIM_FILE, write_ik_folder
 from humoc.mocap.ik_robust import DEFAULT_ROBUST
+from humoc.mocap.ik_setup import SETUP_FILE, effective_marker_weights, write_ik_setup
 from humoc.mocap.inverse_kinematics import (
+    NEUTRAL_WEIGHT_M_PER_RAD,
     InverseKinematics,
     JointRange,
     absent_marker_weights,
@@ -42,7 +47,7 @@ from humoc.mocap.inverse_kinematics import (
     window,
 )
 from humoc.mocap.loading import loading_notes
-from humoc.mocap.scaling import scale_model, scale_model_from_walk, subject_of
+from humoc.mocap.scaling import scale_model, scale_model_from_walk, sex_note, subject_of
 from humoc.mocap.trc_writer import write_trc
 from humoc.model import DofKind, build_gait_model
 from humoc.options import choice
@@ -94,8 +99,9 @@ class IKSettings:
     Attributes:
         mass_kg: body mass [kg] (default: the file's, else what the plates weigh).
         height_m: body height [m] (default: the file's, else from the markers).
-        sex: ``"female"`` or ``"male"``: which de Leva table scales the segment masses;
-            None takes the file's (an InputError when it stores none).
+        sex: ``"female"``, ``"male"`` or ``"unspecified"``: which de Leva table scales
+            the segment masses; None takes the file's, else unspecified (the mean of the
+            two tables, reported).
         marker_map: a marker set (a bundled set's name or a JSON definition,
             :mod:`humoc.mocap.marker_definitions`), or a JSON/CSV file renaming the trial's
             labels, or a bundled map's name; None recognises the set from the labels.
@@ -125,8 +131,8 @@ class IKSettings:
         joint_range = choice(JointRange, self.joint_range, "--range", also=(AUTO_RANGE,))
         object.__setattr__(self, "joint_range", joint_range)
         object.__setattr__(self, "body", choice(IKBody, self.body, "--body"))
-        if self.sex not in (None, "female", "male"):
-            raise InputError("--sex", f"unknown sex {self.sex!r}", "use female or male")
+        if self.sex is not None:
+            object.__setattr__(self, "sex", str(parse_sex(self.sex, "--sex")))
         if not self.cutoff_hz >= 0:
             raise InputError("--cutoff", f"must be 0 or positive, got {self.cutoff_hz}")
 
@@ -172,6 +178,9 @@ def ik_folder(
         )
     )
     subject = subject_of(static_trial or trial, mass_kg, height_m, sex or trial.sex)
+    unspecified = sex_note(subject)
+    if unspecified:
+        reporter.result(f"warning: {unspecified}")
     weights = lower_body_weights(build_gait_model(subject)) if lower else None
     reporter.progress(f"scaling from {static or 'the walk (no static trial)'} ...")
     scale = scale_model if static_trial is not None else scale_model_from_walk
@@ -227,8 +236,10 @@ def ik_folder(
     for name, fraction in result.bound_warnings().items():
         reporter.result(f"warning: {name} at a bound in {100 * fraction:.0f} % of the frames")
     out.mkdir(parents=True, exist_ok=True)
-    write_ik_folder(out, result, model)
-    write_trc(out / TRC_FILE, markers.without(result.excluded_markers))
+    write_ik_folder(out, result, model, clamp=_joint_bounds(solver))
+    fitted = markers.without(result.excluded_markers)
+    write_trc(out / TRC_FILE, fitted)
+    _write_opensim_setup(out, result, solver, fitted.labels)
 
     detected = detect_gait_events(trial)
     comparisons = compare_with_file_events(detected, trial.events)
@@ -257,6 +268,10 @@ def ik_folder(
     if widened:
         summary["joint_range_widened_for"] = widened
     summary["body"] = size.to_dict()
+    summary["body"]["sex"] = str(subject.sex)
+    summary["body"]["sex_source"] = (
+        "given" if sex else "file" if subject.sex is not Sex.UNSPECIFIED else "unspecified"
+    )
     summary["marker_set"] = None if trial.marker_set is None else trial.marker_set.to_dict()
     summary["loading_notes"] = loading_notes(trial) + loading_notes(static_trial)
     path = write_results(out, NAME, summary)
@@ -267,6 +282,35 @@ def ik_folder(
     )
     reporter.progress(f"wrote {path}")
     return summary
+
+
+def _joint_bounds(solver: InverseKinematics) -> dict[str, tuple[float, float]]:
+    """The IK's bounds of the joint DoFs (not the free pelvis), by DoF name."""
+    root = set(solver.root_dofs.tolist())
+    return {
+        name: (float(solver.bounds[k, 0]), float(solver.bounds[k, 1]))
+        for k, name in enumerate(solver.model.dof_names)
+        if k not in root
+    }
+
+
+def _write_opensim_setup(out: Path, result, solver: InverseKinematics, labels) -> Path:
+    """``ik_setup.xml``: OpenSim's IK of the problem the IK solved (:mod:`humoc.mocap.ik_setup`)
+    on ``markers.trc`` with ``model.osim``; the model's markers in the TRC that the IK did not
+    fit are written with their task off."""
+    base = dict(zip(solver.marker_names, solver.weights, strict=True))
+    weights = effective_marker_weights(result, base)
+    names = {m.name for m in solver.model.tree.markers}
+    weights.update({label: 0.0 for label in labels if label in names and label not in weights})
+    return write_ik_setup(
+        out / SETUP_FILE,
+        weights,
+        list(_joint_bounds(solver)),
+        NEUTRAL_WEIGHT_M_PER_RAD,
+        (float(result.time_s[0]), float(result.time_s[-1])),
+        model_file=OSIM_FILE,
+        marker_file=TRC_FILE,
+    )
 
 
 def _summary(result, model, solver, joint_range, trial, scaling, events, lower) -> dict:

@@ -916,3 +916,61 @@ def test_share_term_is_the_smooth_transition_residual(shared):
     numeric = (float(value(x0 + h * direction)) - float(value(x0 - h * direction))) / (2 * h)
     analytic = float(np.asarray(gradient(x0)).ravel() @ direction)
     assert numeric == pytest.approx(analytic, rel=1e-5)
+
+
+def _vertical_split_cost(study, stage, fraction):
+    """The smallest horizontal contact force [N] that, with the motion fixed, moves 1 N of
+    vertical load from the left foot to the right: over the null space of the pelvis rows'
+    contact-force columns (forces that change no unactuated equation), at the reference
+    posture ``fraction`` into ``stage``."""
+    functions = study.functions
+    axes = tuple((c.point, a) for c in stage.contacts() for a in c.axes)
+    t = stage.start_s + fraction * stage.duration_s
+    q = np.asarray(study.reference(np.array([t]))).ravel()
+    jacobian = np.asarray(functions.axis_rows(axes)(q, np.zeros(functions.nq))[1])
+    unactuated = [i for i in range(functions.nq) if i not in set(functions.actuated)]
+    _, values, vt = np.linalg.svd(jacobian.T[unactuated, :])
+    null = vt[np.sum(values > 1e-9 * values[0]) :].T  # (n_axes, k)
+    right = np.array([a == "z" and p.endswith("_right") for p, a in axes], dtype=float)
+    horizontal = np.array([a != "z" for p, a in axes])
+    split = right @ null  # vertical load on the right per unit of each null direction
+    h = null[horizontal]
+    coefficients = np.linalg.lstsq(h.T @ h + 1e-12 * np.eye(h.shape[1]), split, rcond=None)[0]
+    coefficients /= split @ coefficients
+    moved = null @ coefficients
+    left = np.array([a == "z" and p.endswith("_left") for p, a in axes], dtype=float)
+    assert right @ moved == pytest.approx(1.0) and left @ moved == pytest.approx(-1.0)
+    return float(np.linalg.norm(moved[horizontal]))
+
+
+def test_double_support_split_is_set_by_statics_in_the_heel_stages(pig):
+    """Where the leading foot stands on its heel point and the trailing foot on its hinges,
+    the whole-body equations leave the vertical split free only against internal horizontal
+    forces over 20 times its size (the moment balance sets it); once the leading foot is
+    flat, its centre of pressure slides and the split is free (no horizontal force)."""
+    study = GaitReconstruction(pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"])
+    names = [s.name for s in study.stages]
+    for name, low, high in (
+        ("B_forefoot_A_heel", 20.0, 100.0),
+        ("A_forefoot_B_heel", 20.0, 100.0),
+        ("B_hallux_A_flat", 0.0, 1e-6),
+        ("A_hallux_B_flat", 0.0, 1e-6),
+    ):
+        stage = study.stages[names.index(name)]
+        for fraction in (0.1, 0.5, 0.9):
+            assert low <= _vertical_split_cost(study, stage, fraction) <= high
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("double_support_share_weight", -1.0),
+        ("double_support_share_decay", 0.0),
+        ("double_support_node_spacing_s", 0.0),
+        ("double_support_force_rate", "both"),
+    ],
+)
+def test_bad_double_support_settings_are_input_errors(field, value):
+    with pytest.raises(InputError) as error:
+        ReconstructionSettings(**{field: value})
+    assert error.value.field == field.replace("_", " ")

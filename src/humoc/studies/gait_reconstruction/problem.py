@@ -98,7 +98,9 @@ class ReconstructionSettings:
     given to :meth:`GaitReconstruction.solve`.
 
     Raises:
-        InputError: an unknown ``sequence``, ``forefoot_contact`` or ``formulation``.
+        InputError: an unknown ``sequence``, ``forefoot_contact``, ``formulation`` or
+            ``double_support_force_rate``; a negative prior weight, a decay or a
+            double-support spacing that is not positive.
     """
 
     sequence: StageSequence = StageSequence.HALLUX_PUSH_OFF
@@ -130,6 +132,18 @@ class ReconstructionSettings:
         ):
             value = choice(kind, getattr(self, name), name.replace("_", " "))
             object.__setattr__(self, name, value)
+        spacing = self.double_support_node_spacing_s
+        for name, bad, need in (
+            ("double_support_share_weight", not self.double_support_share_weight >= 0, ">= 0"),
+            ("double_support_share_decay", not self.double_support_share_decay > 0, "> 0"),
+            ("double_support_node_spacing_s", spacing is not None and not spacing > 0, "> 0"),
+        ):
+            if bad:
+                raise InputError(
+                    name.replace("_", " "),
+                    f"must be {need}, got {getattr(self, name)!r}",
+                    "see docs/reconstruction.md, 'Double support'",
+                )
 
 
 class GaitReconstruction:

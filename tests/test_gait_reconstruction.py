@@ -45,6 +45,7 @@ from humoc.studies.gait_reconstruction import (
     still_point,
     stride_events,
 )
+from humoc.studies.gait_reconstruction.stages import double_supports, trailing_share
 from humoc.workflows.reconstruction import (
     ReconstructionStepSettings,
     observed_model_and_q,
@@ -836,3 +837,140 @@ def test_unknown_prosthesis_is_an_input_error(pig, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--prosthesis" in err and "wooden-leg" in err
     assert all(name in err for name in PROSTHETIC_SHANKS)
+
+
+SHARE = ReconstructionSettings(double_support_share_weight=1.0, double_support_node_spacing_s=0.01)
+
+
+@pytest.fixture(scope="module")
+def shared(pig):
+    """The default formulation with the smooth-transition prior and a 10 ms double-support
+    grid."""
+    return GaitReconstruction(pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"], SHARE)
+
+
+def test_double_supports_of_the_stride(shared):
+    """Two double supports, each the leading foot's heel strike to the trailing foot's toe
+    off of the events (the right foot trails first: the stride starts at the left toe off),
+    each with ``round(duration / 10 ms)`` intervals, the single supports at 20 ms."""
+    events = shared.events
+    supports = double_supports(shared.stages)
+    assert [(d.trailing, d.leading) for d in supports] == [(R, L), (L, R)]
+    assert [d.stages for d in supports] == [(2, 3), (6, 7)]
+    assert supports[0].start_s == pytest.approx(events["heel_strike_A"].time_s)
+    assert supports[0].end_s == pytest.approx(events["toe_off_B"].time_s)
+    assert supports[1].start_s == pytest.approx(events["heel_strike_B"].time_s)
+    assert supports[1].end_s == pytest.approx(events["toe_off_A_end"].time_s)
+    for index, stage in enumerate(shared.stages):
+        spacing = 0.01 if index in (2, 3, 6, 7) else 0.02
+        assert stage.intervals == max(2, round(stage.duration_s / spacing))
+
+
+def test_share_term_is_the_smooth_transition_residual(shared):
+    """The prior's terms at the initial guess against numpy: at every node of a double
+    support (F_trail - s(tau) (F_trail + F_lead))^2 / BW^2, tau from the node's time over
+    the support's span, weighted by the setting; and the gradient of the terms (the
+    durations included, through tau) against central differences along a random
+    direction."""
+    transcription = shared.problem.transcribe()
+    nlp = transcription.nlp
+    names = [k for k in transcription.objective_terms if k.startswith("share/")]
+    assert names == [f"share/{shared.stages[i].name}" for i in (2, 3, 6, 7)]
+    assert all(shared.problem.objectives[k].weight == 1.0 for k in names)
+    terms = ca.Function("terms", [nlp["x"]], [transcription.objective_terms[k] for k in names])
+    got = [np.asarray(v).item() for v in terms(nlp["x0"])]
+    body_weight = 9.81 * shared.model.tree.total_mass_kg
+    phases = {v.phase.name: v for v in transcription.phases}
+    clock = shared.start_s
+    starts = {}
+    for stage in shared.stages:
+        starts[stage.name] = clock
+        clock += stage.duration_s
+    expected = []
+    for support in double_supports(shared.stages):
+        for index in support.stages:
+            name = shared.stages[index].name
+            v = phases[name]
+            forces = transcription.block(f"{name}/contact_forces").initial
+            t = starts[name] + np.linspace(0, v.phase.initial_duration, v.phase.n_nodes)
+            vertical = {
+                side: sum(
+                    forces[row]
+                    for row, (point, axis) in enumerate(v.phase.contact_axes)
+                    if axis == "z" and point.endswith(f"_{side}")
+                )
+                for side in (R, L)
+            }
+            share = trailing_share((t - support.start_s) / (support.end_s - support.start_s))
+            trailing, leading = vertical[support.trailing], vertical[support.leading]
+            residual = (trailing - share * (trailing + leading)) / body_weight
+            expected.append(float(np.sum(residual**2)))
+    assert got == pytest.approx(expected, rel=1e-9)
+    assert sum(got) > 1e-3
+    total = ca.sum1(ca.vertcat(*[transcription.objective_terms[k] for k in names]))
+    gradient = ca.Function("g", [nlp["x"]], [ca.gradient(total, nlp["x"])])
+    value = ca.Function("v", [nlp["x"]], [total])
+    x0 = np.asarray(nlp["x0"]).ravel()
+    direction = np.random.default_rng(5).normal(size=x0.size)
+    h = 1e-6 * np.linalg.norm(x0) / np.linalg.norm(direction)
+    numeric = (float(value(x0 + h * direction)) - float(value(x0 - h * direction))) / (2 * h)
+    analytic = float(np.asarray(gradient(x0)).ravel() @ direction)
+    assert numeric == pytest.approx(analytic, rel=1e-5)
+
+
+def _vertical_split_cost(study, stage, fraction):
+    """The smallest horizontal contact force [N] that, with the motion fixed, moves 1 N of
+    vertical load from the left foot to the right: over the null space of the pelvis rows'
+    contact-force columns (forces that change no unactuated equation), at the reference
+    posture ``fraction`` into ``stage``."""
+    functions = study.functions
+    axes = tuple((c.point, a) for c in stage.contacts() for a in c.axes)
+    t = stage.start_s + fraction * stage.duration_s
+    q = np.asarray(study.reference(np.array([t]))).ravel()
+    jacobian = np.asarray(functions.axis_rows(axes)(q, np.zeros(functions.nq))[1])
+    unactuated = [i for i in range(functions.nq) if i not in set(functions.actuated)]
+    _, values, vt = np.linalg.svd(jacobian.T[unactuated, :])
+    null = vt[np.sum(values > 1e-9 * values[0]) :].T  # (n_axes, k)
+    right = np.array([a == "z" and p.endswith("_right") for p, a in axes], dtype=float)
+    horizontal = np.array([a != "z" for p, a in axes])
+    split = right @ null  # vertical load on the right per unit of each null direction
+    h = null[horizontal]
+    coefficients = np.linalg.lstsq(h.T @ h + 1e-12 * np.eye(h.shape[1]), split, rcond=None)[0]
+    coefficients /= split @ coefficients
+    moved = null @ coefficients
+    left = np.array([a == "z" and p.endswith("_left") for p, a in axes], dtype=float)
+    assert right @ moved == pytest.approx(1.0) and left @ moved == pytest.approx(-1.0)
+    return float(np.linalg.norm(moved[horizontal]))
+
+
+def test_double_support_split_is_set_by_statics_in_the_heel_stages(pig):
+    """Where the leading foot stands on its heel point and the trailing foot on its hinges,
+    the whole-body equations leave the vertical split free only against internal horizontal
+    forces over 20 times its size (the moment balance sets it); once the leading foot is
+    flat, its centre of pressure slides and the split is free (no horizontal force)."""
+    study = GaitReconstruction(pig["model"], pig["ik"].time_s, pig["ik"].q, pig["events"])
+    names = [s.name for s in study.stages]
+    for name, low, high in (
+        ("B_forefoot_A_heel", 20.0, 100.0),
+        ("A_forefoot_B_heel", 20.0, 100.0),
+        ("B_hallux_A_flat", 0.0, 1e-6),
+        ("A_hallux_B_flat", 0.0, 1e-6),
+    ):
+        stage = study.stages[names.index(name)]
+        for fraction in (0.1, 0.5, 0.9):
+            assert low <= _vertical_split_cost(study, stage, fraction) <= high
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("double_support_share_weight", -1.0),
+        ("double_support_share_decay", 0.0),
+        ("double_support_node_spacing_s", 0.0),
+        ("double_support_force_rate", "both"),
+    ],
+)
+def test_bad_double_support_settings_are_input_errors(field, value):
+    with pytest.raises(InputError) as error:
+        ReconstructionSettings(**{field: value})
+    assert error.value.field == field.replace("_", " ")

@@ -198,11 +198,28 @@ def _linear_map(term, x: ca.MX):
         if stacked.numel() and not ca.is_linear(stacked, x):
             term.argument_map = False
         else:
-            jacobian = ca.Function("argument_map", [x], [ca.jacobian(stacked, x)])
-            term.argument_map = scipy.sparse.csr_matrix(
-                ca.DM(jacobian(np.zeros(x.numel()))).sparse()
-            )
+            function = ca.Function("argument_map", [x], [ca.jacobian(stacked, x), stacked])
+            matrix, offset = function(np.zeros(x.numel()))
+            term.argument_map = scipy.sparse.csr_matrix(ca.DM(matrix).sparse())
+            _check_linear_map(term, function, term.argument_map, np.asarray(offset).ravel())
     return term.argument_map if term.argument_map is not False else None
+
+
+def _check_linear_map(term, function: ca.Function, a, offset: np.ndarray) -> None:
+    """Refuse a map A whose ``A x + b`` is not the stacked arguments at a random ``x``: the
+    node derivatives assembled with it would be silently wrong (CasADi 3.8 differentiates an
+    MX scalar broadcast in a sum wrongly, see
+    :meth:`humoc.ocp.transcription.variables.PhaseVariables.times`)."""
+    point = np.random.default_rng(0).uniform(-1.0, 1.0, a.shape[1])
+    expected = np.asarray(function(point)[1]).ravel()
+    error = np.abs(a @ point + offset - expected)
+    if np.any(error > 1e-9 * (1.0 + np.abs(expected))):
+        raise RuntimeError(
+            f"node term {term.function.name()}: the derivative of its arguments does not "
+            f"reproduce them (largest error {error.max():.3g}); the structured derivatives "
+            "would be wrong. Build the arguments without broadcasting an MX scalar in a sum "
+            "(ca.repmat it first)."
+        )
 
 
 def _argument_offsets(term) -> list[int]:

@@ -182,7 +182,7 @@ class SimpsonScheme(ImplicitScheme):
             [q0, qd0, a0, am, a1, h, t0, duration, tau, lam, ext, *parameters],
             [h * 4.0 / 6.0 * value],
         )
-        times = v.start_time + v.duration * np.linspace(0.0, 1.0, phase.n_nodes)[None, :-1]
+        times = v.times(np.linspace(0.0, 1.0, phase.n_nodes)[:-1])
         args = [
             v.q[:, :-1],
             v.qdot[:, :-1],

@@ -68,9 +68,8 @@ def _node_symbols(t: Transcription, v: PhaseVariables, parameters: dict, suffix:
 
 def _node_columns(v: PhaseVariables) -> list:
     """The MX values of :func:`_node_symbols`'s symbols at every node of ``v`` (columns)."""
-    times = v.start_time + v.duration * np.linspace(0.0, 1.0, v.phase.n_nodes)[None, :]
     return [
-        times,
+        v.times(np.linspace(0.0, 1.0, v.phase.n_nodes)),
         ca.repmat(v.duration, 1, v.phase.n_nodes),
         v.q,
         v.qdot,

@@ -99,3 +99,16 @@ class PhaseVariables:
     tau_mid: ca.MX | None = None  # controls at the midpoints (expressions)
     external_mid: ca.MX | None = None
     model_parameter: ca.MX | None = None  # the shared parameter the model functions take
+
+    def times(self, fractions) -> ca.MX:
+        """The times ``start_time + duration * fractions`` (a row, one column per fraction of
+        the phase), linear in the decision variables.
+
+        The start time is repeated to the row's width before the sum: CasADi 3.8's Jacobian
+        of an MX scalar broadcast in a sum with a matrix, when taken in reverse mode (a
+        scalar of many symbols, such as a start time summing free durations, against few
+        nodes), keeps the scalar's dependencies in the first column only, which would
+        silently drop terms of the node-structured derivatives
+        (``tests/test_ocp_time_variables.py``)."""
+        fractions = np.asarray(fractions, dtype=float).reshape(1, -1)
+        return ca.repmat(self.start_time, 1, fractions.shape[1]) + self.duration * fractions

@@ -13,7 +13,9 @@ import ezc3d
 import numpy as np
 import pytest
 
+from humoc.anthropometry import Subject
 from humoc.cli.main import EXIT_BAD_INPUT, main
+from humoc.dynamics import ModelFunctions
 from humoc.errors import InputError
 from humoc.mocap import ForcePlateRecord, load_trial
 from humoc.mocap.body_size import (
@@ -30,12 +32,14 @@ from humoc.mocap.opensim_files import read_storage
 from humoc.mocap.scaling import (
     BodyMeasurements,
     joint_centres,
+    nearest_segments,
     scale_model,
     scale_model_from_walk,
     sex_note,
     subject_of,
 )
 from humoc.mocap.synthetic import write_synthetic_trial
+from humoc.model import build_gait_model
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap"
 
@@ -491,3 +495,28 @@ def test_marker_set_and_marker_map_together_are_refused(tmp_path, capsys):
     assert main([*argv, "--sex", "male", "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
     assert "--marker-set: given together with --marker-map" in capsys.readouterr().err
     assert load_trial(path, "plug-in-gait").marker_set.chosen_by == "given"
+
+
+def test_attachment_by_nearest_segment_puts_a_calcaneus_marker_on_the_foot():
+    """A point 5 cm below and 3 cm behind the ankle centre is as near the shank's axis
+    (clipped at the ankle) as the foot's: it lies beyond the shank's end, so it goes to the
+    foot; a point 6 cm lateral of the knee centre stays on the thigh, one 10 cm below it on
+    the shank."""
+    model = build_gait_model(Subject("female", 1.65, 60.0))
+    q = np.zeros(model.nq)
+    frames = np.asarray(ModelFunctions(model).segment_frames(q)).reshape(-1, 4, 4)
+    origin = {s.name: frames[k][:3, 3] for k, s in enumerate(model.tree.segments)}
+    ankle, knee = origin["foot_right"], origin["shank_right"]
+    lateral = frames[[s.name for s in model.tree.segments].index("shank_right")][:3, 1]
+    points = {
+        "RCALC": ankle + np.array([-0.03, 0.0, -0.05]),
+        "RKNE_like": knee - 0.06 * lateral,
+        "RTIB_like": knee + np.array([0.0, 0.0, -0.10]) - 0.05 * lateral,
+    }
+    assigned, skipped = nearest_segments(model, q, points)
+    assert skipped == []
+    assert assigned == {
+        "RCALC": "foot_right",
+        "RKNE_like": "thigh_right",
+        "RTIB_like": "shank_right",
+    }

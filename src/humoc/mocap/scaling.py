@@ -645,31 +645,42 @@ def _segment_axes(model: HumanModel, frames: np.ndarray) -> dict[str, tuple]:
     return axes
 
 
+#: How far past a segment's distal joint, along its axis [m], a point may lie and still win
+#: a near tie for that segment (:func:`nearest_segments`).
+BEYOND_END_M = 0.02
+
+
 def nearest_segments(
     model: HumanModel, q: np.ndarray, points: Mapping[str, np.ndarray]
 ) -> tuple[dict[str, str], list[str]]:
     """Assign each point to the segment whose axis (joint to joint) passes nearest, at pose
     ``q``. Within 1 cm of a tie the parent segment wins (a marker at the knee belongs to the
-    thigh, as the epicondyles do). Points farther than :data:`ATTACH_DISTANCE_M` from every
-    axis are returned apart."""
+    thigh, as the epicondyles do), unless the point lies more than :data:`BEYOND_END_M` past
+    the parent's distal joint along its axis (a calcaneus marker below the ankle belongs to
+    the foot, not the shank). Points farther than :data:`ATTACH_DISTANCE_M` from every axis
+    are returned apart."""
     tree = model.tree
     frames = np.asarray(ModelFunctions(model).segment_frames(q)).reshape(-1, 4, 4)
     axes = _segment_axes(model, frames)
     assigned, skipped = {}, []
     for label, point in points.items():
-        distances = {}
+        distances, beyond = {}, {}
         for name, (start, end) in axes.items():
             direction = end - start
             length2 = direction @ direction
-            t = 0.0 if length2 == 0 else np.clip((point - start) @ direction / length2, 0, 1)
+            along = 0.0 if length2 == 0 else (point - start) @ direction / length2
+            t = np.clip(along, 0, 1)
             distances[name] = float(np.linalg.norm(point - (start + t * direction)))
+            beyond[name] = float((along - 1.0) * np.sqrt(length2))
         ranked = sorted(distances, key=distances.get)
-        best = ranked[0]
-        if distances[best] > ATTACH_DISTANCE_M:
+        if distances[ranked[0]] > ATTACH_DISTANCE_M:
             skipped.append(label)
             continue
+        tied = [n for n in ranked if distances[n] - distances[ranked[0]] < 0.01]
+        tied = [n for n in tied if beyond[n] <= BEYOND_END_M] or tied
+        best = tied[0]
         parent = tree.segment(best).parent
-        if parent is not None and distances[parent] - distances[best] < 0.01:
+        if parent in tied:
             best = parent
         assigned[label] = best
     return assigned, skipped

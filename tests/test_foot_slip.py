@@ -203,18 +203,19 @@ def test_kinematic_heel_strike_moved_to_the_ik_touchdown():
 
 def test_options_from_the_command_line():
     """``--heel-contact`` and ``--heel-strike-timing`` reach the problem's settings; the
-    defaults are the thesis's heel point and the detected events."""
+    defaults are the thesis's heel point and the IK touchdown's timing."""
     parser = argparse.ArgumentParser()
     add_parser(parser.add_subparsers())
     args = parser.parse_args(["reconstruct", "walk.c3d", "--out", "out"])
     problem = settings_from(args).problem
-    assert (problem.heel_contact, problem.heel_strike_timing) == ("ankle", "events")
+    assert (problem.heel_contact, problem.heel_strike_timing) == ("ankle", "ik-contact")
+    assert ReconstructionSettings().heel_strike_timing == "ik-contact"
     args = parser.parse_args(
         ["reconstruct", "walk.c3d", "--out", "out", "--heel-contact", "fitted"]
-        + ["--heel-strike-timing", "ik-contact"]
+        + ["--heel-strike-timing", "events"]
     )
     problem = settings_from(args).problem
-    assert (problem.heel_contact, problem.heel_strike_timing) == ("fitted", "ik-contact")
+    assert (problem.heel_contact, problem.heel_strike_timing) == ("fitted", "events")
 
 
 def test_console_line_names_the_largest_motions():

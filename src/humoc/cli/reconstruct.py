@@ -112,9 +112,9 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "--heel-strike-timing",
         choices=[str(c) for c in HeelStrikeTiming],
         default=str(ReconstructionSettings.heel_strike_timing),
-        help="events (default): heel strikes as detected; ik-contact: kinematic heel strikes "
-        "moved to where the inverse kinematics' foot touches the floor (plate and file events "
-        "kept)",
+        help="ik-contact (default): kinematic heel strikes moved to where the inverse "
+        "kinematics' foot touches the floor (plate and file events kept); events: heel strikes "
+        "as detected (docs/reconstruction.md, 'Why walks deviate from IK')",
     )
     parser.add_argument(
         "--torque-limit",

@@ -27,7 +27,8 @@ TOUCHDOWN_SEARCH_S = 0.15
 
 class HeelStrikeTiming(StrEnum):
     """``ReconstructionSettings.heel_strike_timing``: ``"events"`` as given; ``"ik-contact"``
-    kinematic heel strikes moved to the IK foot's touchdown (:func:`ik_touchdowns`)."""
+    (the default) kinematic heel strikes moved to the IK foot's touchdown
+    (:func:`ik_touchdowns`)."""
 
     EVENTS = "events"
     IK_CONTACT = "ik-contact"

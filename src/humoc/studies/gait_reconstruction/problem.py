@@ -131,7 +131,7 @@ class ReconstructionSettings:
     hallux_at_metatarsals: bool = True
     forefoot_contact: ForefootContact = ForefootContact.HINGE  # SOLE: the thesis's
     heel_contact: HeelContact = HeelContact.ANKLE  # FITTED: the heel-strike point
-    heel_strike_timing: HeelStrikeTiming = HeelStrikeTiming.EVENTS
+    heel_strike_timing: HeelStrikeTiming = HeelStrikeTiming.IK_CONTACT
 
     def __post_init__(self):
         for name, kind in (

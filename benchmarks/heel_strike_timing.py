@@ -12,7 +12,8 @@ truth and nothing here is fitted to them. For each recording:
   flat-foot windows of the stride that holds the heel strike, from the kinematic events);
 * each plate heel strike (``force_plate`` events) is matched with the kinematic heel strike
   of the same foot nearest it within ``MATCH_S``; the table gives the count and the mean
-  signed (detected - plate) and mean absolute differences [ms] of (a) and (b).
+  signed (detected - plate) and mean absolute differences [ms] of (a) and (b), and on how
+  many strikes (b) is the closer.
 
     OPENBLAS_NUM_THREADS=1 PYTHONPATH=src .venv/bin/python benchmarks/heel_strike_timing.py \
         [name ...] [--ik-dir DIR]
@@ -146,19 +147,20 @@ def recording_row(recording: Recording, ik_root: Path) -> dict:
 
 def _stats(pairs) -> str:
     if not pairs:
-        return "| 0 | | | | |"
+        return "| 0 | | | | | |"
     a, b = (1000.0 * np.array([p[k] for p in pairs]) for k in (0, 1))
     return (
         f"| {len(pairs)} | {a.mean():+.0f} | {np.abs(a).mean():.0f} "
-        f"| {b.mean():+.0f} | {np.abs(b).mean():.0f} |"
+        f"| {b.mean():+.0f} | {np.abs(b).mean():.0f} | {int(np.sum(np.abs(b) < np.abs(a)))} |"
     )
 
 
 def table(rows) -> str:
     lines = [
         "| recording | plate heel strikes matched | (a) kinematic: signed [ms] "
-        "| (a) absolute [ms] | (b) IK touchdown: signed [ms] | (b) absolute [ms] | note |",
-        "|---|---|---|---|---|---|---|",
+        "| (a) absolute [ms] | (b) IK touchdown: signed [ms] | (b) absolute [ms] "
+        "| (b) closer | note |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     everything = []
     for row in rows:

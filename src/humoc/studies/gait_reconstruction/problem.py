@@ -47,7 +47,11 @@ from humoc.studies.gait_reconstruction.foot_contacts import (
     forefoot_contact_axes,
     hallux_at_metatarsals,
 )
-from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
+from humoc.studies.gait_reconstruction.reference import (
+    REFERENCE_TERMS,
+    Reference,
+    ReferenceTrend,
+)
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
     HINGE_OF,
@@ -98,9 +102,9 @@ class ReconstructionSettings:
     given to :meth:`GaitReconstruction.solve`.
 
     Raises:
-        InputError: an unknown ``sequence``, ``forefoot_contact``, ``formulation`` or
-            ``double_support_force_rate``; a negative prior weight, a decay or a
-            double-support spacing that is not positive.
+        InputError: an unknown ``sequence``, ``forefoot_contact``, ``formulation``,
+            ``double_support_force_rate`` or ``reference_trend``; a negative prior weight, a
+            decay or a double-support spacing that is not positive.
     """
 
     sequence: StageSequence = StageSequence.HALLUX_PUSH_OFF
@@ -122,6 +126,7 @@ class ReconstructionSettings:
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
     forefoot_contact: ForefootContact = ForefootContact.HINGE  # SOLE: the thesis's
+    reference_trend: ReferenceTrend = ReferenceTrend.LINEAR  # of the IK's reference
 
     def __post_init__(self):
         for name, kind in (
@@ -129,6 +134,7 @@ class ReconstructionSettings:
             ("forefoot_contact", ForefootContact),
             ("formulation", Formulation),
             ("double_support_force_rate", DoubleSupportRate),
+            ("reference_trend", ReferenceTrend),
         ):
             value = choice(kind, getattr(self, name), name.replace("_", " "))
             object.__setattr__(self, name, value)
@@ -262,6 +268,7 @@ class GaitReconstruction:
             first - 0.05,
             last + 0.05,
             REFERENCE_TERMS * len(self.stride_event_sets),
+            self.settings.reference_trend,
         )
         self.markers = markers
         self.plates = tuple(plates)

@@ -34,6 +34,7 @@ from lab_corpus import _ASKS, DATA, RECORDINGS, _error_line, _run  # noqa: E402
 
 from humoc.dynamics import ModelFunctions  # noqa: E402
 from humoc.mocap import Side, load_ik_result, load_trial  # noqa: E402
+from humoc.mocap.body_size import mass_from_plates  # noqa: E402
 from humoc.stability.contact import foot_loads  # noqa: E402
 from humoc.studies.gait_reconstruction.events import (  # noqa: E402
     consecutive_strides,
@@ -54,8 +55,9 @@ from humoc.workflows.reconstruction import (  # noqa: E402
 WALKS = [r for r in RECORDINGS if r.command == "reconstruct" and "noplates" not in r.path]
 
 
-def run_ik(recording, cutoff_hz: float, folder: Path) -> Path | None:
-    """``humoc ik`` of the recording into ``folder`` (skipped when already there)."""
+def run_ik(recording, cutoff_hz: float, folder: Path, mass_kg: float | None = None) -> Path | None:
+    """``humoc ik`` of the recording into ``folder`` (skipped when already there), with
+    ``--mass mass_kg`` when given."""
     if (folder / "results.json").is_file():
         return folder
     arguments = ["ik", str(DATA / recording.path)]
@@ -73,7 +75,7 @@ def run_ik(recording, cutoff_hz: float, folder: Path) -> Path | None:
         "--force",
         "--quiet",
     ]
-    given: list[str] = []
+    given: list[str] = [] if mass_kg is None else ["--mass", f"{mass_kg:.2f}"]
     while True:
         code, output, _ = _run(arguments + given)
         asked = [
@@ -191,6 +193,11 @@ def main() -> None:
     parser.add_argument("--cutoffs", type=float, nargs="+", default=[6.0, 10.0])
     parser.add_argument("--out", type=Path, default=Path("/tmp/humoc_peak_diagnosis"))
     parser.add_argument("--json", type=Path)
+    parser.add_argument(
+        "--mass-from-plates",
+        action="store_true",
+        help="give the IK the mass the plates weigh (humoc.mocap.body_size.mass_from_plates)",
+    )
     parser.add_argument("--trend", choices=[t.value for t in ReferenceTrend], default="linear")
     parser.add_argument(
         "--solve",
@@ -208,7 +215,9 @@ def main() -> None:
         )
         for cutoff in args.cutoffs:
             name = Path(recording.path).stem
-            folder = run_ik(recording, cutoff, args.out / f"{name}_c{cutoff:g}")
+            mass = mass_from_plates(trial).value if args.mass_from_plates else None
+            suffix = "" if mass is None else f"_m{mass:.1f}"
+            folder = run_ik(recording, cutoff, args.out / f"{name}_c{cutoff:g}{suffix}", mass)
             if folder is None:
                 continue
             for row in diagnose(trial, load_ik_result(folder), ReferenceTrend(args.trend)):

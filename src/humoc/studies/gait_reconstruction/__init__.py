@@ -46,7 +46,11 @@ from humoc.studies.gait_reconstruction.problem import (
     GaitReconstruction,
     ReconstructionSettings,
 )
-from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
+from humoc.studies.gait_reconstruction.reference import (
+    REFERENCE_TERMS,
+    Reference,
+    ReferenceTrend,
+)
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
     DURATION_SLACK,
@@ -97,6 +101,7 @@ __all__ = [
     "ReconstructionResult",
     "ReconstructionSettings",
     "Reference",
+    "ReferenceTrend",
     "Stage",
     "StageSpec",
     "build_stages",

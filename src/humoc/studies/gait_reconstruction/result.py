@@ -193,6 +193,7 @@ class ReconstructionResult(StudyResult):
                 "double_support_share_per_bw2": study.settings.double_support_share_weight,
                 "double_support_share_decay": study.settings.double_support_share_decay,
                 "double_support_force_rate": str(study.settings.double_support_force_rate),
+                "reference_trend": str(study.settings.reference_trend),
             },
             "nodes": int(sum(s.intervals + 1 for s in study.stages)),
             "interval_errors": errors_summary(self.interval_errors()),

@@ -62,10 +62,11 @@ def test_hermite_reference_reproduces_the_known_acceleration(sampled):
     np.testing.assert_allclose(
         hermite.acceleration(x)[:, 1], -2 * hermite.acceleration(x)[:, 0], atol=1e-9
     )
-    # around the chord the series rings near the ends: off by more than the amplitude
+    # around the chord the series rings near the ends: off by more than the amplitude at
+    # the window's ends, by a third of it within the stride (30 times the Hermite's error)
     ringing = np.abs(linear.acceleration(x)[:, 0] - _acceleration(x))
-    assert ringing.max() > amplitude
-    assert ringing[inner].max() > 10 * error[inner].max() / 3
+    assert ringing.max() > 5 * amplitude
+    assert ringing[inner].max() > 0.3 * amplitude
 
 
 def test_end_slope_is_exact_for_a_cubic():

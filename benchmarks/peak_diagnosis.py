@@ -17,7 +17,14 @@ value (folders kept under ``--out``, reused when present). A window counts when 
 foot's plate reads over half the body weight on average in it.
 
     OPENBLAS_NUM_THREADS=1 PYTHONPATH=src .venv/bin/python benchmarks/peak_diagnosis.py \
-        [--cutoffs 6 10] [--out DIR] [name ...]
+        [--cutoffs 6 10] [--trend linear|hermite] [--mass-from-plates] [--out DIR] \
+        [--json FILE] [--solve [NAME=VALUE ...] --] [name ...]
+
+``--trend`` picks the reference's trend (:class:`ReferenceTrend`); ``--mass-from-plates``
+gives the IK the mass the plates weigh; ``--solve`` also reconstructs from each IK folder
+with those :class:`ReconstructionSettings` changed (``--solve --`` for the defaults) and
+prints each covered foot's vertical r, RMSE and peaks, the joint RMS vs IK and iterations.
+Measured figures: docs/reconstruction.md, "Single-support peaks".
 """
 
 from __future__ import annotations

@@ -55,7 +55,11 @@ from humoc.studies.gait_reconstruction.problem import (
     GaitReconstruction,
     ReconstructionSettings,
 )
-from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
+from humoc.studies.gait_reconstruction.reference import (
+    REFERENCE_TERMS,
+    Reference,
+    ReferenceTrend,
+)
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
     DURATION_SLACK,
@@ -113,6 +117,7 @@ __all__ = [
     "ReconstructionResult",
     "ReconstructionSettings",
     "Reference",
+    "ReferenceTrend",
     "Stage",
     "StageSpec",
     "build_stages",

@@ -55,7 +55,11 @@ from humoc.studies.gait_reconstruction.heel_contact import (
     heel_windows,
 )
 from humoc.studies.gait_reconstruction.ik_timing import HeelStrikeTiming, ik_touchdowns
-from humoc.studies.gait_reconstruction.reference import REFERENCE_TERMS, Reference
+from humoc.studies.gait_reconstruction.reference import (
+    REFERENCE_TERMS,
+    Reference,
+    ReferenceTrend,
+)
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
     HINGE_OF,
@@ -106,9 +110,10 @@ class ReconstructionSettings:
     given to :meth:`GaitReconstruction.solve`.
 
     Raises:
-        InputError: an unknown ``sequence``, ``forefoot_contact``, ``formulation`` or
-            ``double_support_force_rate``; a negative prior weight, a decay or a
-            double-support spacing that is not positive.
+        InputError: an unknown ``sequence``, ``forefoot_contact``, ``heel_contact``,
+            ``heel_strike_timing``, ``formulation``, ``double_support_force_rate`` or
+            ``reference_trend``; a negative prior weight, a decay or a double-support spacing
+            that is not positive.
     """
 
     sequence: StageSequence = StageSequence.HALLUX_PUSH_OFF
@@ -132,6 +137,7 @@ class ReconstructionSettings:
     forefoot_contact: ForefootContact = ForefootContact.HINGE  # SOLE: the thesis's
     heel_contact: HeelContact = HeelContact.ANKLE  # FITTED: the heel-strike point
     heel_strike_timing: HeelStrikeTiming = HeelStrikeTiming.IK_CONTACT
+    reference_trend: ReferenceTrend = ReferenceTrend.LINEAR  # of the IK's reference
 
     def __post_init__(self):
         for name, kind in (
@@ -141,6 +147,7 @@ class ReconstructionSettings:
             ("heel_strike_timing", HeelStrikeTiming),
             ("formulation", Formulation),
             ("double_support_force_rate", DoubleSupportRate),
+            ("reference_trend", ReferenceTrend),
         ):
             value = choice(kind, getattr(self, name), name.replace("_", " "))
             object.__setattr__(self, name, value)
@@ -293,6 +300,7 @@ class GaitReconstruction:
             first - 0.05,
             last + 0.05,
             REFERENCE_TERMS * len(self.stride_event_sets),
+            self.settings.reference_trend,
         )
         self.markers = markers
         self.plates = tuple(plates)

@@ -33,7 +33,14 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from lab_corpus import _ASKS, DATA, RECORDINGS, Recording, _commit, _error_line, _run  # noqa: E402
+from lab_corpus import (  # noqa: E402
+    DATA,
+    RECORDINGS,
+    Recording,
+    _commit,
+    _error_line,
+    run_asking,
+)
 
 from humoc.dynamics import ModelFunctions  # noqa: E402
 from humoc.errors import InputError  # noqa: E402
@@ -64,19 +71,8 @@ def run_ik(recording: Recording, folder: Path) -> str | None:
     if recording.forces:
         arguments += ["--forces", str(DATA / recording.forces)]
     arguments += ["--out", str(folder), "--force"]
-    given: list[str] = []
-    while True:
-        code, output, _ = _run(arguments + given)
-        asked = [
-            name
-            for name, pattern in _ASKS.items()
-            if code != 0 and pattern.search(_error_line(output)) and f"--{name}" not in given
-        ]
-        if not asked:
-            return None if code == 0 else _error_line(output)
-        for name in asked:
-            value = {"mass": recording.mass_kg, "height": recording.height_m}.get(name)
-            given += [f"--{name}", recording.sex if value is None else f"{value:g}"]
+    code, output, _, _ = run_asking(recording, arguments)
+    return None if code == 0 else _error_line(output)
 
 
 def moved_heel_strikes(kinematic, ik) -> dict[float, float]:

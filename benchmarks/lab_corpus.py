@@ -122,6 +122,28 @@ def _run(arguments: list[str]) -> tuple[int, str, float]:
     return code, output, time.perf_counter() - started
 
 
+def run_asking(recording: Recording, arguments: list[str]) -> tuple[int, str, float, list[str]]:
+    """Run the command line; where humoc refuses for want of a mass, height or sex, run it
+    again with the recording's value for it (as a user answering the message would).
+    Returns the last exit code and output, the wall time of all runs [s] and the options
+    added."""
+    given: list[str] = []
+    wall = 0.0
+    while True:
+        code, output, seconds = _run(arguments + given)
+        wall += seconds
+        asked = [
+            name
+            for name, pattern in _ASKS.items()
+            if code != 0 and pattern.search(_error_line(output)) and f"--{name}" not in given
+        ]
+        if not asked:
+            return code, output, wall, given
+        for name in asked:
+            value = {"mass": recording.mass_kg, "height": recording.height_m}.get(name)
+            given += [f"--{name}", recording.sex if value is None else f"{value:g}"]
+
+
 def _error_line(output: str) -> str:
     lines = [line for line in output.splitlines() if "error" in line.lower()]
     text = lines[-1] if lines else (output.strip().splitlines() or ["no output"])[-1]
@@ -149,21 +171,7 @@ def run_recording(recording: Recording, out: Path) -> dict:
     if recording.forces:
         arguments += ["--forces", str(DATA / recording.forces)]
     arguments += ["--out", str(out), "--force"]
-    given: list[str] = []
-    wall = 0.0
-    while True:
-        code, output, seconds = _run(arguments + given)
-        wall += seconds
-        asked = [
-            name
-            for name, pattern in _ASKS.items()
-            if code != 0 and pattern.search(_error_line(output)) and f"--{name}" not in given
-        ]
-        if not asked:
-            break
-        for name in asked:
-            value = {"mass": recording.mass_kg, "height": recording.height_m}.get(name)
-            given += [f"--{name}", recording.sex if value is None else f"{value:g}"]
+    code, output, wall, given = run_asking(recording, arguments)
     ik_folder = out if recording.command == "ik" else out / "ik"
     ik = _json(ik_folder / "results.json")
     row = {

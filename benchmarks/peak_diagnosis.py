@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from lab_corpus import _ASKS, DATA, RECORDINGS, _error_line, _run  # noqa: E402
+from lab_corpus import DATA, RECORDINGS, _error_line, run_asking  # noqa: E402
 
 from humoc.dynamics import ModelFunctions  # noqa: E402
 from humoc.mocap import Side, load_ik_result, load_trial  # noqa: E402
@@ -83,18 +83,7 @@ def run_ik(recording, cutoff_hz: float, folder: Path, mass_kg: float | None = No
         "--quiet",
     ]
     given: list[str] = [] if mass_kg is None else ["--mass", f"{mass_kg:.2f}"]
-    while True:
-        code, output, _ = _run(arguments + given)
-        asked = [
-            name
-            for name, pattern in _ASKS.items()
-            if code != 0 and pattern.search(_error_line(output)) and f"--{name}" not in given
-        ]
-        if not asked:
-            break
-        for name in asked:
-            value = {"mass": recording.mass_kg, "height": recording.height_m}.get(name)
-            given += [f"--{name}", recording.sex if value is None else f"{value:g}"]
+    code, output, _, _ = run_asking(recording, arguments + given)
     if code != 0:
         print(f"{recording.path}: ik failed: {_error_line(output)}")
         return None

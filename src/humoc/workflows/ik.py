@@ -40,6 +40,7 @@ from humoc.mocap.ik_setup import SETUP_FILE, effective_marker_weights, write_ik_
 from humoc.mocap.inverse_kinematics import (
     NEUTRAL_WEIGHT_M_PER_RAD,
     InverseKinematics,
+    InverseKinematicsResult,
     JointRange,
     absent_marker_weights,
     lower_body_weights,
@@ -202,18 +203,22 @@ def ik_folder(
         markers = window(markers, frames)
     requested = joint_range
     joint_range = JointRange.GAIT if joint_range == AUTO_RANGE else joint_range
-    solver = InverseKinematics(
-        model,
-        markers.labels,
-        weights=weights,
-        joint_range=joint_range,
-        source=trial.source,
-        compile=markers.n_frames >= COMPILE_FROM_FRAMES,
-    )
-    reporter.progress(
-        f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
-    )
-    result = solver.solve(markers, robust=DEFAULT_ROBUST)
+
+    def fit(bounds: JointRange) -> tuple[InverseKinematics, InverseKinematicsResult]:
+        solver = InverseKinematics(
+            model,
+            markers.labels,
+            weights=weights,
+            joint_range=bounds,
+            source=trial.source,
+            compile=markers.n_frames >= COMPILE_FROM_FRAMES,
+        )
+        reporter.progress(
+            f"inverse kinematics: {markers.n_frames} frames, {len(solver.marker_names)} markers ..."
+        )
+        return solver, solver.solve(markers, robust=DEFAULT_ROBUST)
+
+    solver, result = fit(joint_range)
     widened = tight_gait_bounds(result, model) if requested == AUTO_RANGE else {}
     if widened:
         reporter.result(
@@ -222,15 +227,7 @@ def ik_folder(
             + " of the frames; solving again"
         )
         joint_range = JointRange.ANATOMICAL
-        solver = InverseKinematics(
-            model,
-            markers.labels,
-            weights=weights,
-            joint_range=joint_range,
-            source=trial.source,
-            compile=markers.n_frames >= COMPILE_FROM_FRAMES,
-        )
-        result = solver.solve(markers, robust=DEFAULT_ROBUST)
+        solver, result = fit(joint_range)
     for verdict in result.robust.markers if result.robust else ():
         reporter.result(f"warning: marker {verdict.describe()}")
     for name, fraction in result.bound_warnings().items():

@@ -13,6 +13,7 @@ from humoc.model import Side
 from humoc.ocp import Ipopt
 from humoc.studies.gait_reconstruction import (
     DEFAULT_TORQUE_LIMIT_NM,
+    FORCE_RATE_REGULARISATION,
     FOREFOOT_CONTACTS,
     SEQUENCES,
     HeelContact,
@@ -130,6 +131,21 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "--grf-weight", type=float, default=0.0, help="extra vertical GRF tracking weight [1/BW]"
     )
     parser.add_argument(
+        "--com-force-weight",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="track the ground force the IK's centre of mass implies, m (a_com + g) [1/BW] "
+        "(default 0: off)",
+    )
+    parser.add_argument(
+        "--force-rate-weight",
+        type=float,
+        default=FORCE_RATE_REGULARISATION,
+        metavar="W",
+        help="squared rate of each foot's ground force [1/((BW/s)^2 s)] (default %(default)s)",
+    )
+    parser.add_argument(
         "--prosthesis",
         metavar="NAME",
         help="reconstruct with the prosthetic variant of §5.1: one shank with the measured "
@@ -167,6 +183,8 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
         torque_limit_nm=args.torque_limit,
         marker_weight=args.marker_weight,
         grf_weight=args.grf_weight,
+        com_force_weight=args.com_force_weight,
+        force_rate_regularisation=args.force_rate_weight,
     )
     return reconstruction.ReconstructionStepSettings(
         problem=problem,

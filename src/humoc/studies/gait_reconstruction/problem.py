@@ -33,6 +33,10 @@ from humoc.ocp import (
 )
 from humoc.options import choice
 from humoc.stability.contact import foot_loads
+from humoc.studies.gait_reconstruction.com_force import (
+    centre_of_mass_reference,
+    com_force_residual,
+)
 from humoc.studies.gait_reconstruction.events import (
     EVENT_TOLERANCE_S,
     consecutive_strides,
@@ -131,6 +135,7 @@ class ReconstructionSettings:
     fixed_stride_duration: bool = True
     marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
     grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
+    com_force_weight: float = 0.0  # the IK's m (a_com + g) as the ground force [1/BW]
     formulation: Formulation = Formulation.IMPLICIT
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
@@ -397,6 +402,8 @@ class GaitReconstruction:
             self._marker_term(problem)
         if s.grf_weight > 0 and self.plates:
             self._force_term(problem)
+        if s.com_force_weight > 0:
+            self._com_force_terms(problem)
         if s.force_rate_regularisation > 0:
             self._force_rate_terms(problem)
         if s.double_support_share_weight > 0:
@@ -480,6 +487,33 @@ class GaitReconstruction:
                         ),
                         stage.name,
                     ),
+                )
+
+    def _com_force_terms(self, problem: OptimalControlProblem) -> None:
+        """``com_force_weight`` times :func:`com_force_residual` at every node of every stage
+        with contacts (the IK's implied ground force, ``com_force.py``). Objectives
+        ``com_force/<phase>``."""
+        tree = self.model.tree
+        self.com_reference = centre_of_mass_reference(
+            self.functions,
+            self.ik_time_s,
+            self.ik_q,
+            self.start_s - 0.05,
+            self.end_s + 0.05,
+            REFERENCE_TERMS * len(self.stride_event_sets),
+        )
+        mass, gravity = tree.total_mass_kg, tree.gravity_m_s2
+        for stage in self.stages:
+            if stage.contacts():
+                problem.add_objective(
+                    f"com_force/{stage.name}",
+                    LeastSquares(
+                        lambda n: com_force_residual(
+                            n, self.com_reference, mass, gravity, self.start_s
+                        ),
+                        stage.name,
+                    ),
+                    self.settings.com_force_weight**2,
                 )
 
     def _force_rate_terms(self, problem: OptimalControlProblem) -> None:

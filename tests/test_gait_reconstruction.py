@@ -522,7 +522,8 @@ def test_optional_marker_and_force_terms(pig):
     force_rates = {f"force_rate/{s.name}" for s in stages} | {
         f"force_rate/{a.name}->{b.name}" for a, b in zip(stages, stages[1:], strict=False)
     }
-    assert plain == {f"fit/{s.name}" for s in stages} | force_rates
+    com_forces = {f"com_force/{s.name}" for s in stages}
+    assert plain == {f"fit/{s.name}" for s in stages} | force_rates | com_forces
 
 
 def test_reconstruction_events_take_the_files_where_kinematics_would(pig):
@@ -581,7 +582,25 @@ def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
     objective = np.asarray(ca.Function("f", [nlp["x"]], [nlp["f"]])(nlp["x0"])).item()
     fit = sum(v for k, v in got.items() if k.startswith("fit/"))
     assert total > 0
-    assert objective == pytest.approx(fit + weight * total, rel=1e-9)
+    # the IK-implied ground force: (sum of the forces - m (a_com + g)) / BW at every node
+    mass = study.model.tree.total_mass_kg
+    com_weight = study.settings.com_force_weight
+    assert com_weight == pytest.approx(0.7)
+    (reference,) = study.com_references
+    start, implied = 0.0, 0.0
+    for v in transcription.phases:
+        forces = transcription.block(f"{v.phase.name}/contact_forces").initial
+        times = start + np.linspace(0.0, v.phase.initial_duration, v.phase.intervals + 1)
+        start = times[-1]
+        sums = np.zeros((3, forces.shape[1]))
+        for row, (_, axis) in enumerate(v.phase.contact_axes):
+            sums["xyz".index(axis)] += forces[row]
+        wanted = mass * (reference.acceleration(times + study.start_s).T + [[0], [0], [9.81]])
+        value = np.sum(((sums - wanted) / body_weight) ** 2)
+        assert got[f"com_force/{v.phase.name}"] == pytest.approx(value, rel=1e-9)
+        implied += value
+    assert implied > 0
+    assert objective == pytest.approx(fit + weight * total + com_weight**2 * implied, rel=1e-9)
 
 
 def _solutions_agree(a, b, rtol):
@@ -741,6 +760,13 @@ def test_two_strides_are_one_problem(rch):
     assert low[-1] == high[-1] == pytest.approx(study.end_s - study.start_s)
     assert study.end_s == second["toe_off_A_end"].time_s
     assert study.reference.coefficients.shape[0] == 80
+    # each stride's stages track a reference of that stride's window, with 40 cosines
+    assert [r.coefficients.shape[0] for r in study.stride_references] == [40, 40]
+    for (a, b), events in zip(study.stride_windows_s, (first, second), strict=True):
+        assert (a + 0.05, b - 0.05) == pytest.approx(
+            (events["toe_off_A"].time_s, events["toe_off_A_end"].time_s)
+        )
+    assert {st.stride for st in study.stages} == {0, 1}
     with pytest.raises(InputError, match="complete stride") as error:
         GaitReconstruction(rch["model"], rch["ik"].time_s, rch["ik"].q, rch["events"], strides=3)
     assert error.value.field == "strides"

@@ -12,6 +12,7 @@ from humoc.mocap.loading import marker_choice
 from humoc.model import Side
 from humoc.ocp import Ipopt
 from humoc.studies.gait_reconstruction import (
+    COM_FORCE_WEIGHT,
     DEFAULT_TORQUE_LIMIT_NM,
     FORCE_RATE_REGULARISATION,
     FOREFOOT_CONTACTS,
@@ -133,10 +134,10 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--com-force-weight",
         type=float,
-        default=0.0,
+        default=COM_FORCE_WEIGHT,
         metavar="W",
         help="track the ground force the IK's centre of mass implies, m (a_com + g) [1/BW] "
-        "(default 0: off)",
+        "(default %(default)s; 0: off)",
     )
     parser.add_argument(
         "--force-rate-weight",

@@ -47,6 +47,7 @@ from humoc.studies.gait_reconstruction.heel_contact import (
 from humoc.studies.gait_reconstruction.ik_timing import HeelStrikeTiming, ik_touchdowns
 from humoc.studies.gait_reconstruction.problem import (
     ACCELERATION_REGULARISATION,
+    COM_FORCE_WEIGHT,
     DEFAULT_TORQUE_LIMIT_NM,
     FORCE_RATE_REGULARISATION,
     FORCE_REGULARISATION,
@@ -90,6 +91,7 @@ __all__ = [
     "EVENT_TOLERANCE_S",
     "FOOT_CONTACTS",
     "FOOT_POINTS",
+    "COM_FORCE_WEIGHT",
     "FORCE_RATE_REGULARISATION",
     "FORCE_REGULARISATION",
     "FOREFOOT_CONTACTS",

@@ -89,6 +89,10 @@ ACCELERATION_REGULARISATION = 3e-6
 #: stride, per (body weight per second)^2 s; the rate runs across phase switches, so load
 #: passes smoothly from foot to foot in double support (docs/reconstruction.md).
 FORCE_RATE_REGULARISATION = 0.1
+#: Weight of the IK-implied ground force, per body weight at every node (``com_force.py``):
+#: chosen on the two tuning walks, the largest of 0.3-1 that keeps their four feet within
+#: r >= 0.9 and 10 % BW, and their lowest mean RMSE (docs/reconstruction.md).
+COM_FORCE_WEIGHT = 0.7
 DEFAULT_TORQUE_LIMIT_NM = 150.0
 
 
@@ -135,7 +139,7 @@ class ReconstructionSettings:
     fixed_stride_duration: bool = True
     marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
     grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
-    com_force_weight: float = 0.0  # the IK's m (a_com + g) as the ground force [1/BW]
+    com_force_weight: float = COM_FORCE_WEIGHT  # the IK's m (a_com + g), ground force [1/BW]
     formulation: Formulation = Formulation.IMPLICIT
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
@@ -307,6 +311,23 @@ class GaitReconstruction:
             REFERENCE_TERMS * len(self.stride_event_sets),
             self.settings.reference_trend,
         )
+        #: each stride's window [s] (its toe offs +-50 ms) and the IK's reference on it, which
+        #: the stride's stages track: every node evaluates REFERENCE_TERMS cosines, whatever
+        #: the number of strides (``reference`` spans them all, for the initial guess)
+        self.stride_windows_s = tuple(
+            (e["toe_off_A"].time_s - 0.05, e["toe_off_A_end"].time_s + 0.05)
+            for e in self.stride_event_sets
+        )
+        self.stride_references = (
+            (self.reference,)
+            if len(self.stride_windows_s) == 1
+            else tuple(
+                Reference.fit(
+                    self.ik_time_s, self.ik_q, a, b, REFERENCE_TERMS, self.settings.reference_trend
+                )
+                for a, b in self.stride_windows_s
+            )
+        )
         self.markers = markers
         self.plates = tuple(plates)
         self.source = source
@@ -378,7 +399,7 @@ class GaitReconstruction:
             problem.add_phase(phase, Impact(0.0) if stage.spec.impact and previous else None)
             previous = stage
         weights = ca.DM(self._weights())
-        reference, t0 = self.reference, self.start_s
+        t0 = self.start_s
         body_weight = self.body_weight_n
         torque = math.sqrt(s.torque_regularisation)
         force = math.sqrt(s.force_regularisation) / body_weight
@@ -387,7 +408,7 @@ class GaitReconstruction:
         # (5.1a) tracking, then the regularisations of the module docstring
         for stage in self.stages:
 
-            def residual(n):
+            def residual(n, reference=self.stride_references[stage.stride]):
                 rows = [
                     weights * (n.q - reference(n.t + t0)),
                     acceleration * weights * (n.qddot - reference.acceleration(n.t + t0)),
@@ -494,13 +515,12 @@ class GaitReconstruction:
         with contacts (the IK's implied ground force, ``com_force.py``). Objectives
         ``com_force/<phase>``."""
         tree = self.model.tree
-        self.com_reference = centre_of_mass_reference(
-            self.functions,
-            self.ik_time_s,
-            self.ik_q,
-            self.start_s - 0.05,
-            self.end_s + 0.05,
-            REFERENCE_TERMS * len(self.stride_event_sets),
+        #: the IK's centre of mass on each stride's window (``stride_windows_s``)
+        self.com_references = tuple(
+            centre_of_mass_reference(
+                self.functions, self.ik_time_s, self.ik_q, a, b, REFERENCE_TERMS
+            )
+            for a, b in self.stride_windows_s
         )
         mass, gravity = tree.total_mass_kg, tree.gravity_m_s2
         for stage in self.stages:
@@ -508,8 +528,8 @@ class GaitReconstruction:
                 problem.add_objective(
                     f"com_force/{stage.name}",
                     LeastSquares(
-                        lambda n: com_force_residual(
-                            n, self.com_reference, mass, gravity, self.start_s
+                        lambda n, r=self.com_references[stage.stride]: com_force_residual(
+                            n, r, mass, gravity, self.start_s
                         ),
                         stage.name,
                     ),

@@ -141,3 +141,20 @@ def test_a_node_term_whose_argument_map_is_wrong_is_refused():
     term = NodeTerm(ca.Function("square", [t], [t**2]), [broadcast], 3)
     with pytest.raises(RuntimeError, match="does not reproduce them"):
         _linear_map(term, x)
+
+
+def test_hessian_grows_linearly_with_the_phases_of_free_duration():
+    """Each phase's start is a variable tied to the previous phase's end by one linear row,
+    so a node's time depends on its own phase's start and duration only: the Hessian's
+    nonzeros grow by the same count with every phase (with the start a sum of the earlier
+    durations they grew with the square of the phases: each node coupling them all), and
+    one row per phase after the first ties the starts."""
+    counts = []
+    for phases in (4, 8, 12):
+        transcription = phase_chain(phases).transcribe()
+        hessian = lagrangian_hessian(transcription)
+        counts.append(hessian.sparsity_out(0).nnz())
+        ties = [b for b in transcription.constraint_blocks if b.name.startswith("start_time/")]
+        assert len(ties) == phases - 1
+    assert counts[2] - counts[1] == counts[1] - counts[0]
+    assert counts[1] < 2.1 * counts[0]

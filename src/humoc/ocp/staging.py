@@ -16,8 +16,8 @@ reordering here is generic, built from the node structure:
 
 * every node of every phase is one stage; a variable column belongs to the stage of its node
   (interval columns, midpoints and piecewise-constant controls to the interval's first node,
-  an impulse to the last node before its impact). Phase durations and shared parameters are
-  global;
+  an impulse to the last node before its impact). Phase durations, phase start times and
+  shared parameters are global;
 * each node term column (dynamics, continuity, user terms, objective parts) and each row of
   the other constraints belongs to the first stage it touches; it may touch the next stage too,
   never more;
@@ -115,7 +115,8 @@ class StagedNLP:
 
 
 def _variable_stages(transcription) -> tuple[np.ndarray, int]:
-    """Stage of every transcription variable (GLOBAL for durations and parameters)."""
+    """Stage of every transcription variable (GLOBAL for durations, phase start times and
+    parameters)."""
     offsets, start = {}, 0
     for v in transcription.phases:
         offsets[v.phase.name] = (start, v.phase.n_nodes)
@@ -128,7 +129,7 @@ def _variable_stages(transcription) -> tuple[np.ndarray, int]:
     stages = []
     for block in transcription.blocks:
         rows, cols = block.lower.shape
-        if block.name.startswith("parameter_") or block.name.endswith("/duration"):
+        if block.name.startswith("parameter_") or block.name.endswith(("/duration", "/start_time")):
             column_stage = np.full(cols, GLOBAL)
         elif block.name in impulses:
             column_stage = np.full(cols, impulses[block.name])

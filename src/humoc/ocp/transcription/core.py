@@ -171,12 +171,23 @@ class Transcription:
                 upper[:, None],
                 initial[:, None],
             )
-        start_time = ca.MX(0)
+        start_time, chained = ca.MX(0), []
         for phase in problem.phases:
+            if not start_time.is_constant():
+                # the phase's start as a variable tied to the previous phase's end by one
+                # linear row: each node then depends on its own phase's start and duration
+                # only, not on every earlier duration, so the Hessian's node blocks stay local
+                # and grow linearly with the phases (docs/ocp.md, "Free phase durations")
+                symbol = self._variable(f"{phase.name}/start_time", 1, 1, -np.inf, np.inf, 0.0)
+                chained.append((symbol, start_time))
+                start_time = symbol
             variables = self._phase_variables(phase, start_time)
             self.phases.append(variables)
             start_time = start_time + variables.duration
         self._apply_overrides()
+        for symbol, previous_end in chained:
+            self.block(symbol.name()).initial[:] = self._initial_value(previous_end)
+            self.add_constraint(f"start_time/{symbol.name().split('/')[0]}", symbol - previous_end)
         for variables in self.phases:
             self.scheme.dynamics(self, variables)
         for index, transition in enumerate(problem.transitions):
@@ -185,6 +196,13 @@ class Transcription:
             add_constraint_term(self, name, constraint)
         add_objective_terms(self)
         self._check_constraint_rows()
+
+    def _initial_value(self, expression) -> float:
+        """``expression`` (of variable blocks) at the blocks' initial values."""
+        symbols = [b.symbol for b in self.blocks]
+        values = [b.initial / b.scale for b in self.blocks]
+        value = ca.Function("initial", symbols, [expression])(*values)
+        return float(value)
 
     def _check_constraint_rows(self) -> None:
         """Refuse user constraint rows that depend on no decision variable: they make the KKT

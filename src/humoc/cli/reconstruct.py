@@ -17,6 +17,7 @@ from humoc.studies.gait_reconstruction import (
     FORCE_RATE_REGULARISATION,
     FOREFOOT_CONTACTS,
     SEQUENCES,
+    TRANSLATION_WEIGHT,
     HeelContact,
     HeelStrikeTiming,
     ReconstructionSettings,
@@ -140,6 +141,14 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "(default %(default)s; 0: off)",
     )
     parser.add_argument(
+        "--translation-weight",
+        type=float,
+        default=TRANSLATION_WEIGHT,
+        metavar="W",
+        help="tracking weight of the pelvis translations [1/m] against the rotations' 1 [1/rad] "
+        "(default %(default)s)",
+    )
+    parser.add_argument(
         "--force-rate-weight",
         type=float,
         default=FORCE_RATE_REGULARISATION,
@@ -186,6 +195,7 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
         grf_weight=args.grf_weight,
         com_force_weight=args.com_force_weight,
         force_rate_regularisation=args.force_rate_weight,
+        translation_weight=args.translation_weight,
     )
     return reconstruction.ReconstructionStepSettings(
         problem=problem,

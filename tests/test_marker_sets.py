@@ -344,6 +344,26 @@ def test_body_mass_from_the_plates_of_a_synthetic_walk_within_one_percent(synthe
     assert size.to_dict()["mass_estimate"]["spread"] > 0
 
 
+def test_a_stored_mass_the_plates_contradict_is_reported(synthetic_files):
+    """A stored mass is used as stored, and the plates' weighing is kept beside it: within 1 %
+    of the generating mass no note; with the file's mass 10 % high, a note with both numbers
+    and the difference, and results' ``mass_check`` saying the same."""
+    walk = load_trial(synthetic_files["walk"])
+    size = body_size(walk, None, None, 1.75)
+    assert size.mass_source == "file" and size.mass_kg == walk.mass_kg
+    assert size.mass_check is not None and abs(size.mass_check_percent) < 1.0
+    assert size.mass_note() is None
+    heavy = dataclasses.replace(walk, mass_kg=1.1 * walk.mass_kg)
+    size = body_size(heavy, None, None, 1.75)
+    assert size.mass_kg == pytest.approx(1.1 * walk.mass_kg)
+    assert size.mass_check_percent == pytest.approx(100 * (1 / 1.1 - 1), abs=1.0)
+    note = size.mass_note()
+    assert note is not None and "force plates weigh" in note and "-9." in note
+    assert size.to_dict()["mass_check"]["difference_percent"] == size.mass_check_percent
+    given = body_size(heavy, None, 70.0, 1.75)
+    assert given.mass_source == "given" and given.mass_check is not None
+
+
 def test_quiet_standing_on_a_plate_weighs_the_subject(tmp_path):
     n, rate, mass = 200, 100.0, 64.0
     path = write_trc(tmp_path / "standing.trc", list(PIG_LOWER), _frames(PIG_LOWER, n))

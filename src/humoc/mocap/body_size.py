@@ -84,6 +84,9 @@ _PREFIX = {Side.LEFT: "L", Side.RIGHT: "R"}
 _PELVIS = ("LASI", "RASI", "LPSI", "RPSI", "SACR")
 _HEIGHT_RATIOS = ((("LFHD", "RFHD", "LBHD", "RBHD"), 0.96, "head"), (("C7",), 0.87, "C7"))
 _ASIS_RATIO = 0.58
+#: A given or stored mass more than this far [%] from what the plates weigh (and more than
+#: twice the plates' spread) is reported (:meth:`BodySize.mass_note`).
+MASS_CHECK_PERCENT = 3.0
 
 
 @dataclass(frozen=True)
@@ -558,6 +561,29 @@ class BodySize:
     height_source: str
     mass_estimate: BodySizeEstimate | None = None
     height_estimate: BodySizeEstimate | None = None
+    #: what the plates weigh where the mass was given or stored (None: no plate weighs)
+    mass_check: BodySizeEstimate | None = None
+
+    @property
+    def mass_check_percent(self) -> float | None:
+        """How far the plates' mass lies from the mass used [% of it] (None: no check)."""
+        if self.mass_check is None:
+            return None
+        return 100.0 * (self.mass_check.value - self.mass_kg) / self.mass_kg
+
+    def mass_note(self) -> str | None:
+        """A warning when the plates weigh the subject more than ``MASS_CHECK_PERCENT`` and
+        twice their spread away from the given or stored mass, else None."""
+        percent, check = self.mass_check_percent, self.mass_check
+        if percent is None or abs(percent) <= MASS_CHECK_PERCENT:
+            return None
+        if abs(check.value - self.mass_kg) <= 2 * check.spread:
+            return None
+        return (
+            f"the {self.mass_source} mass is {self.mass_kg:.4g} kg but the force plates weigh "
+            f"{check.value:.4g} ± {check.spread:.2g} kg ({check.method}), {percent:+.1f} %; "
+            "the forces in body weights use the former (give --mass to choose)"
+        )
 
     def describe(self) -> str:
         mass = (
@@ -582,6 +608,9 @@ class BodySize:
             "height_estimate": None
             if self.height_estimate is None
             else self.height_estimate.to_dict(),
+            "mass_check": None
+            if self.mass_check is None
+            else {**self.mass_check.to_dict(), "difference_percent": self.mass_check_percent},
         }
 
 
@@ -604,12 +633,16 @@ def body_size(
         stored = next((t for t in trials if t.mass_kg is not None), None)
         if stored is not None:
             mass, mass_source = stored.mass_kg, stored.mass_source or "file"
-    if mass is None:
-        for candidate in trials:
-            mass_estimate = mass_from_plates(candidate)
-            if mass_estimate is not None:
-                mass, mass_source = mass_estimate.value, "force plates"
-                break
+    weighed = None
+    for candidate in trials:
+        weighed = mass_from_plates(candidate)
+        if weighed is not None:
+            break
+    mass_check = None
+    if mass is None and weighed is not None:
+        mass, mass_source, mass_estimate = weighed.value, "force plates", weighed
+    elif weighed is not None:
+        mass_check = weighed
     height, height_source, height_estimate = height_m, "given", None
     if height is None:
         stored = next((t for t in trials if t.height_m is not None), None)
@@ -634,4 +667,6 @@ def body_size(
                 f"give {flag}",
                 trial.source,
             )
-    return BodySize(mass, height, mass_source, height_source, mass_estimate, height_estimate)
+    return BodySize(
+        mass, height, mass_source, height_source, mass_estimate, height_estimate, mass_check
+    )

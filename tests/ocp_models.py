@@ -189,10 +189,11 @@ def pendulum_swing_up_problem():
     return problem
 
 
-def falling_ball_problem(restitution: float):
+def falling_ball_problem(restitution: float, impulse_weight: float = 0.0):
     """The ball of :func:`point_mass_2d` dropped from 1 m with 2 m/s forward speed: falling
-    for sqrt(2/g) s (10 intervals), an impact of its foot on the ground with ``restitution``,
-    then 0.2 s of flight (10 intervals)."""
+    for sqrt(2/g) s (10 intervals), an impact of its foot on the ground with ``restitution``
+    (its squared impulse charged with ``impulse_weight``), then 0.2 s of flight (10
+    intervals)."""
     import casadi as ca
     import numpy as np
 
@@ -203,7 +204,9 @@ def falling_ball_problem(restitution: float):
     problem.add_phase(Phase("fall", model, intervals=10, duration=np.sqrt(2 * 1.0 / 9.81)))
     problem.add_phase(
         Phase("rise", model, intervals=10, duration=0.2),
-        transition=Impact(restitution, contacts=(Contact("foot", "z"),)),
+        transition=Impact(
+            restitution, contacts=(Contact("foot", "z"),), impulse_weight=impulse_weight
+        ),
     )
     problem.add_constraint(
         "drop",

@@ -183,6 +183,20 @@ def test_bouncing_ball_restitution_and_tangential_momentum(restitution):
     assert impulse[0] == pytest.approx((1 + restitution) * g * fall, rel=1e-9)  # m = 1 kg
 
 
+def test_charged_impulses_enter_the_objective_as_their_weighted_square():
+    """The ball's fall is fixed (no actuation), so charging the impact's impulse changes
+    nothing but the objective: (1 + e) m g t_fall again, and the objective is the weight times
+    its square; a negative weight is refused."""
+    g, weight = 9.81, 2.0
+    solution = falling_ball_problem(0.5, impulse_weight=weight).solve(Ipopt())
+    assert solution.success
+    impulse = solution.impulses["fall->rise"]
+    assert impulse[0] == pytest.approx(1.5 * g * np.sqrt(2 / g), rel=1e-9)
+    assert solution.objective == pytest.approx(weight * impulse[0] ** 2, rel=1e-9)
+    with pytest.raises(InputError, match="impulse_weight"):
+        Impact(0.0, impulse_weight=-1.0)
+
+
 def test_free_switching_time_matches_the_analytic_switch(mass_1d):
     """Rest-to-rest 0 -> 1 in 1 s, switching phases when x = 0.2: at 3t^2 - 2t^3 = 0.2."""
     problem = OptimalControlProblem()

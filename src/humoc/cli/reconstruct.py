@@ -149,6 +149,13 @@ def add_parser(commands) -> argparse.ArgumentParser:
         "(default %(default)s)",
     )
     parser.add_argument(
+        "--impulse-weight",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="squared impact impulses [1/(BW s)^2] (default 0: not charged)",
+    )
+    parser.add_argument(
         "--force-rate-weight",
         type=float,
         default=FORCE_RATE_REGULARISATION,
@@ -196,6 +203,7 @@ def settings_from(args) -> reconstruction.ReconstructionStepSettings:
         com_force_weight=args.com_force_weight,
         force_rate_regularisation=args.force_rate_weight,
         translation_weight=args.translation_weight,
+        impulse_regularisation=args.impulse_weight,
     )
     return reconstruction.ReconstructionStepSettings(
         problem=problem,

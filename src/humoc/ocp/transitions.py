@@ -27,16 +27,21 @@ class Impact:
 
     ``contacts`` are the contacts the impact map (2.27) acts on: by default those of the next
     phase (a contact gain); give them explicitly for a bounce, where the next phase is a flight.
-    Axes without a contact keep their momentum.
+    Axes without a contact keep their momentum. ``impulse_weight`` > 0 adds
+    ``impulse_weight * |Lambda|^2`` to the objective (objective ``impulse/<before>-><after>``).
     """
 
     restitution: float = 0.0
     contacts: tuple = ()
+    #: weight of the squared impulses in the objective, per (N s)^2 (0: not charged)
+    impulse_weight: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "contacts", tuple(self.contacts))
         if not 0.0 <= self.restitution <= 1.0:
             raise InputError("restitution", f"must lie in [0, 1], got {self.restitution!r}")
+        if not self.impulse_weight >= 0.0:
+            raise InputError("impulse_weight", f"must be >= 0, got {self.impulse_weight!r}")
 
 
 @dataclass(frozen=True)

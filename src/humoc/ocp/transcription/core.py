@@ -195,6 +195,7 @@ class Transcription:
         for name, constraint in problem.constraints.items():
             add_constraint_term(self, name, constraint)
         add_objective_terms(self)
+        self._impulse_terms()
         self._check_constraint_rows()
 
     def _initial_value(self, expression) -> float:
@@ -412,6 +413,21 @@ class Transcription:
         if phase.model_parameter is None:
             term.parts = self._impact_parts(phase.model, axes, e)
         self.add_constraint(f"{name}/impact", values, term=term)
+
+    def _impulse_terms(self) -> None:
+        """``impulse_weight * |Lambda|^2`` of every impact that charges its impulses."""
+        for index, transition in enumerate(self.problem.transitions):
+            if isinstance(transition, Impact) and transition.impulse_weight > 0:
+                impulse = self.impulses[index]
+                before, after = self.phases[index].phase.name, self.phases[index + 1].phase.name
+                symbol = ca.SX.sym("impulse", impulse.numel())
+                self.add_least_squares(
+                    f"impulse/{before}->{after}",
+                    ca.Function("impulse", [symbol], [symbol]),
+                    [impulse],
+                    1,
+                    transition.impulse_weight,
+                )
 
     def _impact_parts(self, model, axes, restitution: float) -> tuple:
         """The impact map (2.27) as the sum of ``M(q) (v+ - v-)`` and one part per contact

@@ -140,6 +140,7 @@ class ReconstructionSettings:
     marker_weight: float = 0.0  # optional tracking of the measured markers [1/m]
     grf_weight: float = 0.0  # optional tracking of the measured vertical forces [1/BW]
     com_force_weight: float = COM_FORCE_WEIGHT  # the IK's m (a_com + g), ground force [1/BW]
+    impulse_regularisation: float = 0.0  # squared impact impulses [1/(BW s)^2]
     formulation: Formulation = Formulation.IMPLICIT
     fit_contact_points: bool = True
     hallux_at_metatarsals: bool = True
@@ -396,7 +397,8 @@ class GaitReconstruction:
         for stage in self.stages:
             duration = FreeDuration(stage.duration_s, stage.lower_s, stage.upper_s)
             phase = Phase(stage.name, self.functions, stage.intervals, duration, stage.contacts())
-            problem.add_phase(phase, Impact(0.0) if stage.spec.impact and previous else None)
+            impact = Impact(0.0, impulse_weight=s.impulse_regularisation / self.body_weight_n**2)
+            problem.add_phase(phase, impact if stage.spec.impact and previous else None)
             previous = stage
         weights = ca.DM(self._weights())
         t0 = self.start_s

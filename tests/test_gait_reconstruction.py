@@ -522,8 +522,7 @@ def test_optional_marker_and_force_terms(pig):
     force_rates = {f"force_rate/{s.name}" for s in stages} | {
         f"force_rate/{a.name}->{b.name}" for a, b in zip(stages, stages[1:], strict=False)
     }
-    com_forces = {f"com_force/{s.name}" for s in stages}
-    assert plain == {f"fit/{s.name}" for s in stages} | force_rates | com_forces
+    assert plain == {f"fit/{s.name}" for s in stages} | force_rates
 
 
 def test_reconstruction_events_take_the_files_where_kinematics_would(pig):
@@ -582,12 +581,36 @@ def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
     objective = np.asarray(ca.Function("f", [nlp["x"]], [nlp["f"]])(nlp["x0"])).item()
     fit = sum(v for k, v in got.items() if k.startswith("fit/"))
     assert total > 0
-    # the IK-implied ground force: (sum of the forces - m (a_com + g)) / BW at every node
+    assert objective == pytest.approx(fit + weight * total, rel=1e-9)
+
+
+def test_implied_ground_force_rows_of_the_fit_terms(study, pig):
+    """The IK-implied ground force, stacked into each phase's fit term: at the initial guess
+    each fit term exceeds the same study's without it (com_force_weight 0) by the weight
+    squared times sum_k |(sum of the forces - m (a_com(t_k) + g)) / BW|^2 over its nodes."""
+    assert study.settings.com_force_weight == pytest.approx(0.7)
+    without = GaitReconstruction(
+        pig["model"],
+        pig["ik"].time_s,
+        pig["ik"].q,
+        pig["events"],
+        dataclasses.replace(THESIS, com_force_weight=0.0),
+    )
+
+    def fit_values(s):
+        transcription = s.problem.transcribe()
+        nlp = transcription.nlp
+        names = [k for k in transcription.objective_terms if k.startswith("fit/")]
+        terms = [transcription.objective_terms[k] for k in names]
+        values = ca.Function("fits", [nlp["x"]], terms)(nlp["x0"])
+        return transcription, dict(zip(names, (float(v) for v in values), strict=True))
+
+    transcription, with_term = fit_values(study)
+    _, plain = fit_values(without)
     mass = study.model.tree.total_mass_kg
-    com_weight = study.settings.com_force_weight
-    assert com_weight == pytest.approx(0.7)
+    body_weight = 9.81 * mass
     (reference,) = study.com_references
-    start, implied = 0.0, 0.0
+    start = 0.0
     for v in transcription.phases:
         forces = transcription.block(f"{v.phase.name}/contact_forces").initial
         times = start + np.linspace(0.0, v.phase.initial_duration, v.phase.intervals + 1)
@@ -596,11 +619,10 @@ def test_force_rate_term_is_the_integrated_squared_foot_force_rate(study):
         for row, (_, axis) in enumerate(v.phase.contact_axes):
             sums["xyz".index(axis)] += forces[row]
         wanted = mass * (reference.acceleration(times + study.start_s).T + [[0], [0], [9.81]])
-        value = np.sum(((sums - wanted) / body_weight) ** 2)
-        assert got[f"com_force/{v.phase.name}"] == pytest.approx(value, rel=1e-9)
-        implied += value
-    assert implied > 0
-    assert objective == pytest.approx(fit + weight * total + com_weight**2 * implied, rel=1e-9)
+        implied = np.sum(((sums - wanted) / body_weight) ** 2)
+        name = f"fit/{v.phase.name}"
+        assert implied > 0
+        assert with_term[name] - plain[name] == pytest.approx(0.49 * implied, rel=1e-7)
 
 
 def _solutions_agree(a, b, rtol):

@@ -406,11 +406,13 @@ class GaitReconstruction:
         torque = math.sqrt(s.torque_regularisation)
         force = math.sqrt(s.force_regularisation) / body_weight
         acceleration = math.sqrt(s.acceleration_regularisation)
+        ground_force = self._com_force_rows() if s.com_force_weight > 0 else None
         # one stacked least-squares term per phase (each term costs a node Hessian to build):
-        # (5.1a) tracking, then the regularisations of the module docstring
+        # (5.1a) tracking, then the regularisations of the module docstring and the IK-implied
+        # ground force (:meth:`_com_force_rows`)
         for stage in self.stages:
 
-            def residual(n, reference=self.stride_references[stage.stride]):
+            def residual(n, stage=stage, reference=self.stride_references[stage.stride]):
                 rows = [
                     weights * (n.q - reference(n.t + t0)),
                     acceleration * weights * (n.qddot - reference.acceleration(n.t + t0)),
@@ -418,6 +420,8 @@ class GaitReconstruction:
                 ]
                 if n.contact_forces.numel():
                     rows.append(force * n.contact_forces)
+                    if ground_force is not None:
+                        rows.append(ground_force(n, stage))
                 return ca.vertcat(*rows)
 
             problem.add_objective(f"fit/{stage.name}", LeastSquares(residual, stage.name))
@@ -425,8 +429,6 @@ class GaitReconstruction:
             self._marker_term(problem)
         if s.grf_weight > 0 and self.plates:
             self._force_term(problem)
-        if s.com_force_weight > 0:
-            self._com_force_terms(problem)
         if s.force_rate_regularisation > 0:
             self._force_rate_terms(problem)
         if s.double_support_share_weight > 0:
@@ -512,10 +514,11 @@ class GaitReconstruction:
                     ),
                 )
 
-    def _com_force_terms(self, problem: OptimalControlProblem) -> None:
-        """``com_force_weight`` times :func:`com_force_residual` at every node of every stage
-        with contacts (the IK's implied ground force, ``com_force.py``). Objectives
-        ``com_force/<phase>``."""
+    def _com_force_rows(self):
+        """``(n, stage) -> com_force_weight * com_force_residual`` (the IK's implied ground
+        force, ``com_force.py``) for the stages with contacts, stacked into each phase's
+        ``fit`` term, whose node Hessian then covers it; the IK's centre-of-mass references
+        are fitted per stride (``com_references``)."""
         tree = self.model.tree
         #: the IK's centre of mass on each stride's window (``stride_windows_s``)
         self.com_references = tuple(
@@ -525,18 +528,13 @@ class GaitReconstruction:
             for a, b in self.stride_windows_s
         )
         mass, gravity = tree.total_mass_kg, tree.gravity_m_s2
-        for stage in self.stages:
-            if stage.contacts():
-                problem.add_objective(
-                    f"com_force/{stage.name}",
-                    LeastSquares(
-                        lambda n, r=self.com_references[stage.stride]: com_force_residual(
-                            n, r, mass, gravity, self.start_s
-                        ),
-                        stage.name,
-                    ),
-                    self.settings.com_force_weight**2,
-                )
+        weight = self.settings.com_force_weight
+
+        def rows(n, stage):
+            reference = self.com_references[stage.stride]
+            return weight * com_force_residual(n, reference, mass, gravity, self.start_s)
+
+        return rows
 
     def _force_rate_terms(self, problem: OptimalControlProblem) -> None:
         """``w * int |dF_foot/dt / BW|^2 dt`` for each foot's total ground force F_foot (the

@@ -41,7 +41,8 @@ TIMEOUT_S = 1500
 class Recording:
     """One recording: its file, its static trial and ground reactions where they exist, the
     vendor, and the values to give when humoc asks for a mass, height or sex (the subject's
-    where the source publishes them, else 70 kg, 1.70 m, female)."""
+    where the source publishes them, else 70 kg, 1.70 m, female); ``tuning``: the
+    reconstruction's weights were chosen on this recording, so its figures are in-sample."""
 
     path: str
     vendor: str
@@ -51,6 +52,7 @@ class Recording:
     height_m: float = 1.70
     sex: str = "female"
     command: str = "reconstruct"
+    tuning: bool = False
 
 
 RECORDINGS = (
@@ -60,12 +62,14 @@ RECORDINGS = (
         "gait_fullbody/btk_PiG_Calibration-FlatFoot-Full.c3d",
         mass_kg=47.5,
         height_m=1.505,
+        tuning=True,
     ),
     Recording(
         "gait_multistride/c3dparser_RCH.08.c3d",
         "Vicon (lower body + trunk)",
         "gait_multistride/c3dparser_RCH.01_static.c3d",
         mass_kg=48.8,
+        tuning=True,
     ),
     Recording(
         "gait_multistride/btk_FunctionalWalk.c3d",
@@ -315,14 +319,22 @@ def _cm(value) -> str:
     return "" if value is None else f"{100 * value:.2f}"
 
 
+#: The recordings the reconstruction's weights were chosen on (in-sample).
+TUNING = frozenset(r.path for r in RECORDINGS if r.tuning)
+
+
+def _role(row: dict) -> str:
+    return "tuning (in-sample)" if row["file"] in TUNING else "held out"
+
+
 def table(rows: list[dict]) -> str:
     """The markdown table of the rows."""
     head = (
-        "| file | vendor | given | mass kg (source) | marker set | markers used / dropped |"
+        "| file | vendor | role | given | mass kg (source) | marker set | markers used / dropped |"
         " IK RMS cm | events | result | iterations | wall s | joint RMS vs IK deg | vertical r |"
         " vertical RMSE % BW | not covered (clean-strike check) |"
     )
-    lines = [head, "|" + "---|" * 15]
+    lines = [head, "|" + "---|" * 16]
     for row in rows:
         dropped = ", ".join(row.get("markers_dropped", [])) or "none"
         used = f"{row['markers_used']} / {dropped}" if "markers_used" in row else ""
@@ -336,6 +348,7 @@ def table(rows: list[dict]) -> str:
                 [
                     Path(row["file"]).name,
                     row["vendor"],
+                    _role(row),
                     row["given"] or "-",
                     _mass(row),
                     row.get("marker_set", ""),
@@ -372,6 +385,8 @@ def acceptance(rows: list[dict]) -> dict:
         and r["vertical_rmse_bw"][f] <= TARGETS["vertical_rmse_bw"]
     ]
     ik_rows = [r for r in rows if r.get("ik_marker_rms_m") is not None]
+    held_walks = [r for r in walks if r["file"] not in TUNING]
+    held_feet = [(r, f) for r in held_walks for f in r.get("vertical_r", {})]
     return {
         "reconstructed": len(walks),
         "converged": sum(r["converged"] for r in walks),
@@ -381,6 +396,12 @@ def acceptance(rows: list[dict]) -> dict:
         "feet": len(feet),
         "feet_within": len(good),
         "feet_within_list": good,
+        "held_out_walks": len(held_walks),
+        "held_out_joint_rms_within": sum(
+            r["joint_rms_deg"] <= TARGETS["joint_rms_deg"] for r in held_walks
+        ),
+        "held_out_feet": len(held_feet),
+        "held_out_feet_within": sum(f"{Path(r['file']).stem}:{f}" in good for r, f in held_feet),
         "refused": {
             Path(r["file"]).name: r["status"] for r in rows if r["exit_code"] not in (0, 1)
         },

@@ -52,6 +52,9 @@ LEVER_ARM_MIN_M = 0.01
 #: rule for linkages, 40 degrees): a lever arm stays at least sin(40 deg) = 0.64 of its crank
 #: radius, so no actuator works near its dead centre.
 TRANSMISSION_ANGLE_MIN_RAD = math.radians(40.0)
+#: Smoothing [m] of the crank radius in the transmission-angle row (it adds under 1e-7 m to a
+#: radius of 5 cm).
+RADIUS_SMOOTHING_M = 1e-4
 #: How far the restored prototype's Joint 3 stays inside its stretched and folded reach [m]:
 #: closer, the levers swing past 10 rad/s where the handle path passes near Joint 1.
 REACH_MARGIN_M = 0.05
@@ -301,15 +304,22 @@ def reach_restored_design(scenarios: Sequence[Scenario], p, margin_m: float = RE
 
 def _kinematic_actuator_rows(device: RollatorDevice, q, p, signs, transmission=True):
     """The actuator rows of the rollator's constraints that need no forces (all >= 0):
-    lever arm sign and minimum, transmission angle (squared: smooth where a crank radius is
-    0), lengths within the stroke."""
+    lever arm sign and minimum, transmission angle, lengths within the stroke.
+
+    The transmission angle's row is ``arm - sin(angle_min) sqrt(radius^2 + eps^2)``
+    (``eps = RADIUS_SMOOTHING_M``, smooth where a crank radius is 0), linear in the lever
+    arm, which the row before keeps positive. Its squared form ``arm^2 - sin^2 radius^2``
+    holds the same set but, with the arm's gradient vanishing toward small arms, made the
+    six-scenario design take 114 iterations and 164 s of inertia corrections instead of 91
+    and 10 s (benchmarks/RESULTS.md, device_design)."""
     arms = device.lever_arms(q, p) * signs
     lengths = device.actuator_lengths(q, p)
     strokes = p[12:14]
     radii2 = ca.vertcat(ca.sumsqr(p[6:8]), ca.sumsqr(p[10:12]))
     rows = [arms - LEVER_ARM_MIN_M]
     if transmission:
-        rows.append(arms**2 - math.sin(TRANSMISSION_ANGLE_MIN_RAD) ** 2 * radii2)
+        radii = ca.sqrt(radii2 + RADIUS_SMOOTHING_M**2)
+        rows.append(arms - math.sin(TRANSMISSION_ANGLE_MIN_RAD) * radii)
     rows += [lengths - strokes - ACTUATOR_HOUSING_M, 2 * strokes + ACTUATOR_HOUSING_M - lengths]
     return ca.vertcat(*rows)
 

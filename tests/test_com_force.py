@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from humoc.errors import InputError
 from humoc.ocp import (
     Contact,
     Ipopt,
@@ -18,6 +19,7 @@ from humoc.ocp import (
     Phase,
     guess,
 )
+from humoc.studies.gait_reconstruction import ReconstructionSettings
 from humoc.studies.gait_reconstruction.com_force import (
     centre_of_mass_reference,
     com_force_residual,
@@ -122,3 +124,9 @@ def test_the_total_force_follows_the_implied_force_where_the_term_is_on():
     assert np.abs(vertical - implied).max() < 0.01 * weight
     still, _, _ = _problem(biped, 0.0)
     assert np.abs(still - weight).max() < 0.005 * weight
+
+
+@pytest.mark.parametrize("name", ["com_force_weight", "impulse_regularisation"])
+def test_negative_weights_are_refused(name):
+    with pytest.raises(InputError, match=name.replace("_", " ")):
+        ReconstructionSettings(**{name: -0.1})

@@ -132,36 +132,27 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--grf-weight", type=float, default=0.0, help="extra vertical GRF tracking weight [1/BW]"
     )
-    parser.add_argument(
-        "--com-force-weight",
-        type=float,
-        default=COM_FORCE_WEIGHT,
-        metavar="W",
-        help="track the ground force the IK's centre of mass implies, m (a_com + g) [1/BW] "
-        "(default %(default)s; 0: off)",
-    )
-    parser.add_argument(
-        "--translation-weight",
-        type=float,
-        default=TRANSLATION_WEIGHT,
-        metavar="W",
-        help="tracking weight of the pelvis translations [1/m] against the rotations' 1 [1/rad] "
-        "(default %(default)s)",
-    )
-    parser.add_argument(
-        "--impulse-weight",
-        type=float,
-        default=0.0,
-        metavar="W",
-        help="squared impact impulses [1/(BW s)^2] (default 0: not charged)",
-    )
-    parser.add_argument(
-        "--force-rate-weight",
-        type=float,
-        default=FORCE_RATE_REGULARISATION,
-        metavar="W",
-        help="squared rate of each foot's ground force [1/((BW/s)^2 s)] (default %(default)s)",
-    )
+    for flag, default, meaning in (
+        (
+            "--com-force-weight",
+            COM_FORCE_WEIGHT,
+            "track the ground force the IK's centre of mass implies, m (a_com + g) [1/BW]; 0: off",
+        ),
+        (
+            "--translation-weight",
+            TRANSLATION_WEIGHT,
+            "tracking weight of the pelvis translations [1/m] against the rotations' 1 [1/rad]",
+        ),
+        ("--impulse-weight", 0.0, "squared impact impulses [1/(BW s)^2]; 0: not charged"),
+        (
+            "--force-rate-weight",
+            FORCE_RATE_REGULARISATION,
+            "squared rate of each foot's ground force [1/((BW/s)^2 s)]",
+        ),
+    ):
+        parser.add_argument(
+            flag, type=float, default=default, metavar="W", help=f"{meaning} (default %(default)s)"
+        )
     parser.add_argument(
         "--prosthesis",
         metavar="NAME",

@@ -120,8 +120,8 @@ class ReconstructionSettings:
     Raises:
         InputError: an unknown ``sequence``, ``forefoot_contact``, ``heel_contact``,
             ``heel_strike_timing``, ``formulation``, ``double_support_force_rate`` or
-            ``reference_trend``; a negative prior weight, a decay or a double-support spacing
-            that is not positive.
+            ``reference_trend``; a negative prior, ground-force or impulse weight, a decay or
+            a double-support spacing that is not positive.
     """
 
     sequence: StageSequence = StageSequence.HALLUX_PUSH_OFF
@@ -164,6 +164,8 @@ class ReconstructionSettings:
         spacing = self.double_support_node_spacing_s
         for name, bad, need in (
             ("double_support_share_weight", not self.double_support_share_weight >= 0, ">= 0"),
+            ("com_force_weight", not self.com_force_weight >= 0, ">= 0"),
+            ("impulse_regularisation", not self.impulse_regularisation >= 0, ">= 0"),
             ("double_support_share_decay", not self.double_support_share_decay > 0, "> 0"),
             ("double_support_node_spacing_s", spacing is not None and not spacing > 0, "> 0"),
         ):

@@ -19,8 +19,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from distributed import Client, LocalCluster, as_completed
-
 from humoc.batch.cohort import TrialSpec, discover_cohort
 from humoc.batch.pipeline import (
     FAILED,
@@ -80,7 +78,12 @@ class BatchResult:
         return tuple(t for t, o in sorted(self.outcomes.items()) if o["status"] == OK)
 
 
-def _client(scheduler: str | None, workers: int) -> tuple[Client, LocalCluster | None]:
+def _client(scheduler: str | None, workers: int):
+    """A Dask client of ``scheduler``, else of a new local cluster (returned as well). Dask is
+    imported here, not with the module: every ``humoc`` command imports this package, and
+    Dask's import costs about 0.5 s."""
+    from distributed import Client, LocalCluster
+
     if scheduler:
         return Client(scheduler, timeout="20s"), None
     cluster = LocalCluster(
@@ -174,6 +177,8 @@ def run_cohort(
                 client.submit(run_trial, spec, out, tuple(steps), redo, pure=False): spec
                 for spec in to_run
             }
+            from distributed import as_completed
+
             for future in as_completed(futures):
                 spec = futures[future]
                 try:

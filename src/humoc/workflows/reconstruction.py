@@ -204,11 +204,12 @@ def write_stride(result: ReconstructionResult, plates, folder: Path) -> dict:
     files.write_grf_validation(validation, folder / "grf_validation.csv")
     files.write_joint_errors(result, folder / "joint_errors.csv")
     files.write_stages(result, folder / "stages.csv")
-    save_figure(files.joint_figure(result), folder, "joint_angles")
+    save_figure(files.joint_figure(result), folder, "joint_angles", crop=False)
     save_figure(
         files.ground_force_figure(result, plates, validation.get("plate_assignment", {})),
         folder,
         "ground_forces",
+        crop=False,
     )
     analysis, motion = stability_analysis(result, plates)
     write_gait_parameters(analysis, folder / "gait_parameters.csv")

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from humoc.figures import panel_grid
 from humoc.mocap import Side, write_storage
 from humoc.stability.contact import foot_loads
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
@@ -165,26 +166,30 @@ def joint_figure(result: ReconstructionResult) -> Figure:
     dofs = study.model.tree.dofs
     columns = 6
     rows = -(-len(dofs) // columns)
-    figure = Figure(figsize=(3.0 * columns, 2.0 * rows))
+    figure = Figure(figsize=(3.0 * columns, 1.8 * rows + 0.6))
     t = result.time_s
     q = result.stacked("q")
     inside = (study.ik_time_s >= t[0] - 1e-9) & (study.ik_time_s <= t[-1] + 1e-9)
-    for i, dof in enumerate(dofs):
-        axes = figure.add_subplot(rows, columns, i + 1)
+    panels = panel_grid(
+        figure,
+        len(dofs),
+        columns,
+        title="joint angles [deg] / pelvis translations [m] vs time [s]",
+    )
+    for i, (dof, axes) in enumerate(zip(dofs, panels, strict=True)):
         scale = np.degrees(1.0) if dof.kind == "rotation" else 1.0
         axes.plot(study.ik_time_s[inside], scale * study.ik_q[inside, i], "k-", lw=1, label="IK")
         axes.plot(t, scale * q[i], "C0.-", lw=1, ms=2, label="reconstruction")
         axes.set_title(dof.name, fontsize=8)
         axes.tick_params(labelsize=6)
-    figure.axes[0].legend(fontsize=6)
-    figure.suptitle("joint angles [deg] / pelvis translations [m] vs time [s]")
-    figure.tight_layout()
+    panels[0].legend(fontsize=6)
     return figure
 
 
 def ground_force_figure(result: ReconstructionResult, plates, assignment: dict) -> Figure:
     """Each foot's ground force (x, y, z) against its plates' (when any)."""
     figure = Figure(figsize=(12, 6))
+    panels = panel_grid(figure, 6, 3, margins_in=(0.6, 0.25, 0.35, 0.3), gaps_in=(0.6, 0.45))
     t = result.time_s
     forces = result.foot_forces_n()
     sides = {name: Side(side) for name, side in assignment.items()}
@@ -192,12 +197,11 @@ def ground_force_figure(result: ReconstructionResult, plates, assignment: dict) 
     loads = foot_loads(plates, sides, dense) if plates else {}
     for row, side in enumerate((Side.RIGHT, Side.LEFT)):
         for column, axis in enumerate("xyz"):
-            axes = figure.add_subplot(2, 3, 3 * row + column + 1)
+            axes = panels[3 * row + column]
             if side in loads:
                 axes.plot(dense, loads[side].force_n[:, column], "k-", lw=1, label="plates")
             axes.plot(t, forces[side][:, column], "C1.-", lw=1, ms=2, label="reconstruction")
             axes.set_title(f"{side} foot, F{axis} [N]", fontsize=9)
             axes.tick_params(labelsize=7)
-    figure.axes[0].legend(fontsize=7)
-    figure.tight_layout()
+    panels[0].legend(fontsize=7)
     return figure

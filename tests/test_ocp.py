@@ -373,6 +373,12 @@ def test_solution_round_trips_through_its_file_format(mass_1d, tmp_path):
     assert loaded.status == solution.status and loaded.iterations == solution.iterations
     assert np.array_equal(loaded.phase("move").tau, solution.phase("move").tau)
     assert loaded.objective_terms == solution.objective_terms
+    # blocks without rows (no contacts, no external forces) keep their node columns
+    for name in ("contact_forces", "external_forces", "q", "tau"):
+        assert (
+            getattr(loaded.phase("move"), name).shape == getattr(solution.phase("move"), name).shape
+        )
+    assert loaded.phase("move").contact_forces.shape == (0, solution.phase("move").q.shape[1])
     (tmp_path / "other.json").write_text('{"format": "something"}')
     with pytest.raises(ValueError, match="not a humoc solution"):
         Solution.load(tmp_path / "other.json")

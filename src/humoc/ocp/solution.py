@@ -59,6 +59,14 @@ class PhaseSolution:
     @classmethod
     def from_dict(cls, data: dict) -> PhaseSolution:
         arrays = {key: np.asarray(data[key], dtype=float) for key in _ARRAYS}
+        # JSON keeps no column count for an array without rows ([] for (0, n)): give it back
+        # (control nodes for the controls' blocks, nodes for the others)
+        nodes = arrays["time"].size
+        controls = arrays["tau"].shape[1] if arrays["tau"].ndim == 2 else nodes
+        for key in _ARRAYS[1:]:
+            if arrays[key].size == 0 and arrays[key].ndim < 2:
+                columns = controls if key in ("tau", "external_forces") else nodes
+                arrays[key] = np.zeros((0, columns))
         return cls(
             name=data["name"],
             duration=float(data["duration"]),

@@ -47,12 +47,12 @@ from humoc.studies.gait_reconstruction.events import (  # noqa: E402
     consecutive_strides,
     reconstruction_events,
 )
-from humoc.studies.gait_reconstruction.problem import ReconstructionSettings  # noqa: E402
 from humoc.studies.gait_reconstruction.reference import (  # noqa: E402
     REFERENCE_TERMS,
     Reference,
     ReferenceTrend,
 )
+from humoc.studies.gait_reconstruction.settings import ReconstructionSettings  # noqa: E402
 from humoc.studies.gait_reconstruction.validation import _assign_plates  # noqa: E402
 from humoc.workflows.reconstruction import (  # noqa: E402
     ReconstructionStepSettings,

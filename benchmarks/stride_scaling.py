@@ -80,7 +80,7 @@ _COUNTS = {
 
 
 def _solver(log: Path):
-    from humoc.studies.gait_reconstruction.problem import DEFAULT_SOLVER
+    from humoc.studies.gait_reconstruction.settings import DEFAULT_SOLVER
 
     options = {
         **DEFAULT_SOLVER.options,

@@ -15,12 +15,12 @@ import pytest
 
 from humoc.errors import InputError
 from humoc.ocp import codegen
-from humoc.studies.gait_reconstruction.problem import ReconstructionSettings
 from humoc.studies.gait_reconstruction.reference import (
     Reference,
     ReferenceTrend,
     _end_slope,
 )
+from humoc.studies.gait_reconstruction.settings import ReconstructionSettings
 
 STRIDE_S = 1.1
 #: (amplitude [rad], harmonic of the stride, phase [rad]): a gait-like joint angle

@@ -25,7 +25,7 @@ from humoc.mocap import EventKind, Side
 from humoc.mocap.synthetic import synthetic_walk
 from humoc.ocp import codegen
 from humoc.studies.gait_reconstruction import GaitReconstruction, ReconstructionSettings
-from humoc.studies.gait_reconstruction.problem import DEFAULT_SOLVER
+from humoc.studies.gait_reconstruction.settings import DEFAULT_SOLVER
 
 TEMPLATE_OFFSET_RAD = 1e-3
 

@@ -13,7 +13,8 @@ Modules: :mod:`.stages` (Fig. 5.2's stages and sequences), :mod:`.events` (strid
 heel off and foot flat), :mod:`.foot_contacts` (contact points and forefoot hinges),
 :mod:`.heel_contact` (the heel-strike point), :mod:`.ik_timing` (heel strikes at the IK's
 touchdown), :mod:`.foot_slip` (how far the IK moves the points the stages hold still),
-:mod:`.reference` (the IK as a function of time), :mod:`.problem` (settings and study),
+:mod:`.reference` (the IK as a function of time), :mod:`.settings` (what the problem is
+built with and the default weights), :mod:`.problem` (the study),
 :mod:`.result`, :mod:`.validation` (plates, stability measures), :mod:`.files` (the result
 folder's files).
 """
@@ -45,7 +46,14 @@ from humoc.studies.gait_reconstruction.heel_contact import (
     fit_heel_strike_points,
 )
 from humoc.studies.gait_reconstruction.ik_timing import HeelStrikeTiming, ik_touchdowns
-from humoc.studies.gait_reconstruction.problem import (
+from humoc.studies.gait_reconstruction.problem import GaitReconstruction
+from humoc.studies.gait_reconstruction.reference import (
+    REFERENCE_TERMS,
+    Reference,
+    ReferenceTrend,
+)
+from humoc.studies.gait_reconstruction.result import ReconstructionResult
+from humoc.studies.gait_reconstruction.settings import (
     ACCELERATION_REGULARISATION,
     COM_FORCE_WEIGHT,
     DEFAULT_TORQUE_LIMIT_NM,
@@ -53,15 +61,8 @@ from humoc.studies.gait_reconstruction.problem import (
     FORCE_REGULARISATION,
     TORQUE_REGULARISATION,
     TRANSLATION_WEIGHT,
-    GaitReconstruction,
     ReconstructionSettings,
 )
-from humoc.studies.gait_reconstruction.reference import (
-    REFERENCE_TERMS,
-    Reference,
-    ReferenceTrend,
-)
-from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.stages import (
     DURATION_SLACK,
     FOOT_CONTACTS,

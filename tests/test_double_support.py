@@ -20,8 +20,8 @@ from humoc.ocp import (
     Phase,
     guess,
 )
-from humoc.studies.gait_reconstruction.problem import share_residual
 from humoc.studies.gait_reconstruction.stages import DoubleSupport, trailing_share
+from humoc.studies.gait_reconstruction.terms import share_residual
 
 from ocp_models import planar_biped
 

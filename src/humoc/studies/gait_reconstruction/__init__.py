@@ -14,7 +14,8 @@ heel off and foot flat), :mod:`.foot_contacts` (contact points and forefoot hing
 :mod:`.heel_contact` (the heel-strike point), :mod:`.ik_timing` (heel strikes at the IK's
 touchdown), :mod:`.foot_slip` (how far the IK moves the points the stages hold still),
 :mod:`.reference` (the IK as a function of time), :mod:`.settings` (what the problem is
-built with and the default weights), :mod:`.problem` (the study),
+built with and the default weights), :mod:`.problem` (the study), :mod:`.terms` (its
+optional and pairwise objective terms),
 :mod:`.result`, :mod:`.validation` (plates, stability measures), :mod:`.files` (the result
 folder's files).
 """

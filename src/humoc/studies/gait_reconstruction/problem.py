@@ -15,19 +15,16 @@ from humoc.errors import InputError
 from humoc.mocap import GaitEvent, Side, fill_gaps, low_pass
 from humoc.model import HumanModel
 from humoc.ocp import (
-    ConsecutiveNodes,
     FreeDuration,
     Impact,
     LeastSquares,
     NodeConstraint,
     OptimalControlProblem,
-    PairLeastSquares,
     Phase,
-    PhaseSwitch,
     contact_start,
     guess,
 )
-from humoc.stability.contact import foot_loads
+from humoc.studies.gait_reconstruction import terms
 from humoc.studies.gait_reconstruction.com_force import (
     centre_of_mass_reference,
     com_force_residual,
@@ -61,20 +58,14 @@ from humoc.studies.gait_reconstruction.reference import (
 from humoc.studies.gait_reconstruction.result import ReconstructionResult
 from humoc.studies.gait_reconstruction.settings import (
     DEFAULT_SOLVER,
-    DoubleSupportRate,
     ReconstructionSettings,
 )
 from humoc.studies.gait_reconstruction.stages import (
     HINGE_OF,
     SEQUENCES,
-    DoubleSupport,
     ForefootContact,
-    _axis,
     build_stages,
-    double_supports,
-    trailing_share,
 )
-from humoc.studies.gait_reconstruction.validation import LOADED_N, _assign_plates
 from humoc.studies.result import timed_solve
 
 
@@ -329,93 +320,17 @@ class GaitReconstruction:
 
             problem.add_objective(f"fit/{stage.name}", LeastSquares(residual, stage.name))
         if s.marker_weight > 0 and self.markers is not None:
-            self._marker_term(problem)
+            self.tracked_markers = terms.add_marker_terms(self, problem)
         if s.grf_weight > 0 and self.plates:
-            self._force_term(problem)
+            terms.add_plate_force_terms(self, problem)
         if s.force_rate_regularisation > 0:
-            self._force_rate_terms(problem)
+            terms.add_force_rate_terms(self, problem)
         if s.double_support_share_weight > 0:
-            self._share_terms(problem)
+            terms.add_share_terms(self, problem)
         self._constraints(problem)
         self._bounds(problem)
         self._initial_guess(problem)
         return problem
-
-    def _marker_term(self, problem: OptimalControlProblem) -> None:
-        """``marker_weight * (p_i(q) - m_i(t))`` for the model markers recorded in at least
-        90 % of the stride's frames (gaps linearly interpolated)."""
-        markers = self.markers
-        clock = markers.first_time_s + np.arange(markers.positions_m.shape[0]) / markers.rate_hz
-        window = (clock >= self.start_s - 0.05) & (clock <= self.end_s + 0.05)
-        names = set(self.functions.point_names)
-        chosen, columns = [], []
-        for j, label in enumerate(markers.labels):
-            values = markers.positions_m[window, j, :]
-            finite = np.isfinite(values).all(axis=1)
-            if label not in names or finite.mean() < 0.9:
-                continue
-            t = clock[window]
-            columns.append(
-                np.column_stack([np.interp(t, t[finite], values[finite, i]) for i in range(3)])
-            )
-            chosen.append(label)
-        if not chosen:
-            return
-        reference = Reference.fit(
-            clock[window],
-            np.hstack(columns),
-            self.start_s - 0.05,
-            self.end_s + 0.05,
-        )
-        indices = [self.functions.point_index(n) for n in chosen]
-        weight, t0 = self.settings.marker_weight, self.start_s
-        self.tracked_markers = tuple(chosen)
-        for stage in self.stages:
-            problem.add_objective(
-                f"markers/{stage.name}",
-                LeastSquares(
-                    lambda n: (
-                        weight
-                        * (
-                            ca.vec(self.functions.marker_positions(n.q)[:, indices])
-                            - reference(n.t + t0)
-                        )
-                    ),
-                    stage.name,
-                ),
-            )
-
-    def _force_term(self, problem: OptimalControlProblem) -> None:
-        """``grf_weight / BW * (sum of the foot's vertical forces - plate's)`` on the stages
-        where the foot is in contact and its plate reads over ``LOADED_N`` throughout."""
-        t = self.ik_time_s
-        assignment = _assign_plates(self.functions, t, self.ik_q, self.plates)
-        loads = foot_loads(self.plates, assignment, t)
-        weight = self.settings.grf_weight / self.body_weight_n
-        t0 = self.start_s
-        for side, load in loads.items():
-            reference = Reference.fit(
-                t,
-                load.force_n[:, 2:3],
-                self.start_s - 0.05,
-                self.end_s + 0.05,
-            )
-            for stage in self.stages:
-                if not stage.support.get(side):
-                    continue
-                inside = (t >= stage.start_s) & (t <= stage.end_s)
-                if not (load.force_n[inside, 2] > LOADED_N).all():
-                    continue
-                points = [c.point for c in stage.contacts() if c.point.endswith(f"_{side}")]
-                problem.add_objective(
-                    f"grf_{side}/{stage.name}",
-                    LeastSquares(
-                        lambda n, p=points, r=reference: (
-                            weight * (sum(n.contact_force(x, "z") for x in p) - r(n.t + t0))
-                        ),
-                        stage.name,
-                    ),
-                )
 
     def _com_force_rows(self):
         """``(n, stage) -> com_force_weight * com_force_residual`` (the IK's implied ground
@@ -438,73 +353,6 @@ class GaitReconstruction:
             return weight * com_force_residual(n, reference, mass, gravity, self.start_s)
 
         return rows
-
-    def _force_rate_terms(self, problem: OptimalControlProblem) -> None:
-        """``w * int |dF_foot/dt / BW|^2 dt`` for each foot's total ground force F_foot (the
-        sum over its contact points, per axis), ``w = force_rate_regularisation``: within each
-        phase the differences of consecutive nodes over ``sqrt(h)``; across each phase switch
-        the difference between the last node before and the first node after it (a foot not
-        in contact has F = 0), over the next phase's ``sqrt(h)``. Impulses of the impacts are
-        separate variables and are not charged. Objectives ``force_rate/<phase>`` and
-        ``force_rate/<before>-><after>``."""
-        weight = self.settings.force_rate_regularisation
-        scale = 1.0 / self.body_weight_n
-        both = {st.name for st in self.stages if all(st.support.get(x) for x in Side)}
-        total = self.settings.double_support_force_rate is DoubleSupportRate.TOTAL
-
-        def foot_sum(axes, summed):  # (6, n_axes): rows right x y z, left x y z
-            rows = np.zeros((6, len(axes)))
-            for column, (point, axis) in enumerate(axes):
-                side = 0 if summed or point.endswith(f"_{Side.RIGHT}") else 3
-                rows[side + _axis(axis), column] = 1.0
-            return ca.DM(rows)
-
-        def rate(pair):  # with TOTAL, a pair touching a double support: both feet summed
-            summed = total and (pair.first.phase in both or pair.second.phase in both)
-            first = ca.mtimes(foot_sum(pair.first.contact_axes, summed), pair.first.contact_forces)
-            second = ca.mtimes(
-                foot_sum(pair.second.contact_axes, summed), pair.second.contact_forces
-            )
-            return scale * (second - first) / ca.sqrt(pair.step)
-
-        phases = problem.phases
-        for index, phase in enumerate(phases):
-            if phase.contact_axes:
-                problem.add_objective(
-                    f"force_rate/{phase.name}",
-                    PairLeastSquares(rate, ConsecutiveNodes(phase.name)),
-                    weight,
-                )
-            before = phases[index - 1] if index else None
-            if before is not None and (before.contact_axes or phase.contact_axes):
-                problem.add_objective(
-                    f"force_rate/{before.name}->{phase.name}",
-                    PairLeastSquares(rate, PhaseSwitch(before.name, phase.name)),
-                    weight,
-                )
-
-    def _share_terms(self, problem: OptimalControlProblem) -> None:
-        """The smooth-transition prior of each double support (:func:`double_supports`):
-        at its every node ``(F_trail - s(tau) (F_trail + F_lead)) / BW``, weight
-        ``double_support_share_weight``, with F the feet's vertical forces (sums over their
-        contact points), ``s`` = :func:`trailing_share` and ``tau`` the node's time as a
-        fraction of the double support's initial span (heel strike to toe off of the events;
-        the solved switches stay within ``EVENT_TOLERANCE_S`` of them). Objectives
-        ``share/<phase>``."""
-        s = self.settings
-        for support in double_supports(self.stages):
-            for index in support.stages:
-                stage = self.stages[index]
-                problem.add_objective(
-                    f"share/{stage.name}",
-                    LeastSquares(
-                        lambda n, d=support: share_residual(
-                            n, d, self.start_s, self.body_weight_n, s.double_support_share_decay
-                        ),
-                        stage.name,
-                    ),
-                    s.double_support_share_weight,
-                )
 
     def _height(self, point: str):
         return lambda n: n.point_position(point)[2]
@@ -640,31 +488,6 @@ class GaitReconstruction:
             codegen=codegen,
         )
         return ReconstructionResult(self, solution, wall_s)
-
-
-def share_residual(
-    node, support: DoubleSupport, clock_offset_s: float, body_weight_n: float, decay: float
-):
-    """The smooth-transition residual of a node of a double support, ``(F_trail - s(tau)
-    (F_trail + F_lead)) / BW`` [1], F the vertical forces of the trailing and leading feet
-    (sums over each foot's contact points, told apart by their ``_right`` / ``_left``
-    suffix), ``s`` = :func:`trailing_share` with ``decay``, ``tau = (t - start) / (end -
-    start)`` on the double support's initial span and ``t = node.t + clock_offset_s`` [s]
-    (``node.t`` counts from the problem's start)."""
-
-    def vertical(side):
-        return sum(
-            (
-                node.contact_forces[k]
-                for k, (point, axis) in enumerate(node.contact_axes)
-                if axis == "z" and point.endswith(f"_{side}")
-            ),
-            ca.SX(0),
-        )
-
-    trailing, leading = vertical(support.trailing), vertical(support.leading)
-    tau = (node.t + clock_offset_s - support.start_s) / (support.end_s - support.start_s)
-    return (trailing - trailing_share(tau, decay) * (trailing + leading)) / body_weight_n
 
 
 def _with_torque_limit(model: HumanModel, limit: float) -> HumanModel:

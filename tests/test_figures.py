@@ -65,3 +65,59 @@ def test_uncropped_figures_keep_the_page_size(tmp_path):
     width, height = figure.get_size_inches()
     assert Image.open(png).size == (round(50 * width), round(50 * height))
     assert svg.read_text(encoding="utf-8").lstrip().startswith("<?xml")
+
+
+def _matplotlib_png(figure, dpi, crop):
+    import io
+
+    buffer = io.BytesIO()
+    FigureCanvasAgg(figure)
+    figure.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight" if crop else None)
+    return buffer.getvalue()
+
+
+def _tight_layout_figure(outside_legend=False):
+    figure = Figure(figsize=(6.0, 3.5))
+    left, right = figure.subplots(1, 2)
+    t = np.linspace(0.0, 1.5, 80)
+    left.plot(t, np.sin(4 * t), label="knee")
+    right.plot(t, 30.0 * np.cos(3 * t), label="hip")
+    left.set_title("joint angle [rad]")
+    right.set_ylabel("torque [N m]")
+    figure.suptitle("a cropped figure")
+    figure.tight_layout()
+    if outside_legend:  # beyond the page's right edge: a crop takes it in
+        right.legend(loc="center left", bbox_to_anchor=(1.05, 0.5))
+    return figure
+
+
+@pytest.mark.parametrize("outside_legend", [False, True])
+@pytest.mark.parametrize("crop", [True, False])
+def test_png_matches_matplotlibs_own_crop(outside_legend, crop):
+    """The PNG cut from one drawing holds what matplotlib's ``bbox_inches="tight"`` holds:
+    its size within the pad (which stops at the page edge here), every inked pixel, also
+    where the crop reaches beyond the page."""
+    import io
+
+    from PIL import Image
+
+    from humoc.figures import CROP_PAD_IN, png_bytes
+
+    dpi = 100
+    ours = Image.open(io.BytesIO(png_bytes(_tight_layout_figure(outside_legend), dpi, crop)))
+    theirs = Image.open(
+        io.BytesIO(_matplotlib_png(_tight_layout_figure(outside_legend), dpi, crop))
+    )
+    pad_px = 2 * CROP_PAD_IN * dpi + 1
+    for mine, reference in zip(ours.size, theirs.size, strict=True):
+        assert reference - pad_px <= mine <= reference + 1
+    if crop and outside_legend:
+        assert ours.size[0] > 600  # wider than the 6 in page: the legend is in
+    if not crop:
+        assert ours.size == (600, 350)
+
+    def ink(image):
+        return int((np.asarray(image.convert("L")) < 128).sum())
+
+    assert ink(theirs) > 2000
+    assert abs(ink(ours) - ink(theirs)) <= 0.01 * ink(theirs)

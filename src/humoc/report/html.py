@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import json
 import math
 from collections.abc import Iterable, Sequence
 from importlib.resources import files
 from pathlib import Path
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from humoc.figures import png_bytes
 
 #: The page's generator tag; ``humoc report`` replaces only files that carry it.
 GENERATOR = '<meta name="generator" content="humoc report">'
@@ -102,10 +102,8 @@ def image_file(path: Path, alt: str) -> str:
 
 
 def figure_image(figure: Figure, alt: str, dpi: int = 110) -> str:
-    FigureCanvasAgg(figure)
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
-    return image_data(buffer.getvalue(), "image/png", alt)
+    """The figure as an inline PNG, cropped to its content."""
+    return image_data(png_bytes(figure, dpi), "image/png", alt)
 
 
 def _json_safe(value):

@@ -39,7 +39,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from humoc.errors import InputError
-from humoc.figures import save_figure
+from humoc.figures import panel_grid, save_figure
 from humoc.mocap import write_storage
 from humoc.studies.sit_to_stand import (
     PREPARATION,
@@ -267,8 +267,12 @@ def joint_figure(results: Sequence[SitToStandResult], variable: str, labels=None
     one line per result over normalised time (0 = start, 1 = standing)."""
     first = results[0]
     names = [n.removesuffix("_rotY") for n in first.dof_names]
+    unit = "deg" if variable == "q" else "N m"
     figure = Figure(figsize=(11, 5.5))
-    grid = figure.subplots(2, 4, sharex=True)
+    columns = 4
+    panels = panel_grid(
+        figure, len(names), columns, margins_in=(0.5, 0.2, 0.55, 0.35), gaps_in=(0.55, 0.45)
+    )
     labels = labels or [str(r.study.level) for r in results]
     for result, label in zip(results, labels, strict=True):
         time = result.time_s()
@@ -276,16 +280,14 @@ def joint_figure(results: Sequence[SitToStandResult], variable: str, labels=None
         values = result.stacked(variable)
         if variable == "q":
             values = np.degrees(values)
-        for axes, row in zip(grid.flat, values, strict=False):
+        for axes, row in zip(panels, values, strict=False):
             axes.plot(normalised, row, label=label)
-    unit = "deg" if variable == "q" else "N m"
-    for axes, name in zip(grid.flat, names, strict=False):
-        axes.set_title(name, fontsize=9)
-        axes.set_ylabel(unit, fontsize=8)
+    for index, (axes, name) in enumerate(zip(panels, names, strict=False)):
+        axes.set_title(f"{name} [{unit}]", fontsize=9)
         axes.grid(alpha=0.3)
-    for axes in grid[1]:
-        axes.set_xlabel("normalised time")
-    grid.flat[0].legend(fontsize=7)
+        if index + columns >= len(panels):
+            axes.set_xlabel("normalised time")
+    panels[0].legend(fontsize=7)
     return figure
 
 

@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import pytest
 
 from humoc.anthropometry import PROSTHETIC_SHANKS, preset
 from humoc.dynamics import ModelFunctions
 from humoc.model import build_gait_model, build_prosthetic_model, build_sts_model
+
+# Every test run gets an empty compiled-derivative cache of its own, as on a clean machine, so
+# that the solves (which use compiled node derivatives wherever the cache holds them all) do
+# not depend on what the developer's cache holds; tests that need a cache set their own.
+os.environ["HUMOC_CACHE"] = tempfile.mkdtemp(prefix="humoc-test-cache-")
 
 
 @pytest.fixture(scope="session")

@@ -30,16 +30,20 @@ class _StoppedBeforeCompilingError(Exception):
 
 
 def test_codegen_replaces_only_the_default_reconstruction_step():
-    plain = with_codegen(PIPELINE, False)
-    compiled = with_codegen(PIPELINE, True)
-    assert plain == PIPELINE
-    assert [s.name for s in compiled] == [s.name for s in PIPELINE]
-    assert compiled[:2] == PIPELINE[:2]
-    assert compiled[2].run.keywords["codegen"] is True
+    from humoc.ocp.codegen import CACHED
+
+    cached = with_codegen(PIPELINE, CACHED)
+    assert cached == PIPELINE  # the default step uses a full cache by itself
+    for setting in (True, False):
+        changed = with_codegen(PIPELINE, setting)
+        assert [s.name for s in changed] == [s.name for s in PIPELINE]
+        assert changed[:2] == PIPELINE[:2]
+        assert changed[2].run.keywords["codegen"] is setting
     assert reconstruction_step().run is PIPELINE[2].run
     args = build_parser().parse_args(["batch", "cohort", "--out", "out", "--codegen"])
     assert args.codegen is True
-    assert BatchSettings(codegen=True).codegen
+    assert BatchSettings(codegen=True).codegen is True
+    assert BatchSettings().codegen == CACHED
 
 
 def test_the_trial_line_prints_the_reconstruction_time():

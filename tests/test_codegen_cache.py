@@ -114,6 +114,32 @@ def test_a_new_subject_solves_without_compiling_and_as_without_codegen(cache):
     assert abs(second.objective - first.objective) > 1e-3 * abs(first.objective)
 
 
+def test_cached_mode_compiles_nothing_and_uses_a_full_cache(cache):
+    """``codegen="cached"``: into an empty cache nothing is compiled and CasADi's own
+    derivatives solve; once the cache holds the structure's libraries (another subject's
+    solve with ``codegen=True``) they are loaded, with no compilation, and the solution is
+    the plain one (1e-6)."""
+    from humoc.errors import InputError
+
+    subject = planar_biped(4.6, 22.3)
+    before = codegen.compilations
+    empty = stepping_problem(subject).solve(Ipopt(), codegen=codegen.CACHED)
+    assert codegen.compilations == before and not list(cache.glob("*.so"))
+    assert empty.success and "compiled" not in empty.solver
+    stepping_problem(planar_biped(4.4, 20.5)).solve(Ipopt(), codegen=True)
+    compiled = codegen.compilations
+    assert compiled > before
+    codegen._loaded.clear()  # as in a new process
+    cached = stepping_problem(subject).solve(Ipopt(), codegen=codegen.CACHED)
+    assert codegen.compilations == compiled
+    assert cached.success and "compiled node derivatives" in cached.solver
+    assert len(codegen._loaded) > 0
+    assert cached.objective == pytest.approx(empty.objective, rel=1e-6)
+    assert np.abs(cached.x - empty.x).max() <= 1e-6 * np.abs(empty.x).max()
+    with pytest.raises(InputError, match="codegen"):
+        stepping_problem(subject).transcribe(codegen="yes")
+
+
 def test_preparation_settings_check_the_sides():
     from humoc.errors import InputError
     from humoc.mocap import Side

@@ -167,3 +167,19 @@ def test_the_model_step_writes_a_biomod_of_its_kind(tmp_path):
     assert entry["biomod"] == "prosthetic3d.bioMod"
     biorbd_model = load_biorbd_model(tmp_path / "model" / entry["biomod"])
     assert biorbd_model.nbQ() == entry["n_dof"] == len(entry["dof_names"])
+
+
+def test_reconstruct_and_batch_derivative_flags():
+    """Neither flag: compiled node derivatives where the cache holds them all ("cached");
+    ``--codegen``: compile; ``--no-codegen``: never; both at once are refused."""
+    from humoc.cli.common import codegen_setting
+    from humoc.ocp.codegen import CACHED
+
+    parser = build_parser()
+    for command in (["reconstruct", "walk.c3d"], ["batch", "cohort"]):
+        base = [*command, "--out", "out"]
+        assert codegen_setting(parser.parse_args(base)) == CACHED
+        assert codegen_setting(parser.parse_args([*base, "--codegen"])) is True
+        assert codegen_setting(parser.parse_args([*base, "--no-codegen"])) is False
+        with pytest.raises(SystemExit):
+            parser.parse_args([*base, "--codegen", "--no-codegen"])

@@ -20,6 +20,7 @@ from humoc.batch.cohort import discover_cohort
 from humoc.batch.pipeline import INPUT, PIPELINE, select_steps, with_codegen
 from humoc.batch.runner import run_cohort
 from humoc.errors import InputError
+from humoc.ocp.codegen import CACHED
 from humoc.workflows.output import Reporter, write_results
 
 NAME = "batch"
@@ -37,8 +38,11 @@ class BatchSettings:
         redo: also rerun the trials and steps that finished.
         force: write into an ``out`` that holds files of something other than this cohort's
             batch.
-        codegen: solve the reconstructions with compiled node derivatives (cached by problem
-            structure: the first trial compiles them, the others load them).
+        codegen: how the reconstructions get their node derivatives
+            (:func:`humoc.batch.pipeline.reconstruction_step`): ``"cached"`` (default) the
+            compiled ones where ``humoc prepare`` cached them all; True compiles them (cached
+            by problem structure: the first trial compiles, the others load them); False
+            CasADi's own.
 
     Raises:
         InputError: fewer than one worker, an unknown step.
@@ -49,7 +53,7 @@ class BatchSettings:
     workers: int | None = None
     redo: bool = False
     force: bool = False
-    codegen: bool = False
+    codegen: bool | str = CACHED
 
     def __post_init__(self):
         if self.workers is not None and self.workers < 1:

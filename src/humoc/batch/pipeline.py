@@ -167,7 +167,9 @@ def _analysis_measures(results: dict) -> Measures:
 
 
 def _reconstruction(
-    context: TrialContext, settings: ReconstructionSettings | None = None, codegen: bool = False
+    context: TrialContext,
+    settings: ReconstructionSettings | None = None,
+    codegen: bool | str = codegen_cache.CACHED,
 ):
     spec = context.spec
     before = codegen_cache.compilations
@@ -218,27 +220,32 @@ def _reconstruction_measures(results: dict) -> Measures:
 
 
 def reconstruction_step(
-    settings: ReconstructionSettings | None = None, *, codegen: bool = False
+    settings: ReconstructionSettings | None = None,
+    *,
+    codegen: bool | str = codegen_cache.CACHED,
 ) -> Step:
     """The reconstruction step with these settings (default :class:`ReconstructionSettings`,
-    as ``humoc reconstruct``): one stride, the one with the most plate events; ``codegen``
-    solves with compiled node derivatives (``humoc reconstruct --codegen``), which every
-    subject of one problem structure shares (:mod:`humoc.ocp.codegen`): only the first trial
-    of a cohort compiles, none after ``humoc prepare``. Its results and table count the
-    libraries the trial's process compiled (``reconstruction_compiled_libraries``)."""
-    if settings is None and not codegen:
+    as ``humoc reconstruct``): one stride, the one with the most plate events. ``codegen``
+    as ``humoc reconstruct``: ``"cached"`` (default) solves with compiled node derivatives
+    where ``humoc prepare`` cached every one the stride needs; True compiles what is missing
+    (``--codegen``), which every subject of one problem structure shares
+    (:mod:`humoc.ocp.codegen`): only the first trial of a cohort compiles; False never
+    (``--no-codegen``). Its results and table count the libraries the trial's process
+    compiled (``reconstruction_compiled_libraries``)."""
+    if settings is None and codegen == codegen_cache.CACHED:
         return Step("reconstruction", _reconstruction, _reconstruction_measures, needs=("ik",))
     run = partial(_reconstruction, settings=settings, codegen=codegen)
     return Step("reconstruction", run, _reconstruction_measures, needs=("ik",))
 
 
-def with_codegen(steps: Sequence[Step], codegen: bool) -> tuple[Step, ...]:
-    """``steps`` with the default reconstruction step replaced by one solving with compiled
-    node derivatives when ``codegen`` (the others as they are)."""
-    if not codegen:
+def with_codegen(steps: Sequence[Step], codegen: bool | str) -> tuple[Step, ...]:
+    """``steps`` with the default reconstruction step replaced by one with this ``codegen``
+    (:func:`reconstruction_step`; the others as they are)."""
+    if codegen == codegen_cache.CACHED:
         return tuple(steps)
     return tuple(
-        reconstruction_step(codegen=True) if step.run is _reconstruction else step for step in steps
+        reconstruction_step(codegen=codegen) if step.run is _reconstruction else step
+        for step in steps
     )
 
 

@@ -12,7 +12,13 @@ from pathlib import Path
 
 from humoc.batch import folder
 from humoc.batch.pipeline import PIPELINE
-from humoc.cli.common import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, add_common
+from humoc.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILURE,
+    EXIT_OK,
+    add_common,
+    codegen_setting,
+)
 from humoc.workflows.output import Reporter
 
 NAME = folder.NAME
@@ -81,11 +87,18 @@ def add_parser(commands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--redo", action="store_true", help="also rerun the trials and steps that finished"
     )
-    parser.add_argument(
+    derivatives = parser.add_mutually_exclusive_group()
+    derivatives.add_argument(
         "--codegen",
         action="store_true",
         help="solve the reconstructions with compiled node derivatives, cached for every "
-        "subject (the first trial compiles them unless `humoc prepare` did)",
+        "subject (the first trial compiles them unless `humoc prepare` did); default: use "
+        "them when `humoc prepare` cached all that a stride needs",
+    )
+    derivatives.add_argument(
+        "--no-codegen",
+        action="store_true",
+        help="CasADi's own derivatives even where compiled ones are cached",
     )
     add_common(parser, needs_out=True)
     return parser
@@ -98,7 +111,7 @@ def run(args, reporter: Reporter) -> int:
         workers=args.workers,
         redo=args.redo,
         force=args.force,
-        codegen=args.codegen,
+        codegen=codegen_setting(args),
     )
     results = folder.batch_folder(args.cohort, args.out, settings, reporter)
     if not results["failures"]:

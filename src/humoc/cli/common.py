@@ -15,6 +15,7 @@ from pathlib import Path
 from humoc.anthropometry import PRESETS, Subject, preset
 from humoc.anthropometry.subject import parse_age_group, parse_sex
 from humoc.errors import InputError
+from humoc.ocp.codegen import CACHED
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -96,3 +97,11 @@ def log_file(text: str) -> Path:
     except OSError as error:
         raise argparse.ArgumentTypeError(f"cannot write {path} ({error.strerror})") from None
     return path
+
+
+def codegen_setting(args) -> bool | str:
+    """The solve's ``codegen`` from ``--codegen`` (True) and ``--no-codegen`` (False);
+    neither: ``"cached"``, compiled node derivatives where ``humoc prepare`` cached them all."""
+    if args.codegen:
+        return True
+    return False if args.no_codegen else CACHED

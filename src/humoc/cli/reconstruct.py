@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 
 from humoc.anthropometry import PROSTHETIC_SHANKS
-from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common
+from humoc.cli.common import EXIT_FAILURE, EXIT_OK, add_common, codegen_setting
 from humoc.mocap.loading import marker_choice
 from humoc.model import Side
 from humoc.ocp import Ipopt
@@ -173,10 +173,17 @@ def add_parser(commands) -> argparse.ArgumentParser:
     )
     parser.add_argument("--max-iterations", type=int, default=500, help="IPOPT iterations")
     parser.add_argument("--threads", type=int, default=1, help="threads for node functions")
-    parser.add_argument(
+    derivatives = parser.add_mutually_exclusive_group()
+    derivatives.add_argument(
         "--codegen",
         action="store_true",
-        help="compile the node derivatives to C (cached; the first run compiles for minutes)",
+        help="compile the node derivatives to C, cached (minutes into an empty cache); "
+        "default: use them when `humoc prepare` cached all that the stride needs",
+    )
+    derivatives.add_argument(
+        "--no-codegen",
+        action="store_true",
+        help="CasADi's own derivatives even where compiled ones are cached",
     )
     add_common(parser, needs_out=True)
     return parser
@@ -230,6 +237,6 @@ def run(args, reporter: Reporter) -> int:
         reporter=reporter,
         solver=Ipopt(max_iterations=args.max_iterations),
         parallel_threads=args.threads,
-        codegen=args.codegen,
+        codegen=codegen_setting(args),
     )
     return EXIT_OK if results["converged"] else EXIT_FAILURE

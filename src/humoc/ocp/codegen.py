@@ -316,6 +316,24 @@ def compiled_derivative(function: ca.Function, kind: str, build) -> ca.Function:
     return _load(lifted, kind, library)
 
 
+#: The ``codegen`` setting that uses compiled node derivatives only where the cache already
+#: holds every one a solve needs (none is compiled), CasADi's own derivatives otherwise.
+CACHED = "cached"
+
+
+def all_cached(requests) -> bool:
+    """Whether the cache holds the library of every request of ``requests`` ((function,
+    kind, build) as for :func:`compiled_derivative`); an empty or missing cache folder is
+    answered without lifting the functions' constants."""
+    folder = cache_folder()
+    if not folder.is_dir() or not any(folder.glob("*.so")):
+        return False
+    return all(
+        str(library) in _loaded or library.exists()
+        for library in (library_path(function, kind) for function, kind, _ in requests)
+    )
+
+
 #: A progress report: (libraries done, libraries to compile, the one just done, seconds).
 Progress = Callable[[int, int, str, float], None]
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from humoc.errors import InputError
+from humoc.ocp.codegen import CACHED
 from humoc.ocp.guess import Guess
 from humoc.ocp.parameters import SharedParameter
 from humoc.ocp.phase import Phase
@@ -175,14 +176,20 @@ class OptimalControlProblem:
 
     # --- transcription and solution ---------------------------------------------------------
 
-    def transcribe(self, formulation=None, parallel_threads: int = 1, codegen: bool = False):
+    def transcribe(self, formulation=None, parallel_threads: int = 1, codegen: bool | str = False):
         """The NLP of this problem (see :class:`humoc.ocp.transcription.Transcription`).
 
-        ``parallel_threads`` evaluates the node functions in that many threads; ``codegen``
-        compiles their node derivatives to C, cached (:mod:`humoc.ocp.codegen`).
+        ``parallel_threads`` evaluates the node functions in that many threads; ``codegen``:
+        True compiles their node derivatives to C, cached (:mod:`humoc.ocp.codegen`);
+        ``"cached"`` uses the compiled ones only where the cache already holds every one the
+        solve needs (``humoc prepare``), CasADi's otherwise, compiling nothing; False never.
         """
         if not self.phases:
             raise InputError("problem", "has no phase", "add at least one Phase")
+        if codegen not in (True, False, CACHED):
+            raise InputError(
+                "codegen", f"must be True, False or {CACHED!r}, got {codegen!r}", "see docs/ocp.md"
+            )
         return Transcription(
             self,
             formulation or Formulation.IMPLICIT,

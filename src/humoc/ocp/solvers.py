@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from humoc.errors import InputError
+from humoc.ocp import codegen
 from humoc.ocp.codegen import compile_derivatives
 from humoc.ocp.hessian import constraint_jacobian, derivative_requests, lagrangian_hessian
 from humoc.ocp.solution import PhaseSolution, Solution
@@ -268,6 +269,8 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
         options["iteration_callback"] = callback
     # IPOPT reads the upper triangle; sqpmethod wants the whole symmetric matrix
     triangle = solver.name != "sqpmethod"
+    if transcription.codegen == codegen.CACHED:
+        transcription.codegen = codegen.all_cached(_derivative_requests(transcription, solver))
     if transcription.codegen:
         _compile_node_derivatives(transcription, solver)
     if solver.hessian == "gauss-newton":
@@ -328,7 +331,8 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
         success=bool(stats.get("success", False)),
         iterations=int(stats.get("iter_count", -1)),
         timings={"build": transcription.build_seconds, "setup": setup, "solve": solve_seconds},
-        solver=f"{solver.name}({getattr(solver, 'hessian', '')})",
+        solver=f"{solver.name}({getattr(solver, 'hessian', '')}"
+        + (", compiled node derivatives)" if transcription.codegen else ")"),
     )
     solution.multipliers = {
         "lam_x": np.asarray(result["lam_x"]).ravel(),
@@ -337,9 +341,8 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
     return solution
 
 
-def _compile_node_derivatives(transcription, solver) -> None:
-    """Compile the node derivatives this solve will use that the cache lacks, all at once
-    and in parallel (one compiler per core), before the Hessian and Jacobian are built."""
+def _derivative_requests(transcription, solver) -> list[tuple]:
+    """The node derivatives the Hessian and Jacobian of this solve will ask for."""
     structured = getattr(solver, "structured_hessian", False)
     kinds = set()
     if solver.hessian == "gauss-newton":
@@ -348,7 +351,13 @@ def _compile_node_derivatives(transcription, solver) -> None:
         kinds.add("hessian")
     if structured and solver.name in ("ipopt", "sqpmethod"):
         kinds.add("jacobian")
-    compile_derivatives(derivative_requests(transcription, kinds))
+    return derivative_requests(transcription, kinds)
+
+
+def _compile_node_derivatives(transcription, solver) -> None:
+    """Compile the node derivatives this solve will use that the cache lacks, all at once
+    and in parallel (one compiler per core), before the Hessian and Jacobian are built."""
+    compile_derivatives(_derivative_requests(transcription, solver))
 
 
 def _staged_start(staged, initial) -> np.ndarray:

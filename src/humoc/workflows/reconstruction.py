@@ -31,6 +31,7 @@ from humoc.model import (
     prosthetic_variant,
     with_rigid_joints,
 )
+from humoc.ocp.codegen import CACHED
 from humoc.options import choice
 from humoc.studies.gait_reconstruction import (
     GaitReconstruction,
@@ -234,7 +235,7 @@ def reconstruction_folder(
     reporter: Reporter | None = None,
     solver=None,
     parallel_threads: int = 1,
-    codegen: bool = False,
+    codegen: bool | str = CACHED,
 ) -> dict:
     """Reconstruct the strides of a trial from its IK folder into ``out`` (created when
     missing): the files of the module doc, ``results.json`` last. Returns the results (without
@@ -248,7 +249,9 @@ def reconstruction_folder(
         forces: with a .trc, the ground reactions recorded with it (.mot/.sto).
         solver: the solver of each stride's problem (None: the study's default IPOPT).
         parallel_threads: threads for the node functions of the solve.
-        codegen: compile the node derivatives to C (cached) for the solve.
+        codegen: True compiles the node derivatives to C (cached) for the solve; ``"cached"``
+            (default) uses them where the cache holds every one the solve needs (after
+            ``humoc prepare``), CasADi's otherwise; False never.
     Raises:
         InputError: an unreadable trial or IK folder, missing or out-of-order events, too
             few strides, an unknown prosthesis.
@@ -360,13 +363,13 @@ def reconstruct_trial(
     reporter: Reporter | None = None,
     solver=None,
     parallel_threads: int = 1,
-    codegen: bool = False,
+    codegen: bool | str = CACHED,
 ) -> dict:
     """:func:`reconstruction_folder` of a trial, with the inverse kinematics into ``out/ik``
     first when no IK folder ``ik_path`` is given (``ik_settings``, the static trial
     ``static``; the marker map of ``settings``); ``solver``, ``parallel_threads`` and
-    ``codegen`` are the solve's runtime options. The trial is read first, so that a bad trial is
-    refused before the inverse kinematics runs.
+    ``codegen`` (as for :func:`reconstruction_folder`) are the solve's runtime options. The
+    trial is read first, so that a bad trial is refused before the inverse kinematics runs.
 
     Raises:
         InputError: as :func:`reconstruction_folder` and :func:`humoc.workflows.ik.ik_folder`.

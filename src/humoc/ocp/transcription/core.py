@@ -63,7 +63,7 @@ class Transcription:
     substeps: int = 4
     parallel_threads: int = 1
     scaling: bool = True
-    codegen: bool = False
+    codegen: bool | str = False  # True, False or "cached" (OptimalControlProblem.transcribe)
     blocks: list[VariableBlock] = field(default_factory=list)
     constraint_blocks: list[ConstraintBlock] = field(default_factory=list)
     objective_terms: dict[str, ca.MX] = field(default_factory=dict)

@@ -468,7 +468,12 @@ class GaitReconstruction:
     # --- solving ------------------------------------------------------------------------
 
     def solve(
-        self, solver=None, progress=None, *, parallel_threads: int = 1, codegen: bool = False
+        self,
+        solver=None,
+        progress=None,
+        *,
+        parallel_threads: int = 1,
+        codegen: bool | str = False,
     ) -> ReconstructionResult:
         """Solve :attr:`problem` as it stands (``problem.solve`` with the settings'
         formulation gives the same solution).
@@ -477,7 +482,8 @@ class GaitReconstruction:
             solver: default :data:`DEFAULT_SOLVER` (IPOPT, exact Hessian, 500 iterations).
             progress: receives a :class:`~humoc.ocp.SolverProgress` per iteration.
             parallel_threads: threads evaluating the node functions.
-            codegen: compile the node derivatives to C, cached (:mod:`humoc.ocp.codegen`).
+            codegen: True compiles the node derivatives to C, cached (:mod:`humoc.ocp.codegen`);
+                ``"cached"`` uses them only where the cache holds all the solve needs.
         """
         solution, wall_s = timed_solve(
             self.problem,

@@ -137,6 +137,7 @@ class ReconstructionResult(StudyResult):
         return {
             "converged": self.converged,
             "solver_status": solution.status,
+            "solver": solution.solver,
             "iterations": solution.iterations,
             "solve_s": self.wall_s,
             "objective": solution.objective,

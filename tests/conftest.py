@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import tempfile
 
 import pytest
@@ -15,6 +17,7 @@ from humoc.model import build_gait_model, build_prosthetic_model, build_sts_mode
 # that the solves (which use compiled node derivatives wherever the cache holds them all) do
 # not depend on what the developer's cache holds; tests that need a cache set their own.
 os.environ["HUMOC_CACHE"] = tempfile.mkdtemp(prefix="humoc-test-cache-")
+atexit.register(shutil.rmtree, os.environ["HUMOC_CACHE"], ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

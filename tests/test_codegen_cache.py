@@ -130,6 +130,9 @@ def test_cached_mode_compiles_nothing_and_uses_a_full_cache(cache):
     compiled = codegen.compilations
     assert compiled > before
     codegen._loaded.clear()  # as in a new process
+    # outside a solve nothing resolves "cached": the Hessian built directly uses CasADi's
+    hessian.lagrangian_hessian(stepping_problem(subject).transcribe(codegen=codegen.CACHED))
+    assert codegen.compilations == compiled and not codegen._loaded
     cached = stepping_problem(subject).solve(Ipopt(), codegen=codegen.CACHED)
     assert codegen.compilations == compiled
     assert cached.success and "compiled node derivatives" in cached.solver

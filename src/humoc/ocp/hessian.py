@@ -42,12 +42,14 @@ BUILDERS = {
 
 def _derivative(transcription, function: ca.Function, kind: str, cache: dict) -> ca.Function:
     """The node ``kind`` ('hessian', 'gauss_newton' or 'jacobian') of ``function``, built once
-    per function object; with code generation compiled and cached by the function itself
+    per function object; with code generation (``transcription.codegen is True``; a
+    ``"cached"`` setting the solver has not resolved counts as off, so nothing is compiled
+    unasked) compiled and cached by the function itself
     (:func:`humoc.ocp.codegen.compiled_derivative`), so a cached one is never rebuilt."""
     key = (id(function), kind)
     if key not in cache:
         build = BUILDERS[kind]
-        if getattr(transcription, "codegen", False):
+        if getattr(transcription, "codegen", False) is True:
             derivative = compiled_derivative(function, kind, build)
         else:
             derivative = build(function)

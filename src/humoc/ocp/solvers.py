@@ -269,9 +269,9 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
         options["iteration_callback"] = callback
     # IPOPT reads the upper triangle; sqpmethod wants the whole symmetric matrix
     triangle = solver.name != "sqpmethod"
-    if transcription.codegen == codegen.CACHED:
+    if transcription.codegen == codegen.CACHED:  # resolved here, before any derivative
         transcription.codegen = codegen.all_cached(_derivative_requests(transcription, solver))
-    if transcription.codegen:
+    if transcription.codegen is True:
         _compile_node_derivatives(transcription, solver)
     if solver.hessian == "gauss-newton":
         if not transcription.is_least_squares:
@@ -332,7 +332,7 @@ def solve_transcription(transcription, solver, initial=None, progress=None) -> S
         iterations=int(stats.get("iter_count", -1)),
         timings={"build": transcription.build_seconds, "setup": setup, "solve": solve_seconds},
         solver=f"{solver.name}({getattr(solver, 'hessian', '')}"
-        + (", compiled node derivatives)" if transcription.codegen else ")"),
+        + (", compiled node derivatives)" if transcription.codegen is True else ")"),
     )
     solution.multipliers = {
         "lam_x": np.asarray(result["lam_x"]).ravel(),

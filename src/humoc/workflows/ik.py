@@ -168,8 +168,9 @@ def ik_folder(
     size = body_size(trial, static_trial, mass_kg, height_m)
     for line in [*loading_notes(trial), *loading_notes(static_trial), size.describe()]:
         reporter.progress(line)
-    if size.mass_note():
-        reporter.result(f"warning: {size.mass_note()}")
+    note = size.mass_note()
+    if note:
+        reporter.result(f"warning: {note}")
     mass_kg, height_m = size.mass_kg, size.height_m
     absent = absent_marker_weights(trial.markers)
     recorded = [label for label in trial.markers.labels if label not in absent]

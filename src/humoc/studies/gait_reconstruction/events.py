@@ -21,6 +21,10 @@ CONTACT_HEIGHT_M = 0.01
 #: The shortest phase [s]: a contact time stays this far inside its event interval.
 MIN_PHASE_S = 0.02
 
+#: How long [s] after the stride's last toe off the trailing foot's late foot flat is looked
+#: for (:func:`contact_times`).
+LATE_FOOT_FLAT_S = 0.3
+
 #: How far [s] a solved phase switch may move from its event, by the event's source (force
 #: plates, the file's own events, kinematic detection, the IK contact heights of heel off and
 #: foot flat); the values are argued in docs/reconstruction.md ("Events").
@@ -160,7 +164,15 @@ def contact_times(
 ) -> dict[str, float]:
     """Heel off of each stance foot and foot flat after each heel strike, from the contact
     point heights of the inverse kinematics (``CONTACT_HEIGHT_M``); fallbacks at 60 % and
-    30 % of the event interval where the heights never say."""
+    30 % of the event interval where the heights never say.
+
+    A foot flat stays inside the double support after its heel strike, unless the IK's
+    forefoot comes down only after the other foot's toe off: then it is that later time (at
+    least ``MIN_PHASE_S`` after the toe off, which is nearer the IK's than the double
+    support's last admissible time), and :func:`~.stages.build_stages` puts a single support
+    on the heel between the toe off and the foot flat. Where stance foot B's forefoot is still
+    off the floor at the stride's first toe off, ``foot_flat_B_start`` is the time it comes
+    down (before B's heel off)."""
     a = events["toe_off_A"].side
     b = _other(a)
     n = len(time_s)
@@ -169,25 +181,43 @@ def contact_times(
     def z(point):
         return positions[2, :, functions.point_index(point)]
 
+    def forefoot(side):
+        return np.maximum(z(f"hallux_{side}"), z(f"meta5_{side}"))
+
     def heel_off(side, start, end):
         heel = z(f"heel_{side}")
         down = np.flatnonzero((time_s > start) & (time_s < end) & (heel <= CONTACT_HEIGHT_M))
         t = time_s[down[-1]] if down.size else start + 0.6 * (end - start)
         return float(np.clip(t, start + MIN_PHASE_S, end - MIN_PHASE_S))
 
-    def foot_flat(side, start, end):
-        fore = np.maximum(z(f"hallux_{side}"), z(f"meta5_{side}"))
-        flat = np.flatnonzero((time_s > start) & (time_s < end) & (fore <= CONTACT_HEIGHT_M))
-        t = time_s[flat[0]] if flat.size else start + 0.3 * (end - start)
-        return float(np.clip(t, start + MIN_PHASE_S, end - MIN_PHASE_S))
+    def first_down(side, start, end):
+        down = np.flatnonzero(
+            (time_s > start) & (time_s < end) & (forefoot(side) <= CONTACT_HEIGHT_M)
+        )
+        return float(time_s[down[0]]) if down.size else None
+
+    def foot_flat(side, start, toe_off, until):
+        t = first_down(side, start, until - MIN_PHASE_S)
+        if t is not None and t > toe_off:  # a single support on the heel, MIN_PHASE_S at least
+            return max(t, toe_off + MIN_PHASE_S)
+        t = start + 0.3 * (toe_off - start) if t is None else t
+        return float(np.clip(t, start + MIN_PHASE_S, toe_off - MIN_PHASE_S))
 
     e = {k: v.time_s for k, v in events.items()}
-    return {
-        "heel_off_B": heel_off(b, e["toe_off_A"], e["heel_strike_A"]),
-        "foot_flat_A": foot_flat(a, e["heel_strike_A"], e["toe_off_B"]),
-        "heel_off_A": heel_off(a, e["toe_off_B"], e["heel_strike_B"]),
-        "foot_flat_B": foot_flat(b, e["heel_strike_B"], e["toe_off_A_end"]),
-    }
+    out = {"heel_off_B": heel_off(b, e["toe_off_A"], e["heel_strike_A"])}
+    start = e["toe_off_A"]
+    if forefoot(b)[min(np.searchsorted(time_s, start), n - 1)] > CONTACT_HEIGHT_M:
+        landed = first_down(b, start, out["heel_off_B"] - MIN_PHASE_S)
+        if landed is not None:
+            out["foot_flat_B_start"] = max(landed, start + MIN_PHASE_S)
+    heel_off_a = heel_off(a, e["toe_off_B"], e["heel_strike_B"])
+    out["foot_flat_A"] = foot_flat(a, e["heel_strike_A"], e["toe_off_B"], heel_off_a)
+    out["heel_off_A"] = heel_off_a
+    # B's heel off after the stride is not read: its foot flat is looked for up to
+    # LATE_FOOT_FLAT_S after the stride's last toe off
+    late_end = e["toe_off_A_end"] + LATE_FOOT_FLAT_S + MIN_PHASE_S
+    out["foot_flat_B"] = foot_flat(b, e["heel_strike_B"], e["toe_off_A_end"], late_end)
+    return out
 
 
 def flat_foot_windows(events: dict[str, GaitEvent]) -> dict[Side, tuple[float, float]]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 import casadi as ca
@@ -224,6 +224,41 @@ def _duration_bounds(d: float) -> tuple[float, float]:
     return min(max(MIN_PHASE_S, d - slack), d), d + slack  # d may round below MIN_PHASE_S
 
 
+def _heel_stance(role: str, start: str, end: str, impact: bool = False) -> StageSpec:
+    other = "B" if role == "A" else "A"
+    return StageSpec(f"{role}_heel", {role: "heel", other: None}, impact, start, end)
+
+
+def with_late_foot_flats(specs: Sequence[StageSpec], at: dict) -> tuple[StageSpec, ...]:
+    """``specs`` with a single support on the heel wherever a foot's forefoot comes down
+    only after the other foot's toe off (:func:`~.events.contact_times`): the heel stage
+    after the heel strike then runs to that toe off, the stage from the foot flat to the toe
+    off is dropped, the foot stands on its heel alone until its foot flat, and the stage
+    after it begins at the foot flat with the forefoot's impact. At the stride's end the
+    heel stage runs to the last toe off (the foot flat is after the stride); at its start,
+    ``foot_flat_B_start`` splits the first stage the same way. Sequences without foot flats
+    (``flat``) are returned as they are."""
+    out = list(specs)
+    for role in ("A", "B"):
+        flat = f"foot_flat_{role}"
+        index = next((i for i, sp in enumerate(out) if sp.start_event == flat), None)
+        toe_off = out[index].end_event if index is not None else None
+        if index is None or not at.get(flat, -math.inf) > at[toe_off]:
+            continue
+        heel = out[index - 1]
+        out[index - 1] = replace(heel, end_event=toe_off)
+        del out[index]
+        if index < len(out):  # the single stance that followed the toe off
+            after = out[index]
+            out[index] = replace(after, start_event=flat, impact=True)
+            out.insert(index, _heel_stance(role, toe_off, flat))
+    if "foot_flat_B_start" in at and out and out[0].support.get("B") == "flat":
+        first = out[0]
+        out[0] = replace(first, start_event="foot_flat_B_start", impact=True)
+        out.insert(0, _heel_stance("B", first.start_event, "foot_flat_B_start"))
+    return tuple(out)
+
+
 def build_stages(
     events: dict[str, GaitEvent],
     times: dict[str, float],
@@ -241,7 +276,7 @@ def build_stages(
     roles = {"A": a, "B": _other(a)}
     at = {k: v.time_s for k, v in events.items()} | dict(times)
     stages = []
-    for spec in SEQUENCES[sequence]:
+    for spec in with_late_foot_flats(SEQUENCES[sequence], at):
         start, end = at[spec.start_event], at[spec.end_event]
         if not end > start:
             raise InputError(

@@ -150,3 +150,35 @@ def test_late_foot_flat_after_the_stride_ends_its_last_heel_stage():
     stages = build_stages(EVENTS, times, "hallux-push-off")
     assert stages[-1].name == "A_forefoot_B_heel"
     assert stages[-1].end_s == pytest.approx(1.00) and len(stages) == 7
+
+
+def test_a_late_foot_flat_carries_into_the_next_stride():
+    """Two strides: the first ends with the right foot on its heel (its forefoot down 50 ms
+    after the first stride's last toe off); the second then begins on that heel, its foot
+    flat at the same time, even where its own reading of the heights missed it."""
+    from humoc.studies.gait_reconstruction.events import joined_contact_times
+
+    second = {k: GaitEvent(e.kind, e.side, e.time_s + 1.0, e.source) for k, e in EVENTS.items()}
+    first_times = {"heel_off_B": 0.38, "foot_flat_A": 0.45, "heel_off_A": 0.88, "foot_flat_B": 1.05}
+    second_times = {
+        "heel_off_B": 1.38,
+        "foot_flat_A": 1.45,
+        "heel_off_A": 1.88,
+        "foot_flat_B": 1.93,
+    }
+    joined = joined_contact_times([EVENTS, second], [first_times, second_times])
+    assert joined[0] == first_times
+    assert joined[1]["foot_flat_B_start"] == pytest.approx(1.05)
+    assert "foot_flat_B_start" not in second_times  # the inputs are not changed
+    first, following = (
+        build_stages(e, t, "hallux-push-off") for e, t in zip([EVENTS, second], joined, strict=True)
+    )
+    assert dict(first[-1].support) == {R: "heel", L: "forefoot"}
+    assert dict(following[0].support) == {R: "heel", L: None}
+    assert following[1].spec.impact and following[1].start_s == pytest.approx(1.05)
+    # without a late foot flat nothing carries over
+    on_time = dict(first_times, foot_flat_B=0.93)
+    assert (
+        "foot_flat_B_start"
+        not in joined_contact_times([EVENTS, second], [on_time, second_times])[1]
+    )

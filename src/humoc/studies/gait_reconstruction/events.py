@@ -220,6 +220,22 @@ def contact_times(
     return out
 
 
+def joined_contact_times(
+    stride_event_sets: Sequence[dict[str, GaitEvent]], stride_contact_times: Sequence[dict]
+) -> list[dict[str, float]]:
+    """The contact times of consecutive strides made to agree where they meet: a stride whose
+    trailing foot lands flat only after its last toe off (a late ``foot_flat_B``) hands that
+    foot flat to the next stride as its ``foot_flat_B_start``, so that the next stride begins
+    with the foot on its heel, as the one before ended it."""
+    out = [dict(times) for times in stride_contact_times]
+    for index in range(1, len(out)):
+        before, end = out[index - 1], stride_event_sets[index - 1]["toe_off_A_end"].time_s
+        if before["foot_flat_B"] > end:
+            latest = out[index]["heel_off_B"] - MIN_PHASE_S
+            out[index]["foot_flat_B_start"] = min(before["foot_flat_B"], latest)
+    return out
+
+
 def flat_foot_windows(events: dict[str, GaitEvent]) -> dict[Side, tuple[float, float]]:
     """10-35 % of each foot's stance: A's from its heel strike to its toe off ending the
     stride, B's from the heel strike before the stride (if recorded; else the first quarter

@@ -35,6 +35,7 @@ from humoc.studies.gait_reconstruction.events import (
     contact_times,
     flat_foot_windows,
     forefoot_windows,
+    joined_contact_times,
     reconstruction_events,
 )
 from humoc.studies.gait_reconstruction.foot_contacts import (
@@ -136,10 +137,13 @@ class GaitReconstruction:
             )
             self.stride_event_sets = consecutive_strides(events, strides, first, source)
             self.events = self.stride_event_sets[0]
-        self.stride_contact_times_s = [
-            contact_times(self.functions, self.ik_q, self.ik_time_s, e)
-            for e in self.stride_event_sets
-        ]
+        self.stride_contact_times_s = joined_contact_times(
+            self.stride_event_sets,
+            [
+                contact_times(self.functions, self.ik_q, self.ik_time_s, e)
+                for e in self.stride_event_sets
+            ],
+        )
         self.contact_times_s = self.stride_contact_times_s[0]
         self.hinges: dict[str, dict] = {}
         stands_on_forefoot = any(

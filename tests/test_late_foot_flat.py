@@ -182,3 +182,18 @@ def test_a_late_foot_flat_carries_into_the_next_stride():
         "foot_flat_B_start"
         not in joined_contact_times([EVENTS, second], [on_time, second_times])[1]
     )
+
+
+def test_heel_single_supports_are_listed():
+    from humoc.studies.gait_reconstruction.stages import heel_single_supports
+
+    t, z = _walk(left_forefoot_down_s=0.56, right_forefoot_up_until_s=0.05)
+    stages = build_stages(EVENTS, contact_times(_Heights(), z.T, t, EVENTS), "hallux-push-off")
+    found = heel_single_supports(stages)
+    assert [side for side, _, _ in found] == [R, L]
+    assert found[0][1:] == pytest.approx((0.0, 0.06))
+    assert found[1][1:] == pytest.approx((0.50, 0.56))
+    t, z = _walk(left_forefoot_down_s=0.45)
+    assert (
+        heel_single_supports(build_stages(EVENTS, contact_times(_Heights(), z.T, t, EVENTS))) == ()
+    )

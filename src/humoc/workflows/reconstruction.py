@@ -46,6 +46,7 @@ from humoc.studies.gait_reconstruction import (
 )
 from humoc.studies.gait_reconstruction.foot_slip import slip_line
 from humoc.studies.gait_reconstruction.opensim import write_opensim_files
+from humoc.studies.gait_reconstruction.stages import heel_single_supports
 from humoc.workflows.analysis import results_of, write_gait_parameters, write_orbital_energy
 from humoc.workflows.ik import IKSettings, ik_folder
 from humoc.workflows.output import Reporter, write_results
@@ -292,6 +293,11 @@ def reconstruction_folder(
         )
         label = f"strides 1-{joint}" if joint > 1 else f"stride {index + 1}"
         reporter.progress(f"{label}: {slip_line(study.ik_contact_slip)}")
+        for side, begin, end in heel_single_supports(study.stages):
+            reporter.progress(
+                f"{label}: the {side} foot stands on its heel alone {begin:.3f}-{end:.3f} s"
+                " (the IK's forefoot reaches the floor after the other foot's toe off)"
+            )
         reporter.progress(
             f"{label}: {study.start_s:.3f}-{study.end_s:.3f}"
             f" s, {len(study.stages)} phases ({problem.sequence}, forefoot"

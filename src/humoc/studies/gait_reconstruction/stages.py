@@ -219,6 +219,17 @@ def double_supports(stages: Sequence[Stage]) -> tuple[DoubleSupport, ...]:
     return tuple(out)
 
 
+def heel_single_supports(stages: Sequence[Stage]) -> tuple[tuple[Side, float, float], ...]:
+    """(side, initial start [s], initial end [s]) of each stage with one foot on its heel
+    alone (:func:`with_late_foot_flats`)."""
+    out = []
+    for stage in stages:
+        touching = [(side, kind) for side, kind in stage.support.items() if kind]
+        if len(touching) == 1 and touching[0][1] == "heel":
+            out.append((touching[0][0], stage.start_s, stage.end_s))
+    return tuple(out)
+
+
 def _duration_bounds(d: float) -> tuple[float, float]:
     slack = max(DURATION_SLACK[0], DURATION_SLACK[1] * d)
     return min(max(MIN_PHASE_S, d - slack), d), d + slack  # d may round below MIN_PHASE_S

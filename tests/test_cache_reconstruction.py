@@ -12,18 +12,18 @@ from pathlib import Path
 import pytest
 
 from humoc.mocap import (
-    EventKind,
-    Side,
     fill_gaps,
     inverse_kinematics,
+    load_ik_result,
     load_trial,
     low_pass,
     scale_model,
 )
-from humoc.mocap.synthetic import synthetic_walk
 from humoc.ocp import codegen, solvers
 from humoc.studies.gait_reconstruction import GaitReconstruction, reconstruction_events
-from humoc.studies.preparation import _template_q
+from humoc.studies.preparation import template_strides
+from humoc.workflows.ik import ik_folder
+from humoc.workflows.reconstruction import observed_model_and_q
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "mocap" / "gait_fullbody"
 MOTION = DATA / "btk_PiG_Motion-FlatFoot-Full.c3d"
@@ -79,18 +79,10 @@ def test_another_subject_needs_no_other_library(recorded, monkeypatch):
 
 @pytest.fixture(scope="module")
 def template_libraries():
-    """The libraries of `humoc prepare`'s template strides (left and right foot first)."""
-    walk = synthetic_walk()
-    q = _template_q(walk.time_s, walk.q)
+    """The libraries of `humoc prepare`'s template strides (every body, either foot first)."""
     names: set[str] = set()
     with pytest.MonkeyPatch.context() as monkeypatch:
-        for side in (Side.LEFT, Side.RIGHT):
-            start = min(
-                e.time_s for e in walk.events if e.kind is EventKind.TOE_OFF and e.side is side
-            )
-            study = GaitReconstruction(
-                walk.model, walk.time_s, q, walk.events, start_s=start, plates=walk.plates
-            )
+        for _, study in template_strides():
             names |= _libraries(study, monkeypatch)
     return names
 
@@ -117,3 +109,22 @@ def test_the_prepared_template_covers_a_new_subject(recorded, template_libraries
         second, ik.time_s, ik.q, reconstruction_events(trial), plates=trial.force_plates
     )
     assert _libraries(study, monkeypatch) <= template_libraries
+
+
+def test_the_prepared_template_covers_a_lower_body_recording(
+    template_libraries, monkeypatch, tmp_path
+):
+    """A recording whose markers see neither the head nor the arms (RCH.08, trunk markers:
+    those joints rigid, 23 DoFs), through the IK of `humoc reconstruct`, asks for no library
+    the template strides lack."""
+    folder = DATA.parent / "gait_multistride"
+    trial_path = folder / "c3dparser_RCH.08.c3d"
+    ik_folder(trial_path, tmp_path, static=folder / "c3dparser_RCH.01_static.c3d")
+    ik = load_ik_result(tmp_path)
+    observed, q, rigid = observed_model_and_q(ik.model, ik.result.q, ik.result.locked_dofs)
+    assert observed.nq == 23 and "head" in rigid
+    trial = load_trial(trial_path)
+    study = GaitReconstruction.from_trial(trial, ik, model=observed, ik_q=q)
+    libraries = _libraries(study, monkeypatch)
+    assert len(libraries) > 50
+    assert sorted(libraries - template_libraries) == []

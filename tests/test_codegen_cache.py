@@ -153,3 +153,29 @@ def test_preparation_settings_check_the_sides():
         PreparationSettings(sides=("up",))
     with pytest.raises(InputError, match="side"):
         PreparationSettings(sides=())
+
+
+def test_rounding_residues_key_like_exact_zeros():
+    """A constant of 1e-17 where another subject's number is exactly 0 (the inertia of a
+    merged rigid segment) keys the same structure and loads the same library; a constant
+    that is a real number (1e-6) does not."""
+    import casadi as ca
+
+    from humoc.ocp import codegen
+
+    x = ca.SX.sym("x", 2)
+
+    def node(c):
+        return ca.Function("node", [x], [ca.sin(x[0]) * c + x[1] * 2.5 + c * x[0] * x[1]])
+
+    exact, residue, real = node(0.0), node(-2.8e-17), node(1e-6)
+    assert exact.n_instructions() != residue.n_instructions()  # CasADi folded the exact zero
+    key = codegen.lift_constants(exact).key
+    assert codegen.lift_constants(residue).key == key
+    assert codegen.lift_constants(real).key != key
+    assert codegen.library_path(residue, "hessian") == codegen.library_path(exact, "hessian")
+    lifted = codegen.lift_constants(residue)
+    point = [0.3, -1.2]
+    parametric = lifted.parametric()
+    value = float(parametric(point, lifted.constants))
+    assert value == pytest.approx(float(residue(point)), abs=1e-15)

@@ -74,6 +74,7 @@ def test_settings_refuse_bad_values_naming_the_option(make, flag):
         (lambda: SitToStandStepSettings(level="sprinting"), "--level", [*MobilityLevel, "all"]),
         (lambda: DesignSettings(device="crane"), "device", Device),
         (lambda: PreparationSettings(sides=("left", "up")), "--side", Side),
+        (lambda: PreparationSettings(bodies=("arms",)), "--body", ["full", "trunk", "lower"]),
     ],
 )
 def test_an_unknown_option_value_names_the_values_allowed(make, flag, allowed):

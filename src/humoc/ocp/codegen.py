@@ -16,7 +16,12 @@ structure (phases, contacts, formulation, objective terms) loads the same librar
 new structure compiles. Structure here is the graph CasADi built, so a number that is exactly
 0, 1, -1 or 2 for one subject and not for another (CasADi simplifies ``x * 0``, ``x * 1``,
 ``x * 2`` and the like as it builds) gives another structure; measured body numbers are not such
-values, and the worst case is one more compilation, never a wrong number.
+values, and the worst case is one more compilation, never a wrong number. Rounding residues
+are such values too: the inertia of a segment with a rigid joint merged into its parent has
+off-diagonal terms that come out as exactly 0 for one subject and as 1e-17 for another, so
+before a function is keyed every constant under :data:`ROUNDING_RESIDUE` in magnitude is made
+an exact 0 and the graph rebuilt (:func:`lift_constants`), which CasADi then simplifies the
+same way for every subject; the values change by that residue.
 
 :func:`compile_derivatives` compiles the missing libraries of a whole transcription in
 parallel, one compiler process per core, reporting each library as it is done.
@@ -113,12 +118,19 @@ def _compile(name: str, source: str, library: Path) -> None:
 # --- structure without numbers -----------------------------------------------------------
 
 
+#: Constants smaller than this in magnitude are rounding residues of exact zeros: keyed and
+#: compiled as 0. The smallest body number in SI units (a foot's inertia, about 1e-4 kg m^2)
+#: is ten orders above it.
+ROUNDING_RESIDUE = 1e-13
+
+
 @dataclass(frozen=True)
 class LiftedFunction:
     """A node function split into its structure and its numbers.
 
     Attributes:
-        function: the node function as given (constants inline).
+        function: the node function as given (constants inline), with its rounding residues
+            made exact zeros (:data:`ROUNDING_RESIDUE`).
         key: SHA-256 (24 hex digits) of its operations and their wiring, its name and its
             inputs' and outputs' sparsity, without the constants' values.
         constants: the value of every constant operand, use after use in the order of the
@@ -172,7 +184,7 @@ def _instructions(function: ca.Function):
 
 #: The node functions lifted last in this process, by the function's id (an entry keeps its
 #: function alive; the oldest go beyond ``_LIFTED_KEPT``, a few transcriptions' worth).
-_lifted: OrderedDict[int, LiftedFunction] = OrderedDict()
+_lifted: OrderedDict[int, tuple[ca.Function, LiftedFunction]] = OrderedDict()
 _LIFTED_KEPT = 512
 
 
@@ -180,11 +192,11 @@ def lift_constants(function: ca.Function) -> LiftedFunction:
     """Split an SX ``function`` into the key of its structure and its constants' values
     (computed once per function object, for the last few hundred functions of a process)."""
     known = _lifted.get(id(function))
-    if known is not None and known.function is function:
+    if known is not None and known[0] is function:
         _lifted.move_to_end(id(function))
-        return known
+        return known[1]
     lifted = _lift(function)
-    _lifted[id(function)] = lifted
+    _lifted[id(function)] = (function, lifted)
     while len(_lifted) > _LIFTED_KEPT:
         _lifted.popitem(last=False)
     return lifted
@@ -194,6 +206,11 @@ def _lift(function: ca.Function) -> LiftedFunction:
     if not function.is_a("SXFunction"):
         raise ValueError(f"{function.name()}: only SX functions are lifted")
     instructions, constants = _instructions(function)
+    residues = (constants != 0.0) & (np.abs(constants) < ROUNDING_RESIDUE)
+    if residues.any():
+        values = np.where(residues, 0.0, constants)
+        function = _replay(function, lambda use: ca.SX(values[use]))
+        instructions, constants = _instructions(function)
     digest = hashlib.sha256()
     digest.update(function.name().encode())
     for i in range(function.n_in()):
@@ -206,10 +223,17 @@ def _lift(function: ca.Function) -> LiftedFunction:
 
 def _replayed(function: ca.Function, n_constants: int) -> ca.Function:
     """``function``'s instructions replayed on symbols, its constants read from an input."""
+    constants = ca.SX.sym("constants", n_constants)
+    return _replay(function, lambda use: constants[use], constants)
+
+
+def _replay(function: ca.Function, constant, extra_input=None) -> ca.Function:
+    """``function``'s instructions replayed on new symbols, the ``use``-th use of a constant
+    replaced by ``constant(use)``; ``extra_input`` (named ``constants``) is appended to the
+    inputs if given."""
     inputs = [
         ca.SX.sym(function.name_in(i), function.sparsity_in(i)) for i in range(function.n_in())
     ]
-    constants = ca.SX.sym("constants", n_constants)
     outputs = [[ca.SX(0)] * function.nnz_out(i) for i in range(function.n_out())]
     instructions, _ = _instructions(function)
     results: list = []
@@ -220,7 +244,7 @@ def _replayed(function: ca.Function, n_constants: int) -> ca.Function:
         if index >= 0:
             return results[index]
         use += 1
-        return constants[use - 1]
+        return constant(use - 1)
 
     for op, operands, result in instructions:
         value = None
@@ -242,11 +266,12 @@ def _replayed(function: ca.Function, n_constants: int) -> ca.Function:
         else ca.SX(function.sparsity_out(i))
         for i, column in enumerate(outputs)
     ]
+    extra = [] if extra_input is None else [extra_input]
     return ca.Function(
         function.name(),
-        [*inputs, constants],
+        [*inputs, *extra],
         values,
-        [*function.name_in(), "constants"],
+        [*function.name_in(), *(["constants"] if extra else [])],
         function.name_out(),
     )
 

@@ -10,7 +10,7 @@ from humoc.errors import InputError
 from humoc.mocap import Side
 from humoc.options import choice
 from humoc.studies.gait_reconstruction import ReconstructionSettings
-from humoc.studies.preparation import prepare_reconstruction
+from humoc.studies.preparation import PREPARED_BODIES, prepare_reconstruction
 from humoc.workflows.output import Reporter, write_results
 
 NAME = "prepare"
@@ -18,10 +18,13 @@ NAME = "prepare"
 
 @dataclass(frozen=True)
 class PreparationSettings:
-    """``sides``: the feet whose toe off starts a template stride; ``problem``: the
-    reconstruction's settings the libraries are compiled for (the study's defaults)."""
+    """``sides``: the feet whose toe off starts a template stride; ``bodies``: the DoF sets
+    prepared (keys of :data:`~humoc.studies.preparation.PREPARED_BODIES`: ``full``,
+    ``trunk``, ``lower``); ``problem``: the reconstruction's settings the libraries are
+    compiled for (the study's defaults)."""
 
     sides: tuple[Side, ...] = (Side.LEFT, Side.RIGHT)
+    bodies: tuple[str, ...] = tuple(PREPARED_BODIES)
     problem: ReconstructionSettings = field(default_factory=ReconstructionSettings)
 
     def __post_init__(self):
@@ -29,6 +32,15 @@ class PreparationSettings:
         if not sides:
             raise InputError("--side", "no side given", "use left, right or both")
         object.__setattr__(self, "sides", sides)
+        bodies = tuple(self.bodies)
+        unknown = [b for b in bodies if b not in PREPARED_BODIES]
+        if unknown or not bodies:
+            raise InputError(
+                "--body",
+                f"unknown body {', '.join(unknown)}" if unknown else "no body given",
+                f"use one or more of {', '.join(map(repr, PREPARED_BODIES))}",
+            )
+        object.__setattr__(self, "bodies", bodies)
 
 
 def preparation_folder(out: Path | None, settings: PreparationSettings, reporter: Reporter) -> dict:
@@ -36,7 +48,9 @@ def preparation_folder(out: Path | None, settings: PreparationSettings, reporter
     with ``out``, write ``out/results.json``: the cache folder, the strides, the libraries
     compiled now and the seconds it took."""
     reporter.progress("building the template strides (the compiler's progress follows)")
-    results = prepare_reconstruction(settings.problem, settings.sides).to_dict()
+    results = prepare_reconstruction(
+        settings.problem, settings.sides, bodies=settings.bodies
+    ).to_dict()
     if out is not None:
         write_results(Path(out), NAME, results)
     return results

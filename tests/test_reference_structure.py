@@ -59,3 +59,24 @@ def test_symbolic_reference_equals_the_numeric_one():
     # the fit itself: the reference passes through the samples' smooth trend
     inside = (time_s >= 0.1) & (time_s <= 1.1)
     assert np.abs(reference(time_s[inside]) - q[inside]).max() < 0.02
+
+
+def test_a_slowly_sampled_window_keeps_the_structure():
+    """At 50 Hz a 1 s window has 51 samples, too few for 40 cosines: 25 are fitted and the
+    others are zero, so the graph is that of a 100 Hz recording; the values are the fitted
+    cosines' (the zero ones add nothing)."""
+    time_s, q = _recorded_like(2)
+    slow_time, slow_q = time_s[::2], q[::2]
+    fast = Reference.fit(time_s, q, 0.1, 1.1)
+    slow = Reference.fit(slow_time, slow_q, 0.1, 1.1)
+    assert fast.coefficients.shape == slow.coefficients.shape == (40, 5)
+    assert np.all(slow.coefficients[25:] == 0.0) and np.all(slow.coefficients[:25] != 0.0)
+    keys = {codegen.lift_constants(_function(r)).key for r in (fast, slow)}
+    assert len(keys) == 1
+    fitted_only = Reference(
+        slow.start_s, slow.end_s, slow.offset, slow.slope, slow.coefficients[:25]
+    )
+    times = np.linspace(0.1, 1.1, 7)
+    np.testing.assert_array_equal(slow(times), fitted_only(times))
+    values = np.array([_function(slow)(t)[0].full().ravel() for t in times])
+    np.testing.assert_allclose(values, fitted_only(times), rtol=0, atol=1e-13)

@@ -90,7 +90,10 @@ class Reference:
         trend: ReferenceTrend = ReferenceTrend.LINEAR,
     ) -> Reference:
         """Least-squares fit of ``terms`` cosines to the samples of q (n, nq) on
-        [start_s, end_s] around the ``trend`` (:class:`ReferenceTrend`)."""
+        [start_s, end_s] around the ``trend`` (:class:`ReferenceTrend`); with fewer than
+        ``2 * terms`` samples only half as many cosines as samples are fitted and the
+        others are zero (the reference keeps ``terms`` cosines, so its graph's structure does
+        not depend on the sampling rate)."""
         trend = ReferenceTrend(trend)
         time_s, q = np.asarray(time_s, dtype=float), np.asarray(q, dtype=float)
         inside = (time_s >= start_s - 1e-9) & (time_s <= end_s + 1e-9)
@@ -111,9 +114,12 @@ class Reference:
             detrended -= np.outer(tau, a) + np.outer(tau**2, curvature[0])
             detrended -= np.outer(tau**3, curvature[1])
             offset, slope = offset, slope + a
-        terms = min(terms, max(2, len(t) // 2))
-        basis = np.cos(np.outer(tau / span, np.arange(terms)) * np.pi)
-        coefficients = np.linalg.lstsq(basis, detrended, rcond=None)[0]
+        fitted = min(terms, max(2, len(t) // 2))
+        basis = np.cos(np.outer(tau / span, np.arange(fitted)) * np.pi)
+        coefficients = np.zeros((max(terms, fitted), detrended.shape[1]))
+        # a short or slowly sampled window fits fewer cosines (at most one per two samples);
+        # the rest stay at zero, so that the graph has ``terms`` cosines whatever the rate
+        coefficients[:fitted] = np.linalg.lstsq(basis, detrended, rcond=None)[0]
         return cls(start_s, end_s, offset, slope, coefficients, curvature)
 
     def __call__(self, t):

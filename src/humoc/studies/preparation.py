@@ -76,6 +76,23 @@ def _template_q(time_s: np.ndarray, q: np.ndarray) -> np.ndarray:
     return q + TEMPLATE_OFFSET_RAD * (1.0 + 0.5 * offsets)
 
 
+def checked_bodies(bodies) -> tuple[str, ...]:
+    """``bodies`` as a tuple of keys of :data:`PREPARED_BODIES`.
+
+    Raises:
+        InputError: an unknown body, or none.
+    """
+    bodies = tuple(bodies)
+    unknown = [b for b in bodies if b not in PREPARED_BODIES]
+    if unknown or not bodies:
+        raise InputError(
+            "--body",
+            f"unknown body {', '.join(unknown)}" if unknown else "no body given",
+            f"use one or more of {', '.join(map(repr, PREPARED_BODIES))}",
+        )
+    return bodies
+
+
 def template_strides(
     settings: ReconstructionSettings | None = None,
     sides: tuple[Side, ...] = (Side.LEFT, Side.RIGHT),
@@ -85,13 +102,7 @@ def template_strides(
     ``bodies`` (keys of :data:`PREPARED_BODIES`), from the first toe off of each of
     ``sides``, with ``settings`` (default :class:`ReconstructionSettings`)."""
     settings = settings or ReconstructionSettings()
-    unknown = [b for b in bodies if b not in PREPARED_BODIES]
-    if unknown:
-        raise InputError(
-            "--body",
-            f"unknown body {', '.join(unknown)}",
-            f"use one or more of {', '.join(map(repr, PREPARED_BODIES))}",
-        )
+    bodies = checked_bodies(bodies)
     walk = synthetic_walk()
     q = _template_q(walk.time_s, walk.q)
     for body in bodies:

@@ -10,7 +10,7 @@ from humoc.errors import InputError
 from humoc.mocap import Side
 from humoc.options import choice
 from humoc.studies.gait_reconstruction import ReconstructionSettings
-from humoc.studies.preparation import PREPARED_BODIES, prepare_reconstruction
+from humoc.studies.preparation import PREPARED_BODIES, checked_bodies, prepare_reconstruction
 from humoc.workflows.output import Reporter, write_results
 
 NAME = "prepare"
@@ -32,15 +32,7 @@ class PreparationSettings:
         if not sides:
             raise InputError("--side", "no side given", "use left, right or both")
         object.__setattr__(self, "sides", sides)
-        bodies = tuple(self.bodies)
-        unknown = [b for b in bodies if b not in PREPARED_BODIES]
-        if unknown or not bodies:
-            raise InputError(
-                "--body",
-                f"unknown body {', '.join(unknown)}" if unknown else "no body given",
-                f"use one or more of {', '.join(map(repr, PREPARED_BODIES))}",
-            )
-        object.__setattr__(self, "bodies", bodies)
+        object.__setattr__(self, "bodies", checked_bodies(self.bodies))
 
 
 def preparation_folder(out: Path | None, settings: PreparationSettings, reporter: Reporter) -> dict:

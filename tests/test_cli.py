@@ -164,3 +164,29 @@ def test_console_script_is_installed():
         [str(script), "--help"], capture_output=True, text=True, check=True, encoding="utf-8"
     )
     assert "anthropometry" in completed.stdout and "examples:" in completed.stdout
+
+
+def test_prepare_flags_pick_the_bodies_and_sides(capsys, monkeypatch):
+    """``humoc prepare --body`` and ``--side`` reach the preparation's settings (the step
+    itself, which compiles, is replaced)."""
+    import dataclasses
+
+    from humoc.mocap import Side
+    from humoc.studies.preparation import PREPARED_BODIES
+    from humoc.workflows import WORKFLOWS
+
+    seen = []
+
+    def fake(out, settings, reporter):
+        seen.append(settings)
+        return {"strides": [], "seconds": 0.0, "compiled": 0, "cache_folder": "cache"}
+
+    monkeypatch.setitem(WORKFLOWS, "prepare", dataclasses.replace(WORKFLOWS["prepare"], run=fake))
+    assert run(capsys, "prepare", "--body", "lower", "--side", "left")[0] == EXIT_OK
+    assert run(capsys, "prepare")[0] == EXIT_OK
+    assert (seen[0].bodies, seen[0].sides) == (("lower",), (Side.LEFT,))
+    assert seen[1].bodies == tuple(PREPARED_BODIES) == ("full", "trunk", "lower")
+    assert seen[1].sides == (Side.LEFT, Side.RIGHT)
+    with pytest.raises(SystemExit) as refused:  # argparse's choices
+        main(["prepare", "--body", "arms"])
+    assert refused.value.code == 2 and "--body" in capsys.readouterr().err

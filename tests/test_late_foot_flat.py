@@ -197,3 +197,21 @@ def test_heel_single_supports_are_listed():
     assert (
         heel_single_supports(build_stages(EVENTS, contact_times(_Heights(), z.T, t, EVENTS))) == ()
     )
+
+
+def test_a_carried_foot_flat_keeps_both_stages_positive():
+    """The next stride's heel off 30 ms after its start leaves no room for a heel stage and a
+    flat stage of MIN_PHASE_S each: the stride begins flat; with room, the carried foot flat
+    is kept at least MIN_PHASE_S after the start and before the heel off."""
+    from humoc.studies.gait_reconstruction.events import joined_contact_times
+
+    second = {k: GaitEvent(e.kind, e.side, e.time_s + 1.0, e.source) for k, e in EVENTS.items()}
+    first_times = {"heel_off_B": 0.38, "foot_flat_A": 0.45, "heel_off_A": 0.88, "foot_flat_B": 1.01}
+    cramped = {"heel_off_B": 1.03, "foot_flat_A": 1.45, "heel_off_A": 1.88, "foot_flat_B": 1.93}
+    joined = joined_contact_times([EVENTS, second], [first_times, cramped])
+    assert "foot_flat_B_start" not in joined[1]
+    roomy = dict(cramped, heel_off_B=1.30)
+    carried = joined_contact_times([EVENTS, second], [first_times, roomy])[1]
+    assert carried["foot_flat_B_start"] == pytest.approx(1.0 + MIN_PHASE_S)
+    stages = build_stages(second, carried, "hallux-push-off")
+    assert all(s.duration_s >= MIN_PHASE_S - 1e-12 for s in stages)

@@ -226,13 +226,16 @@ def joined_contact_times(
     """The contact times of consecutive strides made to agree where they meet: a stride whose
     trailing foot lands flat only after its last toe off (a late ``foot_flat_B``) hands that
     foot flat to the next stride as its ``foot_flat_B_start``, so that the next stride begins
-    with the foot on its heel, as the one before ended it."""
+    with the foot on its heel, as the one before ended it (both of its stages at least
+    ``MIN_PHASE_S`` long; where the next stride's heel off leaves no room for that, it begins
+    flat, as before)."""
     out = [dict(times) for times in stride_contact_times]
     for index in range(1, len(out)):
         before, end = out[index - 1], stride_event_sets[index - 1]["toe_off_A_end"].time_s
-        if before["foot_flat_B"] > end:
-            latest = out[index]["heel_off_B"] - MIN_PHASE_S
-            out[index]["foot_flat_B_start"] = min(before["foot_flat_B"], latest)
+        latest = out[index]["heel_off_B"] - MIN_PHASE_S  # B's flat stance keeps MIN_PHASE_S
+        if before["foot_flat_B"] > end and latest >= end + MIN_PHASE_S:
+            landed = max(before["foot_flat_B"], end + MIN_PHASE_S)
+            out[index]["foot_flat_B_start"] = min(landed, latest)
     return out
 
 
